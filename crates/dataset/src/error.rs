@@ -1,0 +1,53 @@
+//! The dataset crate's one error type; every message names the file and, where known, the dataset.
+
+use std::path::PathBuf;
+
+#[derive(Debug, thiserror::Error)]
+pub enum Error {
+    #[error("{path}: {source}")]
+    Hdf5 {
+        path: PathBuf,
+        #[source]
+        source: hdf5::Error,
+    },
+    #[error("{path}: no such file")]
+    Missing { path: PathBuf },
+    #[error("{path}: already exists (pass --force to overwrite)")]
+    Exists { path: PathBuf },
+    #[error("{path}: incomplete file ({done} of {total} samples written); finish it with --resume or regenerate it")]
+    Incomplete {
+        path: PathBuf,
+        done: usize,
+        total: usize,
+    },
+    #[error("{path}: not a file of this pipeline's format: {why}")]
+    Format { path: PathBuf, why: String },
+    #[error("{path}: dataset '{dataset}': {why}")]
+    Dataset {
+        path: PathBuf,
+        dataset: String,
+        why: String,
+    },
+    #[error("{path}: sample {index} out of range (file holds {len})")]
+    OutOfRange {
+        path: PathBuf,
+        index: usize,
+        len: usize,
+    },
+}
+
+pub type Result<T, E = Error> = std::result::Result<T, E>;
+
+/// Attaches the file path to an hdf5 error.
+pub(crate) trait Context<T> {
+    fn at(self, path: &std::path::Path) -> Result<T>;
+}
+
+impl<T> Context<T> for hdf5::Result<T> {
+    fn at(self, path: &std::path::Path) -> Result<T> {
+        self.map_err(|source| Error::Hdf5 {
+            path: path.to_path_buf(),
+            source,
+        })
+    }
+}

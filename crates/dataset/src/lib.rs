@@ -1,0 +1,166 @@
+//! The one HDF5 data contract of the pipeline: dataset names, dtypes, shapes, units and attributes.
+//!
+//! `raycast-gen` writes sample files, `fcn` reads them and writes prediction files, `pose` reads
+//! both. Nothing else in the workspace touches HDF5. The layout is documented once, here and in
+//! the README ("Data contract"):
+//!
+//! | dataset            | dtype   | shape      | meaning                                              |
+//! |--------------------|---------|------------|------------------------------------------------------|
+//! | `depth`            | f32     | [N,H,W]    | z in metres, camera frame; `max_depth` where nothing |
+//! | `label`            | u8      | [N,H,W]    | class id 0..=12 (see [`CLASSES`])                    |
+//! | `joints`           | f32     | [N,J,3]    | joint (bone head) positions, camera frame, metres    |
+//! | `part_centre`      | f32     | [N,12,3]   | centroid of each part's posed surface, camera frame  |
+//! | `part_axis`        | f32     | [N,12,3]   | unit principal axis of each part, camera frame       |
+//! | `camera_from_body` | f32     | [N,4,4]    | row-major transform body (rest) frame -> camera      |
+//! | `shape`            | f32     | [N,S]      | body-shape parameters (attribute `shape_names`)      |
+//! | `pose`             | f32     | [N,J,3]    | per-bone XYZ Euler angles in radians                 |
+//! | `seed`             | u64     | [N]        | the seed sample i was generated from                 |
+//! | `index`            | u64     | [N]        | the sample's global index in its set                 |
+//! | `done`             | u8      | [N]        | 1 once sample i is fully written (for `--resume`)     |
+//!
+//! Prediction files (`kind = "predictions"`) hold `label`, `index` and `done` only, plus optional
+//! `prob` u8 [N,13,H,W] (probability × 255).
+//!
+//! The camera frame is OpenCV's: x right, y down, z forward; pixel (u, v) = (column, row) sees
+//! the ray through ((u - cx) / fx, (v - cy) / fy, 1). A file is complete only once its `complete`
+//! attribute is 1; readers refuse anything else.
+
+pub mod classes;
+mod error;
+mod merge;
+mod meta;
+mod reader;
+pub mod test_util;
+mod writer;
+
+pub use classes::{ClassInfo, BACKGROUND, CLASSES, NUM_CLASSES, NUM_PARTS};
+pub use error::{Error, Result};
+pub use merge::merge;
+pub use meta::{Compression, Intrinsics, Kind, Meta, FORMAT};
+pub use reader::Reader;
+pub use writer::{GroundTruth, Sample, Writer};
+
+/// Dataset and attribute names, defined once.
+pub mod names {
+    pub const DEPTH: &str = "depth";
+    pub const LABEL: &str = "label";
+    pub const PROB: &str = "prob";
+    pub const JOINTS: &str = "joints";
+    pub const PART_CENTRE: &str = "part_centre";
+    pub const PART_AXIS: &str = "part_axis";
+    pub const CAMERA_FROM_BODY: &str = "camera_from_body";
+    pub const SHAPE: &str = "shape";
+    pub const POSE: &str = "pose";
+    pub const SEED: &str = "seed";
+    pub const INDEX: &str = "index";
+    pub const DONE: &str = "done";
+
+    pub const A_FORMAT: &str = "format";
+    pub const A_KIND: &str = "kind";
+    pub const A_COMPLETE: &str = "complete";
+    pub const A_WIDTH: &str = "width";
+    pub const A_HEIGHT: &str = "height";
+    pub const A_INTRINSICS: &str = "intrinsics";
+    pub const A_MAX_DEPTH: &str = "max_depth";
+    pub const A_CLASS_NAMES: &str = "class_names";
+    pub const A_CLASS_COLOURS: &str = "class_colours";
+    pub const A_JOINT_NAMES: &str = "joint_names";
+    pub const A_SHAPE_NAMES: &str = "shape_names";
+    pub const A_SET: &str = "set_definition";
+    pub const A_GENERATOR: &str = "generator";
+    pub const A_GLOBAL_SEED: &str = "global_seed";
+    pub const A_SOURCE: &str = "source";
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn write_then_read_round_trips_every_dataset() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("a.h5");
+        let m = test_util::write_file(&p, 3, 16, 12).unwrap();
+        let r = Reader::open_samples(&p).unwrap();
+        assert_eq!(r.meta(), &m);
+        for i in 0..3 {
+            let s = test_util::sample(&m, i);
+            assert_eq!(r.depth(i).unwrap(), s.depth);
+            assert_eq!(r.label(i).unwrap(), s.label);
+            assert_eq!(r.truth(i).unwrap(), s.truth);
+        }
+        assert_eq!(r.label_range(1..3).unwrap().len(), 2 * 16 * 12);
+        assert!(matches!(r.depth(3), Err(Error::OutOfRange { .. })));
+    }
+
+    #[test]
+    fn unfinished_file_is_refused_and_resumable() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("b.h5");
+        let m = test_util::meta(4, 8, 6);
+        {
+            let mut w = Writer::create(&p, &m, Compression::Lzf, false).unwrap();
+            w.write_sample(0, &test_util::sample(&m, 0)).unwrap();
+            // Dropped without finish(): simulates an interrupted run.
+        }
+        let e = Reader::open(&p).err().unwrap();
+        assert!(
+            matches!(
+                e,
+                Error::Incomplete {
+                    done: 1,
+                    total: 4,
+                    ..
+                }
+            ),
+            "{e}"
+        );
+        assert!(e.to_string().contains("b.h5"));
+        assert!(matches!(
+            Writer::create(&p, &m, Compression::Lzf, false),
+            Err(Error::Exists { .. })
+        ));
+        let mut w = Writer::resume(&p, &m).unwrap();
+        assert_eq!(w.done(), &[true, false, false, false]);
+        for i in 1..4 {
+            w.write_sample(i, &test_util::sample(&m, i)).unwrap();
+        }
+        w.finish().unwrap();
+        assert_eq!(
+            Reader::open(&p).unwrap().label(3).unwrap(),
+            test_util::sample(&m, 3).label
+        );
+    }
+
+    #[test]
+    fn bad_files_get_errors_that_name_them() {
+        let dir = tempfile::tempdir().unwrap();
+        let missing = dir.path().join("nope.h5");
+        assert!(matches!(Reader::open(&missing), Err(Error::Missing { .. })));
+        let junk = dir.path().join("junk.h5");
+        std::fs::write(&junk, b"not hdf5").unwrap();
+        let e = Reader::open(&junk).err().unwrap();
+        assert!(e.to_string().contains("junk.h5"), "{e}");
+    }
+
+    #[test]
+    fn merge_orders_shards_by_index() {
+        let dir = tempfile::tempdir().unwrap();
+        let m = test_util::meta(2, 8, 6);
+        let (a, b) = (dir.path().join("a.h5"), dir.path().join("b.h5"));
+        for (p, start) in [(&b, 2usize), (&a, 0)] {
+            let mut w = Writer::create(p, &m, Compression::Gzip1, false).unwrap();
+            for k in 0..2 {
+                w.write_sample(k, &test_util::sample(&m, start + k))
+                    .unwrap();
+            }
+            w.finish().unwrap();
+        }
+        let out = dir.path().join("all.h5");
+        merge(&[&b, &a], &out, Compression::Gzip1, false, |_, _| {}).unwrap();
+        let r = Reader::open(&out).unwrap();
+        assert_eq!(r.indices().unwrap(), vec![0, 1, 2, 3]);
+        let m4 = test_util::meta(4, 8, 6);
+        assert_eq!(r.label(2).unwrap(), test_util::sample(&m4, 2).label);
+    }
+}

@@ -1,0 +1,451 @@
+//! Streaming writer: datasets are created at full size, chunked one image per chunk, and filled
+//! sample by sample, so memory stays flat however large N grows.
+
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+use hdf5::types::VarLenUnicode;
+use ndarray::{s, ArrayView1, ArrayView2, ArrayView3};
+
+use crate::error::{Context, Error, Result};
+use crate::meta::{Compression, Kind, Meta, FORMAT};
+use crate::names::*;
+use crate::{CLASSES, NUM_CLASSES, NUM_PARTS};
+
+/// Per-sample ground truth, all in the camera frame and metres unless noted.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct GroundTruth {
+    /// Bone head positions, one per joint of `Meta::joint_names`.
+    pub joints: Vec<[f32; 3]>,
+    /// Centroid of each part's posed surface (parts 1..=12 at indices 0..12).
+    pub part_centre: [[f32; 3]; NUM_PARTS],
+    /// Unit principal axis of each part's posed surface.
+    pub part_axis: [[f32; 3]; NUM_PARTS],
+    /// Row-major 4×4 transform from the body's rest frame to the camera frame.
+    pub camera_from_body: [[f32; 4]; 4],
+    /// Body-shape parameters, one per `Meta::shape_names`.
+    pub shape: Vec<f32>,
+    /// Per-bone XYZ Euler angles in radians, one per joint.
+    pub pose: Vec<[f32; 3]>,
+    /// The seed this sample was generated from.
+    pub seed: u64,
+    /// The sample's global index in its set.
+    pub index: u64,
+}
+
+/// One generated sample: a depth image, its labels and its ground truth.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Sample {
+    pub depth: Vec<f32>,
+    pub label: Vec<u8>,
+    pub truth: GroundTruth,
+}
+
+/// Writes one file of the contract. Call [`Writer::finish`] to mark it complete; a writer
+/// dropped before that leaves a file every reader refuses (and `--resume` can continue).
+pub struct Writer {
+    file: hdf5::File,
+    path: PathBuf,
+    meta: Meta,
+    done: Vec<bool>,
+    last_flush: Instant,
+}
+
+fn str_attr(loc: &hdf5::Location, name: &str, value: &str) -> hdf5::Result<()> {
+    let v: VarLenUnicode = value
+        .parse()
+        .map_err(|e| hdf5::Error::from(format!("{e}")))?;
+    loc.new_attr::<VarLenUnicode>()
+        .shape(())
+        .create(name)?
+        .write_scalar(&v)
+}
+
+fn str_list_attr(loc: &hdf5::Location, name: &str, values: &[String]) -> hdf5::Result<()> {
+    let v: Vec<VarLenUnicode> = values
+        .iter()
+        .map(|s| {
+            s.parse::<VarLenUnicode>()
+                .map_err(|e| hdf5::Error::from(format!("{e}")))
+        })
+        .collect::<hdf5::Result<_>>()?;
+    loc.new_attr::<VarLenUnicode>()
+        .shape(v.len())
+        .create(name)?
+        .write_raw(&v)
+}
+
+impl Writer {
+    /// Creates `path` for `meta.len` samples. Refuses an existing file unless `force`.
+    pub fn create(path: &Path, meta: &Meta, compression: Compression, force: bool) -> Result<Self> {
+        if path.exists() && !force {
+            return Err(Error::Exists {
+                path: path.to_path_buf(),
+            });
+        }
+        if meta.len == 0 {
+            return Err(Error::Format {
+                path: path.to_path_buf(),
+                why: "a file must hold at least one sample".into(),
+            });
+        }
+        let file = hdf5::File::create(path).at(path)?;
+        Self::write_attrs(&file, meta).at(path)?;
+        Self::create_datasets(&file, meta, compression).at(path)?;
+        file.flush().at(path)?;
+        Ok(Self {
+            file,
+            path: path.to_path_buf(),
+            meta: meta.clone(),
+            done: vec![false; meta.len],
+            last_flush: Instant::now(),
+        })
+    }
+
+    /// Reopens an interrupted file. `meta` must match the one it was created with; returns the
+    /// writer and which samples are already written.
+    pub fn resume(path: &Path, meta: &Meta) -> Result<Self> {
+        if !path.exists() {
+            return Err(Error::Missing {
+                path: path.to_path_buf(),
+            });
+        }
+        let found = crate::reader::read_meta(path)?;
+        if &found != meta {
+            return Err(Error::Format {
+                path: path.to_path_buf(),
+                why: "it was created with other settings (set, seed, size or range); cannot resume it with these".into(),
+            });
+        }
+        let file = hdf5::File::open_rw(path).at(path)?;
+        let done: Vec<u8> = file.dataset(DONE).at(path)?.read_raw().at(path)?;
+        file.attr(A_COMPLETE)
+            .at(path)?
+            .write_scalar(&0u8)
+            .at(path)?;
+        Ok(Self {
+            file,
+            path: path.to_path_buf(),
+            meta: meta.clone(),
+            done: done.iter().map(|&d| d == 1).collect(),
+            last_flush: Instant::now(),
+        })
+    }
+
+    fn write_attrs(file: &hdf5::File, m: &Meta) -> hdf5::Result<()> {
+        str_attr(file, A_FORMAT, FORMAT)?;
+        str_attr(file, A_KIND, m.kind.as_str())?;
+        file.new_attr::<u8>()
+            .shape(())
+            .create(A_COMPLETE)?
+            .write_scalar(&0u8)?;
+        file.new_attr::<u64>()
+            .shape(())
+            .create(A_WIDTH)?
+            .write_scalar(&(m.width as u64))?;
+        file.new_attr::<u64>()
+            .shape(())
+            .create(A_HEIGHT)?
+            .write_scalar(&(m.height as u64))?;
+        file.new_attr::<f64>()
+            .shape(4)
+            .create(A_INTRINSICS)?
+            .write_raw(&m.intrinsics.as_array())?;
+        file.new_attr::<f32>()
+            .shape(())
+            .create(A_MAX_DEPTH)?
+            .write_scalar(&m.max_depth)?;
+        let names: Vec<String> = CLASSES.iter().map(|c| c.name.to_string()).collect();
+        str_list_attr(file, A_CLASS_NAMES, &names)?;
+        let colours: Vec<u8> = CLASSES.iter().flat_map(|c| c.rgb).collect();
+        file.new_attr::<u8>()
+            .shape((NUM_CLASSES, 3))
+            .create(A_CLASS_COLOURS)?
+            .write_raw(&colours)?;
+        str_list_attr(file, A_JOINT_NAMES, &m.joint_names)?;
+        str_list_attr(file, A_SHAPE_NAMES, &m.shape_names)?;
+        str_attr(file, A_SET, &m.set_json)?;
+        str_attr(file, A_GENERATOR, &m.generator)?;
+        file.new_attr::<u64>()
+            .shape(())
+            .create(A_GLOBAL_SEED)?
+            .write_scalar(&m.global_seed)?;
+        str_attr(file, A_SOURCE, &m.source)?;
+        Ok(())
+    }
+
+    fn create_datasets(file: &hdf5::File, m: &Meta, compression: Compression) -> hdf5::Result<()> {
+        let (n, h, w) = (m.len, m.height, m.width);
+        let image = |b: hdf5::DatasetBuilder| match compression {
+            Compression::None => b,
+            Compression::Gzip1 => b.shuffle().deflate(1),
+            Compression::Lzf => b.shuffle().lzf(),
+        };
+        // Small per-sample records: chunks of many samples, no filter.
+        let rows = n.min(1024);
+        if m.kind == Kind::Samples {
+            image(file.new_dataset_builder())
+                .chunk((1, h, w))
+                .empty::<f32>()
+                .shape((n, h, w))
+                .create(DEPTH)?;
+            let j = m.joint_names.len().max(1);
+            let sdim = m.shape_names.len().max(1);
+            file.new_dataset::<f32>()
+                .chunk((rows, j, 3))
+                .shape((n, j, 3))
+                .create(JOINTS)?;
+            file.new_dataset::<f32>()
+                .chunk((rows, NUM_PARTS, 3))
+                .shape((n, NUM_PARTS, 3))
+                .create(PART_CENTRE)?;
+            file.new_dataset::<f32>()
+                .chunk((rows, NUM_PARTS, 3))
+                .shape((n, NUM_PARTS, 3))
+                .create(PART_AXIS)?;
+            file.new_dataset::<f32>()
+                .chunk((rows, 4, 4))
+                .shape((n, 4, 4))
+                .create(CAMERA_FROM_BODY)?;
+            file.new_dataset::<f32>()
+                .chunk((rows, sdim))
+                .shape((n, sdim))
+                .create(SHAPE)?;
+            file.new_dataset::<f32>()
+                .chunk((rows, j, 3))
+                .shape((n, j, 3))
+                .create(POSE)?;
+            file.new_dataset::<u64>()
+                .chunk(rows)
+                .shape(n)
+                .create(SEED)?;
+        }
+        image(file.new_dataset_builder())
+            .chunk((1, h, w))
+            .empty::<u8>()
+            .shape((n, h, w))
+            .create(LABEL)?;
+        file.new_dataset::<u64>()
+            .chunk(rows)
+            .shape(n)
+            .create(INDEX)?;
+        file.new_dataset::<u8>().chunk(rows).shape(n).create(DONE)?;
+        Ok(())
+    }
+
+    pub fn meta(&self) -> &Meta {
+        &self.meta
+    }
+
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    /// Which slots hold a fully written sample.
+    pub fn done(&self) -> &[bool] {
+        &self.done
+    }
+
+    fn check_slot(&self, slot: usize, pixels: usize, dataset: &str) -> Result<()> {
+        if slot >= self.meta.len {
+            return Err(Error::OutOfRange {
+                path: self.path.clone(),
+                index: slot,
+                len: self.meta.len,
+            });
+        }
+        if pixels != self.meta.pixels() {
+            return Err(Error::Dataset {
+                path: self.path.clone(),
+                dataset: dataset.into(),
+                why: format!(
+                    "image has {pixels} pixels, the file expects {}×{}",
+                    self.meta.width, self.meta.height
+                ),
+            });
+        }
+        Ok(())
+    }
+
+    /// Writes sample `slot` (0-based position in this file).
+    pub fn write_sample(&mut self, slot: usize, sample: &Sample) -> Result<()> {
+        let p = self.path.clone();
+        if self.meta.kind != Kind::Samples {
+            return Err(Error::Format {
+                path: p,
+                why: "a predictions file holds no samples".into(),
+            });
+        }
+        self.check_slot(slot, sample.depth.len(), DEPTH)?;
+        self.check_slot(slot, sample.label.len(), LABEL)?;
+        let t = &sample.truth;
+        let j = self.meta.joint_names.len().max(1);
+        if t.joints.len() != self.meta.joint_names.len()
+            || t.pose.len() != self.meta.joint_names.len()
+        {
+            return Err(Error::Dataset {
+                path: p,
+                dataset: JOINTS.into(),
+                why: format!(
+                    "{} joints given, the file names {}",
+                    t.joints.len(),
+                    self.meta.joint_names.len()
+                ),
+            });
+        }
+        if t.shape.len() != self.meta.shape_names.len() {
+            return Err(Error::Dataset {
+                path: p,
+                dataset: SHAPE.into(),
+                why: format!(
+                    "{} shape values given, the file names {}",
+                    t.shape.len(),
+                    self.meta.shape_names.len()
+                ),
+            });
+        }
+        let (h, w) = (self.meta.height, self.meta.width);
+        let f = &self.file;
+        let image3 = |name: &str| f.dataset(name);
+        image3(DEPTH)
+            .at(&p)?
+            .write_slice(
+                ArrayView2::from_shape((h, w), &sample.depth).unwrap(),
+                s![slot, .., ..],
+            )
+            .at(&p)?;
+        image3(LABEL)
+            .at(&p)?
+            .write_slice(
+                ArrayView2::from_shape((h, w), &sample.label).unwrap(),
+                s![slot, .., ..],
+            )
+            .at(&p)?;
+        let flat = |v: &[[f32; 3]]| v.iter().flatten().copied().collect::<Vec<f32>>();
+        let mut joints = flat(&t.joints);
+        let mut pose = flat(&t.pose);
+        joints.resize(j * 3, 0.0);
+        pose.resize(j * 3, 0.0);
+        let mut shape = t.shape.clone();
+        shape.resize(self.meta.shape_names.len().max(1), 0.0);
+        let rows3 = |name: &str, v: &[f32], r: usize| -> Result<()> {
+            f.dataset(name)
+                .at(&p)?
+                .write_slice(
+                    ArrayView3::from_shape((1, r, 3), v).unwrap(),
+                    s![slot..slot + 1, .., ..],
+                )
+                .at(&p)
+        };
+        rows3(JOINTS, &joints, j)?;
+        rows3(POSE, &pose, j)?;
+        rows3(PART_CENTRE, &flat(&t.part_centre), NUM_PARTS)?;
+        rows3(PART_AXIS, &flat(&t.part_axis), NUM_PARTS)?;
+        let m: Vec<f32> = t.camera_from_body.iter().flatten().copied().collect();
+        f.dataset(CAMERA_FROM_BODY)
+            .at(&p)?
+            .write_slice(
+                ArrayView3::from_shape((1, 4, 4), &m).unwrap(),
+                s![slot..slot + 1, .., ..],
+            )
+            .at(&p)?;
+        f.dataset(SHAPE)
+            .at(&p)?
+            .write_slice(
+                ArrayView2::from_shape((1, shape.len()), &shape).unwrap(),
+                s![slot..slot + 1, ..],
+            )
+            .at(&p)?;
+        f.dataset(SEED)
+            .at(&p)?
+            .write_slice(ArrayView1::from(&[t.seed][..]), s![slot..slot + 1])
+            .at(&p)?;
+        self.mark_done(slot, t.index)
+    }
+
+    /// Writes predicted labels (and optionally probabilities ×255, [13,H,W]) for slot `slot`.
+    pub fn write_prediction(
+        &mut self,
+        slot: usize,
+        index: u64,
+        label: &[u8],
+        prob: Option<&[u8]>,
+    ) -> Result<()> {
+        let p = self.path.clone();
+        self.check_slot(slot, label.len(), LABEL)?;
+        let (h, w) = (self.meta.height, self.meta.width);
+        self.file
+            .dataset(LABEL)
+            .at(&p)?
+            .write_slice(
+                ArrayView2::from_shape((h, w), label).unwrap(),
+                s![slot, .., ..],
+            )
+            .at(&p)?;
+        if let Some(prob) = prob {
+            let ds = match self.file.dataset(PROB) {
+                Ok(ds) => ds,
+                Err(_) => self
+                    .file
+                    .new_dataset_builder()
+                    .chunk((1, NUM_CLASSES, h, w))
+                    .shuffle()
+                    .deflate(1)
+                    .empty::<u8>()
+                    .shape((self.meta.len, NUM_CLASSES, h, w))
+                    .create(PROB)
+                    .at(&p)?,
+            };
+            let view = ndarray::ArrayView3::from_shape((NUM_CLASSES, h, w), prob).map_err(|e| {
+                Error::Dataset {
+                    path: p.clone(),
+                    dataset: PROB.into(),
+                    why: e.to_string(),
+                }
+            })?;
+            ds.write_slice(view, s![slot, .., .., ..]).at(&p)?;
+        }
+        self.mark_done(slot, index)
+    }
+
+    fn mark_done(&mut self, slot: usize, index: u64) -> Result<()> {
+        let p = &self.path;
+        self.file
+            .dataset(INDEX)
+            .at(p)?
+            .write_slice(ArrayView1::from(&[index][..]), s![slot..slot + 1])
+            .at(p)?;
+        // `done` goes last: a sample is marked only after all its datasets are written.
+        self.file
+            .dataset(DONE)
+            .at(p)?
+            .write_slice(ArrayView1::from(&[1u8][..]), s![slot..slot + 1])
+            .at(p)?;
+        self.done[slot] = true;
+        // Periodic flushes bound what a crash can lose to the last couple of seconds.
+        if self.last_flush.elapsed() > Duration::from_secs(2) {
+            self.file.flush().at(p)?;
+            self.last_flush = Instant::now();
+        }
+        Ok(())
+    }
+
+    /// Marks the file complete. Fails if any slot is still missing.
+    pub fn finish(self) -> Result<PathBuf> {
+        let done = self.done.iter().filter(|&&d| d).count();
+        if done != self.meta.len {
+            return Err(Error::Incomplete {
+                path: self.path.clone(),
+                done,
+                total: self.meta.len,
+            });
+        }
+        self.file
+            .attr(A_COMPLETE)
+            .at(&self.path)?
+            .write_scalar(&1u8)
+            .at(&self.path)?;
+        self.file.flush().at(&self.path)?;
+        Ok(self.path)
+    }
+}

@@ -1,0 +1,95 @@
+//! Throughput measurements on synthetic batches (no I/O): training images/s and inference ms per
+//! image, each the median of several runs. Run by `fcn bench` (build with `--release`).
+
+use std::time::Instant;
+
+use candle_core::Device;
+use dataset::NUM_CLASSES;
+
+use crate::data::Batch;
+use crate::error::Result;
+use crate::model::{Arch, Model};
+use crate::optim::{Optimiser, State};
+use crate::train;
+
+/// Median of `v` (mean of the middle pair for even lengths).
+pub fn median(v: &[f64]) -> f64 {
+    let mut s = v.to_vec();
+    s.sort_by(|a, b| a.partial_cmp(b).unwrap());
+    let n = s.len();
+    if n == 0 {
+        f64::NAN
+    } else if n % 2 == 1 {
+        s[n / 2]
+    } else {
+        0.5 * (s[n / 2 - 1] + s[n / 2])
+    }
+}
+
+/// A batch of `n` synthetic `w`×`h` images: a near box per image on background, labelled by quadrant.
+pub fn synthetic_batch(n: usize, w: usize, h: usize) -> Batch {
+    let mut input = vec![0f32; n * w * h];
+    let mut label = vec![0u8; n * w * h];
+    for b in 0..n {
+        for y in h / 4..3 * h / 4 {
+            for x in w / 4 + b % 3..3 * w / 4 {
+                let i = b * w * h + y * w + x;
+                input[i] = 1.2 + 0.001 * x as f32;
+                label[i] = 1 + ((2 * y / h) * 2 + 2 * x / w) as u8 % 12;
+            }
+        }
+    }
+    Batch { input, label, n, width: w, height: h, items: (0..n).collect() }
+}
+
+/// One measurement.
+#[derive(Debug, Clone)]
+pub struct Measurement {
+    pub arch: Arch,
+    pub what: &'static str,
+    pub batch: usize,
+    pub width: usize,
+    pub height: usize,
+    /// Per-run values (images/s for training, ms per image for inference).
+    pub runs: Vec<f64>,
+}
+
+impl Measurement {
+    pub fn median(&self) -> f64 {
+        median(&self.runs)
+    }
+}
+
+/// Training images/s: `runs` timings of `steps` SGD steps each, after one untimed warm-up step.
+pub fn train_speed(arch: Arch, batch: usize, w: usize, h: usize, steps: usize, runs: usize, device: &Device) -> Result<Measurement> {
+    let model = Model::new(arch, device, 0)?;
+    let mut opt = State::new(Optimiser::thesis().with_lr(0.01), 0, &model.varmap);
+    let b = synthetic_batch(batch, w, h);
+    let weights = [1.0f32; NUM_CLASSES];
+    train::step(&model, &mut opt, &b, &weights)?;
+    let mut out = Vec::new();
+    for _ in 0..runs {
+        let t = Instant::now();
+        for _ in 0..steps {
+            train::step(&model, &mut opt, &b, &weights)?;
+        }
+        device.synchronize()?;
+        out.push((steps * batch) as f64 / t.elapsed().as_secs_f64());
+    }
+    Ok(Measurement { arch, what: "train img/s", batch, width: w, height: h, runs: out })
+}
+
+/// Inference ms per image at batch 1 (forward + argmax to host), after one untimed run.
+pub fn infer_speed(arch: Arch, w: usize, h: usize, runs: usize, device: &Device) -> Result<Measurement> {
+    let model = Model::new(arch, device, 0)?;
+    let b = synthetic_batch(1, w, h);
+    let x = b.input_tensor(device)?;
+    train::argmax(&model, &x)?;
+    let mut out = Vec::new();
+    for _ in 0..runs {
+        let t = Instant::now();
+        train::argmax(&model, &x)?;
+        out.push(t.elapsed().as_secs_f64() * 1e3);
+    }
+    Ok(Measurement { arch, what: "infer ms/img", batch: 1, width: w, height: h, runs: out })
+}

@@ -1,0 +1,270 @@
+//! `fcn`: train, evaluate and run the body-part segmentation network (thin CLI over the library).
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+use fcn::{bench, data, eval, infer, optim::Optimiser, train, Arch, DeviceKind};
+
+#[derive(Parser)]
+#[command(name = "fcn", version, about = "FCN body-part segmentation of depth images (thesis §4)")]
+struct Cli {
+    #[command(subcommand)]
+    cmd: Cmd,
+}
+
+#[derive(clap::Args)]
+struct DeviceArg {
+    /// cpu, or cuda (needs a build with `--features cuda`).
+    #[arg(long, default_value = "cpu")]
+    device: DeviceKind,
+}
+
+#[derive(Subcommand)]
+enum Cmd {
+    /// Train a network; writes model.safetensors + config.json into --out after every epoch.
+    Train {
+        /// Samples files (HDF5); several are read as one sequence.
+        #[arg(long, required = true, num_args = 1..)]
+        data: Vec<PathBuf>,
+        #[arg(long)]
+        out: PathBuf,
+        #[arg(long, default_value = "thesis")]
+        arch: Arch,
+        #[arg(long, default_value_t = 3)]
+        epochs: usize,
+        #[arg(long, default_value_t = 8)]
+        batch: usize,
+        /// Input scale: 0.25 trains 640×480 files at 160×120 (must be 1/k).
+        #[arg(long, default_value_t = 0.25)]
+        scale: f32,
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// sgd (thesis: lr 0.1, decay 1e-3, wd 1e-4, momentum 0.5) or adamw (lr 1e-3).
+        #[arg(long, default_value = "sgd")]
+        optimiser: String,
+        /// Override the optimiser's learning rate.
+        #[arg(long)]
+        lr: Option<f64>,
+        /// Steps of linear learning-rate warm-up.
+        #[arg(long, default_value_t = 100)]
+        warmup: u64,
+        /// Median-frequency class weighting.
+        #[arg(long)]
+        class_weights: bool,
+        /// Train only on samples START..END of --data.
+        #[arg(long)]
+        train_range: Option<String>,
+        /// Validation files (else --val-range of --data, else no validation).
+        #[arg(long, num_args = 1..)]
+        val_data: Vec<PathBuf>,
+        /// Validation samples START..END (of --val-data, or held out of --data).
+        #[arg(long)]
+        val_range: Option<String>,
+        /// Continue the checkpoint in --out up to --epochs.
+        #[arg(long)]
+        resume: bool,
+        /// Overwrite a checkpoint already in --out.
+        #[arg(long)]
+        force: bool,
+        #[command(flatten)]
+        device: DeviceArg,
+    },
+    /// Evaluate: pixel accuracy, per-class accuracy (Tables 6.1–6.4), mean IoU, confusion matrix.
+    Eval {
+        #[arg(long)]
+        model: PathBuf,
+        #[arg(long, required = true, num_args = 1..)]
+        data: Vec<PathBuf>,
+        /// Only samples START..END.
+        #[arg(long)]
+        range: Option<String>,
+        /// Directory for confusion.csv / confusion.json (default: the model directory).
+        #[arg(long)]
+        confusion: Option<PathBuf>,
+        #[arg(long, default_value_t = 8)]
+        batch: usize,
+        /// Print the report as JSON instead of the table.
+        #[arg(long)]
+        json: bool,
+        #[command(flatten)]
+        device: DeviceArg,
+    },
+    /// Predict masks into an HDF5 predictions file (kind "predictions").
+    Predict {
+        #[arg(long)]
+        model: PathBuf,
+        #[arg(long)]
+        data: PathBuf,
+        #[arg(long)]
+        out: PathBuf,
+        /// Also store per-class probabilities (u8, ×255).
+        #[arg(long)]
+        prob: bool,
+        /// Write PNG previews (depth | truth | prediction) here.
+        #[arg(long)]
+        preview: Option<PathBuf>,
+        #[arg(long, default_value_t = 16)]
+        preview_count: usize,
+        #[arg(long, default_value_t = 8)]
+        batch: usize,
+        #[arg(long)]
+        force: bool,
+        #[command(flatten)]
+        device: DeviceArg,
+    },
+    /// Training and inference throughput on synthetic data (build with --release).
+    Bench {
+        #[arg(long, default_values_t = [Arch::Thesis, Arch::Skip], num_args = 1..)]
+        arch: Vec<Arch>,
+        /// Timed runs per case (the median is reported).
+        #[arg(long, default_value_t = 5)]
+        runs: usize,
+        /// Skip the slow 640×480 training case.
+        #[arg(long)]
+        quick: bool,
+        #[command(flatten)]
+        device: DeviceArg,
+    },
+}
+
+fn run(cli: Cli) -> anyhow::Result<()> {
+    match cli.cmd {
+        Cmd::Train {
+            data,
+            out,
+            arch,
+            epochs,
+            batch,
+            scale,
+            seed,
+            optimiser,
+            lr,
+            warmup,
+            class_weights,
+            train_range,
+            val_data,
+            val_range,
+            resume,
+            force,
+            device,
+        } => {
+            let dev = fcn::device(device.device)?;
+            let mut opt = match optimiser.as_str() {
+                "sgd" => Optimiser::thesis(),
+                "adamw" => Optimiser::adamw(),
+                o => anyhow::bail!(fcn::Error::Invalid(format!("--optimiser {o}: expected sgd or adamw"))),
+            };
+            if let Some(lr) = lr {
+                opt = opt.with_lr(lr);
+            }
+            let cfg = train::TrainConfig {
+                train_range: train_range.as_deref().map(data::parse_range).transpose()?,
+                val_range: val_range.as_deref().map(data::parse_range).transpose()?,
+                val_data,
+                arch,
+                epochs,
+                batch,
+                scale,
+                seed,
+                optimiser: opt,
+                warmup_steps: warmup,
+                class_weights,
+                resume,
+                force,
+                progress: true,
+                ..train::TrainConfig::thesis(data, out)
+            };
+            let r = train::train(&cfg, &dev)?;
+            println!("{} parameters; checkpoint in {}", r.parameters, r.out.display());
+            if let (Some(b), Some(l)) = (&r.baseline, &r.last) {
+                println!(
+                    "validation pixel accuracy {:.2} % (untrained {:.2} %), mean class accuracy {:.2} % (untrained {:.2} %)",
+                    100.0 * l.pixel_accuracy,
+                    100.0 * b.pixel_accuracy,
+                    100.0 * l.mean_class_accuracy,
+                    100.0 * b.mean_class_accuracy
+                );
+            }
+        }
+        Cmd::Eval { model, data, range, confusion, batch, json, device } => {
+            let dev = fcn::device(device.device)?;
+            let cfg = eval::EvalConfig {
+                confusion_out: Some(confusion.unwrap_or_else(|| model.clone())),
+                range: range.as_deref().map(data::parse_range).transpose()?,
+                model,
+                data,
+                batch,
+            };
+            let r = eval::evaluate(&cfg, &dev)?;
+            if json {
+                println!("{}", serde_json::to_string_pretty(&r)?);
+            } else {
+                println!("{} images, {} pixels", r.images, r.metrics.pixels);
+                print!("{}", eval::table(&r.metrics));
+                println!("confusion matrix: {}", cfg.confusion_out.unwrap().join("confusion.csv").display());
+            }
+        }
+        Cmd::Predict { model, data, out, prob, preview, preview_count, batch, force, device } => {
+            let dev = fcn::device(device.device)?;
+            let cfg = infer::PredictConfig { model, data, out, prob, preview, preview_count, batch, force };
+            let r = infer::predict(&cfg, &dev)?;
+            println!(
+                "{} images in {:.1} s ({:.1} ms/image) -> {}",
+                r.images,
+                r.seconds,
+                1e3 * r.seconds / r.images.max(1) as f64,
+                r.out.display()
+            );
+            if !r.previews.is_empty() {
+                println!("{} previews in {}", r.previews.len(), r.previews[0].parent().unwrap().display());
+            }
+        }
+        Cmd::Bench { arch, runs, quick, device } => {
+            let dev = fcn::device(device.device)?;
+            if cfg!(debug_assertions) {
+                eprintln!("warning: a debug build; run `cargo run -p fcn --release -- bench` for real numbers");
+            }
+            println!("{:<7} {:<13} {:>5} {:>9} {:>10}  runs", "arch", "measure", "batch", "size", "median");
+            for a in arch {
+                let mut cases = vec![bench::train_speed(a, 8, 160, 120, 3, runs, &dev)?];
+                if !quick {
+                    cases.push(bench::train_speed(a, 2, 640, 480, 1, runs, &dev)?);
+                }
+                cases.push(bench::infer_speed(a, 160, 120, runs.max(5), &dev)?);
+                cases.push(bench::infer_speed(a, 640, 480, runs, &dev)?);
+                for m in cases {
+                    let runs: Vec<String> = m.runs.iter().map(|v| format!("{v:.2}")).collect();
+                    println!(
+                        "{:<7} {:<13} {:>5} {:>9} {:>10.2}  [{}]",
+                        m.arch.as_str(),
+                        m.what,
+                        m.batch,
+                        format!("{}x{}", m.width, m.height),
+                        m.median(),
+                        runs.join(", ")
+                    );
+                }
+            }
+        }
+    }
+    Ok(())
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    match run(cli) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => match e.downcast_ref::<fcn::Error>() {
+            // Library errors already name the file at fault.
+            Some(fe) => {
+                eprintln!("error: {fe}");
+                ExitCode::from(fe.exit_code() as u8)
+            }
+            None => {
+                eprintln!("error: {e:#}");
+                ExitCode::from(1)
+            }
+        },
+    }
+}

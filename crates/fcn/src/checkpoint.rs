@@ -1,0 +1,104 @@
+//! Checkpoint directory: `model.safetensors` (the VarMap), `config.json` ([`ModelConfig`]: arch,
+//! classes, normalisation, scale, training settings and history) and `optimiser.safetensors`.
+
+use std::path::{Path, PathBuf};
+
+use candle_core::Device;
+use serde::{Deserialize, Serialize};
+
+use crate::data::{Normalisation, Prep};
+use crate::error::{Error, Result};
+use crate::model::{Arch, Model};
+use crate::train::{EpochReport, Settings};
+
+/// Value of [`ModelConfig::format`].
+pub const FORMAT: &str = "fcn-checkpoint-1";
+pub const CONFIG: &str = "config.json";
+pub const WEIGHTS: &str = "model.safetensors";
+pub const OPTIMISER: &str = "optimiser.safetensors";
+
+/// Everything needed to rebuild the network and prepare its inputs.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ModelConfig {
+    pub format: String,
+    pub arch: Arch,
+    /// Class names in id order (must equal `dataset::CLASSES`).
+    pub classes: Vec<String>,
+    /// Image size of the training files (full resolution).
+    pub width: usize,
+    pub height: usize,
+    /// Network input scale (0.25: 640×480 files are seen at 160×120).
+    pub scale: f32,
+    pub factor: usize,
+    pub normalisation: Normalisation,
+    pub parameters: usize,
+    pub training: Settings,
+    pub epochs_done: usize,
+    pub steps_done: u64,
+    pub history: Vec<EpochReport>,
+    /// The training files.
+    pub data: Vec<PathBuf>,
+}
+
+impl ModelConfig {
+    pub fn prep(&self) -> Prep {
+        Prep { factor: self.factor, norm: self.normalisation }
+    }
+}
+
+/// A loaded checkpoint: its config and the network.
+pub struct Checkpoint {
+    pub dir: PathBuf,
+    pub config: ModelConfig,
+    pub model: Model,
+}
+
+/// Reads and validates `dir/config.json`.
+pub fn read_config(dir: &Path) -> Result<ModelConfig> {
+    let path = dir.join(CONFIG);
+    if !path.exists() {
+        return Err(Error::Checkpoint { path, why: "no such file (not a model directory written by `fcn train`?)".into() });
+    }
+    let text = std::fs::read_to_string(&path).map_err(Error::io(&path))?;
+    let config: ModelConfig =
+        serde_json::from_str(&text).map_err(|e| Error::Checkpoint { path: path.clone(), why: format!("not a checkpoint config: {e}") })?;
+    if config.format != FORMAT {
+        return Err(Error::Checkpoint { path, why: format!("format '{}', this build reads '{FORMAT}'", config.format) });
+    }
+    let names: Vec<String> = dataset::CLASSES.iter().map(|c| c.name.to_string()).collect();
+    if config.classes != names {
+        return Err(Error::Checkpoint { path, why: format!("trained for classes {:?}, this build has {:?}", config.classes, names) });
+    }
+    Ok(config)
+}
+
+impl Checkpoint {
+    /// Loads `dir`; the architecture comes from its config.
+    pub fn load(dir: &Path, device: &Device) -> Result<Self> {
+        let config = read_config(dir)?;
+        let weights = dir.join(WEIGHTS);
+        if !weights.exists() {
+            return Err(Error::Checkpoint { path: weights, why: "no such file".into() });
+        }
+        let model = Model::load(config.arch, device, &weights)?;
+        Ok(Self { dir: dir.into(), config, model })
+    }
+
+    /// Loads `dir`, refusing a checkpoint of another architecture than `arch`.
+    pub fn load_arch(dir: &Path, device: &Device, arch: Arch) -> Result<Self> {
+        let config = read_config(dir)?;
+        if config.arch != arch {
+            return Err(Error::ArchMismatch { path: dir.join(CONFIG), found: config.arch.to_string(), expected: arch.to_string() });
+        }
+        Self::load(dir, device)
+    }
+
+    /// Writes weights and config into `dir` (created if needed).
+    pub fn save(dir: &Path, config: &ModelConfig, model: &Model) -> Result<()> {
+        std::fs::create_dir_all(dir).map_err(Error::io(dir))?;
+        model.save(&dir.join(WEIGHTS))?;
+        let path = dir.join(CONFIG);
+        std::fs::write(&path, serde_json::to_string_pretty(config).unwrap()).map_err(Error::io(&path))?;
+        Ok(())
+    }
+}

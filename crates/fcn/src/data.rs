@@ -1,0 +1,411 @@
+//! Training data: files of the HDF5 contract, splits, downscaling, depth normalisation and a
+//! prefetching mini-batch loader.
+//!
+//! Every image that reaches the network went through [`Prep`]: optional downscaling by an integer
+//! factor `k` (block-min for depth, i.e. the nearest surface of each k×k block, and the label of
+//! that same pixel, so depth and label stay consistent), then [`Normalisation`]. Both are stored
+//! in the checkpoint's config so inference prepares images exactly as training did.
+
+use std::ops::Range;
+use std::path::{Path, PathBuf};
+use std::sync::mpsc;
+use std::thread;
+
+use candle_core::{Device, Tensor};
+use dataset::{Meta, Reader, NUM_CLASSES};
+use rand::seq::SliceRandom;
+use rand::SeedableRng;
+use serde::{Deserialize, Serialize};
+
+use crate::error::{Error, Result};
+
+/// Affine depth normalisation `x = (clamp(d, 0, max_depth) - offset) / divisor`.
+///
+/// The default ([`Normalisation::from_max_depth`]) maps the background (`max_depth`, 10 m) to 0
+/// and nearer surfaces to positive values (2 m -> 1.6), so the zero padding of every convolution
+/// and of size rounding looks exactly like "nothing there".
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Normalisation {
+    pub max_depth: f32,
+    pub offset: f32,
+    pub divisor: f32,
+}
+
+impl Normalisation {
+    /// Background 0, camera plane 2: `x = (max_depth - d) / (max_depth / 2)`.
+    pub fn from_max_depth(max_depth: f32) -> Self {
+        Self { max_depth, offset: max_depth, divisor: -max_depth / 2.0 }
+    }
+
+    #[inline]
+    pub fn apply(&self, d: f32) -> f32 {
+        let d = if d.is_finite() { d.clamp(0.0, self.max_depth) } else { self.max_depth };
+        (d - self.offset) / self.divisor
+    }
+}
+
+/// Integer downscaling factor of a `--scale` value (0.25 -> 4). Only 1/k scales are allowed.
+pub fn scale_factor(scale: f32) -> Result<usize> {
+    if !(scale > 0.0 && scale <= 1.0) {
+        return Err(Error::Invalid(format!("--scale {scale}: must be in (0, 1]")));
+    }
+    let k = (1.0 / scale).round();
+    if ((1.0 / scale) - k).abs() > 1e-3 {
+        return Err(Error::Invalid(format!("--scale {scale}: must be 1/k for an integer k (1, 0.5, 0.25, ...)")));
+    }
+    Ok(k as usize)
+}
+
+/// Image preparation shared by training, evaluation and inference.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Prep {
+    /// Downscaling factor (1 = full resolution).
+    pub factor: usize,
+    pub norm: Normalisation,
+}
+
+impl Prep {
+    /// Network input size for a file of `width`×`height`.
+    pub fn size(&self, width: usize, height: usize) -> (usize, usize) {
+        (width / self.factor, height / self.factor)
+    }
+
+    /// Downscales one image (block-min depth, label of the chosen pixel) and normalises the depth.
+    /// Returns the normalised input and the labels, both `w/k × h/k`.
+    pub fn image(&self, depth: &[f32], label: Option<&[u8]>, width: usize, height: usize) -> (Vec<f32>, Vec<u8>) {
+        let k = self.factor;
+        let (w, h) = self.size(width, height);
+        let mut x = Vec::with_capacity(w * h);
+        let mut y = Vec::with_capacity(if label.is_some() { w * h } else { 0 });
+        for r in 0..h {
+            for c in 0..w {
+                let mut best = (f32::INFINITY, (r * k) * width + c * k);
+                for dy in 0..k {
+                    let row = (r * k + dy) * width + c * k;
+                    for dx in 0..k {
+                        let d = depth[row + dx];
+                        if d < best.0 {
+                            best = (d, row + dx);
+                        }
+                    }
+                }
+                x.push(self.norm.apply(depth[best.1]));
+                if let Some(l) = label {
+                    y.push(l[best.1]);
+                }
+            }
+        }
+        (x, y)
+    }
+}
+
+/// Nearest-neighbour upsampling of a `w×h` map (with `planes` planes) by `k` to `width×height`.
+pub fn upsample_nearest<T: Copy>(v: &[T], planes: usize, w: usize, h: usize, k: usize, width: usize, height: usize) -> Vec<T> {
+    if k == 1 && w == width && h == height {
+        return v.to_vec();
+    }
+    let mut out = Vec::with_capacity(planes * width * height);
+    for p in 0..planes {
+        let plane = &v[p * w * h..(p + 1) * w * h];
+        for r in 0..height {
+            let sr = (r / k).min(h - 1);
+            for c in 0..width {
+                out.push(plane[sr * w + (c / k).min(w - 1)]);
+            }
+        }
+    }
+    out
+}
+
+/// Parses an index range `a..b` (end exclusive).
+pub fn parse_range(s: &str) -> Result<Range<usize>> {
+    let bad = || Error::Invalid(format!("range '{s}': expected START..END, e.g. 0..1000"));
+    let (a, b) = s.split_once("..").ok_or_else(bad)?;
+    let a: usize = a.trim().parse().map_err(|_| bad())?;
+    let b: usize = b.trim().parse().map_err(|_| bad())?;
+    if a >= b {
+        return Err(bad());
+    }
+    Ok(a..b)
+}
+
+/// One or more complete samples files of the same image size, indexed as one sequence.
+#[derive(Debug, Clone)]
+pub struct DataSet {
+    files: Vec<(PathBuf, usize)>,
+    meta: Meta,
+}
+
+impl DataSet {
+    /// Opens and validates every file: present, complete, a samples file, same size and depth range.
+    pub fn open(paths: &[PathBuf]) -> Result<Self> {
+        let first = paths.first().ok_or_else(|| Error::Invalid("no --data file given".into()))?;
+        let mut files = Vec::new();
+        let mut meta: Option<Meta> = None;
+        for p in paths {
+            let r = Reader::open_samples(p)?;
+            let m = r.meta();
+            if let Some(m0) = &meta {
+                if (m.width, m.height) != (m0.width, m0.height) {
+                    return Err(Error::SizeMismatch {
+                        path: p.clone(),
+                        width: m.width,
+                        height: m.height,
+                        first: first.clone(),
+                        first_width: m0.width,
+                        first_height: m0.height,
+                    });
+                }
+                if m.max_depth != m0.max_depth {
+                    return Err(Error::DepthMismatch { path: p.clone(), found: m.max_depth, expected: m0.max_depth });
+                }
+            } else {
+                meta = Some(m.clone());
+            }
+            files.push((p.clone(), m.len));
+        }
+        let mut meta = meta.unwrap();
+        meta.len = files.iter().map(|f| f.1).sum();
+        Ok(Self { files, meta })
+    }
+
+    /// Metadata of the first file, with `len` the total over all files.
+    pub fn meta(&self) -> &Meta {
+        &self.meta
+    }
+    pub fn len(&self) -> usize {
+        self.meta.len
+    }
+    pub fn is_empty(&self) -> bool {
+        self.meta.len == 0
+    }
+    pub fn paths(&self) -> Vec<&Path> {
+        self.files.iter().map(|f| f.0.as_path()).collect()
+    }
+
+    /// (file number, index in that file) of global sample `i`.
+    pub fn locate(&self, mut i: usize) -> (usize, usize) {
+        for (f, (_, n)) in self.files.iter().enumerate() {
+            if i < *n {
+                return (f, i);
+            }
+            i -= n;
+        }
+        panic!("sample {i} beyond the data set");
+    }
+
+    /// Readers for all files (one set per thread: HDF5 handles stay on the thread that opened them).
+    pub fn readers(&self) -> Result<Vec<Reader>> {
+        self.files.iter().map(|(p, _)| Ok(Reader::open_samples(p)?)).collect()
+    }
+
+    /// Reads and prepares the samples `items` (global indices) as one batch.
+    pub fn batch(&self, readers: &[Reader], items: &[usize], prep: &Prep) -> Result<Batch> {
+        let (w, h) = prep.size(self.meta.width, self.meta.height);
+        let mut input = Vec::with_capacity(items.len() * w * h);
+        let mut label = Vec::with_capacity(items.len() * w * h);
+        for &i in items {
+            let (f, j) = self.locate(i);
+            let d = readers[f].depth(j)?;
+            let l = readers[f].label(j)?;
+            let (x, y) = prep.image(&d, Some(&l), self.meta.width, self.meta.height);
+            input.extend_from_slice(&x);
+            label.extend_from_slice(&y);
+        }
+        Ok(Batch { input, label, n: items.len(), width: w, height: h, items: items.to_vec() })
+    }
+
+    /// Class pixel counts over (up to `max_images` evenly spaced of) `items`, at the prepared size.
+    pub fn class_counts(&self, items: &[usize], prep: &Prep, max_images: usize) -> Result<[u64; NUM_CLASSES]> {
+        let readers = self.readers()?;
+        let step = items.len().div_ceil(max_images.max(1)).max(1);
+        let mut counts = [0u64; NUM_CLASSES];
+        for &i in items.iter().step_by(step) {
+            let b = self.batch(&readers, &[i], prep)?;
+            for &l in &b.label {
+                counts[(l as usize).min(NUM_CLASSES - 1)] += 1;
+            }
+        }
+        Ok(counts)
+    }
+}
+
+/// Median-frequency balancing (Eigen & Fergus 2015): `w_c = median(f) / f_c` over classes present.
+pub fn median_frequency_weights(counts: &[u64; NUM_CLASSES]) -> [f32; NUM_CLASSES] {
+    let total: u64 = counts.iter().sum();
+    let mut present: Vec<f64> = counts.iter().filter(|&&c| c > 0).map(|&c| c as f64 / total as f64).collect();
+    present.sort_by(|a, b| a.partial_cmp(b).unwrap());
+    let mut w = [1.0f32; NUM_CLASSES];
+    if present.is_empty() {
+        return w;
+    }
+    let n = present.len();
+    let median = if n % 2 == 1 { present[n / 2] } else { 0.5 * (present[n / 2 - 1] + present[n / 2]) };
+    for (c, &cnt) in counts.iter().enumerate() {
+        w[c] = if cnt > 0 { (median / (cnt as f64 / total as f64)) as f32 } else { 1.0 };
+    }
+    w
+}
+
+/// A prepared mini-batch: normalised depth `[n,1,h,w]` and labels `[n,h,w]`, row-major.
+#[derive(Debug, Clone)]
+pub struct Batch {
+    pub input: Vec<f32>,
+    pub label: Vec<u8>,
+    pub n: usize,
+    pub width: usize,
+    pub height: usize,
+    /// Global sample indices, in batch order.
+    pub items: Vec<usize>,
+}
+
+impl Batch {
+    pub fn input_tensor(&self, dev: &Device) -> Result<Tensor> {
+        Ok(Tensor::from_slice(&self.input, (self.n, 1, self.height, self.width), dev)?)
+    }
+
+    /// Per-pixel loss targets `[n,13,h,w]`: one-hot labels times the class weight, and their sum
+    /// (the weighted-mean denominator, as PyTorch's weighted NLL).
+    pub fn target_tensor(&self, weights: &[f32; NUM_CLASSES], dev: &Device) -> Result<(Tensor, f32)> {
+        let hw = self.width * self.height;
+        let mut t = vec![0f32; self.n * NUM_CLASSES * hw];
+        let mut total = 0f64;
+        for b in 0..self.n {
+            for p in 0..hw {
+                let c = (self.label[b * hw + p] as usize).min(NUM_CLASSES - 1);
+                t[(b * NUM_CLASSES + c) * hw + p] = weights[c];
+                total += weights[c] as f64;
+            }
+        }
+        Ok((Tensor::from_vec(t, (self.n, NUM_CLASSES, self.height, self.width), dev)?, total as f32))
+    }
+}
+
+/// Shuffled order of `items` for one epoch, reproducible from (seed, epoch).
+pub fn epoch_order(items: &[usize], seed: u64, epoch: usize) -> Vec<usize> {
+    let mut order = items.to_vec();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed ^ (0x9e37_79b9_7f4a_7c15u64.wrapping_mul(epoch as u64 + 1)));
+    order.shuffle(&mut rng);
+    order
+}
+
+/// Mini-batches of `order`, read and prepared on a background thread a few batches ahead.
+pub struct Loader {
+    rx: mpsc::Receiver<Result<Batch>>,
+    handle: Option<thread::JoinHandle<()>>,
+    batches: usize,
+}
+
+impl Loader {
+    /// Starts the prefetch thread; the last batch may be smaller than `batch`.
+    pub fn spawn(set: &DataSet, order: Vec<usize>, batch: usize, prep: Prep, ahead: usize) -> Self {
+        let (tx, rx) = mpsc::sync_channel(ahead.max(1));
+        let set = set.clone();
+        let batches = order.len().div_ceil(batch.max(1));
+        let handle = thread::spawn(move || {
+            let readers = match set.readers() {
+                Ok(r) => r,
+                Err(e) => {
+                    let _ = tx.send(Err(e));
+                    return;
+                }
+            };
+            for items in order.chunks(batch.max(1)) {
+                let b = set.batch(&readers, items, &prep);
+                let stop = b.is_err();
+                if tx.send(b).is_err() || stop {
+                    return;
+                }
+            }
+        });
+        Self { rx, handle: Some(handle), batches }
+    }
+
+    /// Number of batches this loader yields.
+    pub fn len(&self) -> usize {
+        self.batches
+    }
+    pub fn is_empty(&self) -> bool {
+        self.batches == 0
+    }
+}
+
+impl Iterator for Loader {
+    type Item = Result<Batch>;
+    fn next(&mut self) -> Option<Self::Item> {
+        self.rx.recv().ok()
+    }
+}
+
+impl Drop for Loader {
+    fn drop(&mut self) {
+        // Unblock the producer (its send fails once the receiver is gone), then join it.
+        let (_, rx) = mpsc::sync_channel(1);
+        drop(std::mem::replace(&mut self.rx, rx));
+        if let Some(h) = self.handle.take() {
+            let _ = h.join();
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn downscale_keeps_the_nearest_surface_and_its_label() {
+        let prep = Prep { factor: 2, norm: Normalisation::from_max_depth(10.0) };
+        // 4×2 image: two 2×2 blocks.
+        let depth = [10.0, 3.0, 10.0, 10.0, 2.0, 10.0, 10.0, 10.0];
+        let label = [0, 5, 0, 0, 7, 0, 0, 0];
+        let (x, y) = prep.image(&depth, Some(&label), 4, 2);
+        assert_eq!(y, vec![7, 0]);
+        assert!((x[0] - 1.6).abs() < 1e-6 && x[1] == 0.0, "{x:?}");
+        assert_eq!(upsample_nearest(&y, 1, 2, 1, 2, 4, 2), vec![7, 7, 0, 0, 7, 7, 0, 0]);
+    }
+
+    #[test]
+    fn scales_must_be_reciprocal_integers() {
+        assert_eq!(scale_factor(0.25).unwrap(), 4);
+        assert_eq!(scale_factor(1.0).unwrap(), 1);
+        assert!(scale_factor(0.3).is_err());
+        assert!(scale_factor(0.0).is_err());
+        assert_eq!(parse_range("10..20").unwrap(), 10..20);
+        assert!(parse_range("20..10").is_err());
+    }
+
+    #[test]
+    fn median_frequency_weights_balance_classes() {
+        let mut c = [0u64; NUM_CLASSES];
+        c[0] = 80;
+        c[1] = 10;
+        c[2] = 10;
+        let w = median_frequency_weights(&c);
+        assert!((w[0] - 0.125).abs() < 1e-6 && (w[1] - 1.0).abs() < 1e-6 && w[3] == 1.0);
+    }
+
+    #[test]
+    fn loader_yields_every_sample_once_and_checks_sizes() {
+        let dir = tempfile::tempdir().unwrap();
+        let (a, b, c) = (dir.path().join("a.h5"), dir.path().join("b.h5"), dir.path().join("c.h5"));
+        dataset::test_util::write_file(&a, 3, 16, 12).unwrap();
+        dataset::test_util::write_file(&b, 2, 16, 12).unwrap();
+        dataset::test_util::write_file(&c, 2, 8, 6).unwrap();
+        let set = DataSet::open(&[a.clone(), b.clone()]).unwrap();
+        assert_eq!(set.len(), 5);
+        assert_eq!(set.locate(3), (1, 0));
+        let prep = Prep { factor: 2, norm: Normalisation::from_max_depth(10.0) };
+        let order = epoch_order(&(0..5).collect::<Vec<_>>(), 1, 0);
+        assert_eq!(order, epoch_order(&(0..5).collect::<Vec<_>>(), 1, 0));
+        let loader = Loader::spawn(&set, order.clone(), 2, prep, 2);
+        assert_eq!(loader.len(), 3);
+        let batches: Vec<Batch> = loader.map(|b| b.unwrap()).collect();
+        let seen: Vec<usize> = batches.iter().flat_map(|b| b.items.clone()).collect();
+        assert_eq!(seen, order);
+        assert_eq!((batches[0].width, batches[0].height, batches[2].n), (8, 6, 1));
+        let e = DataSet::open(&[a, c.clone()]).unwrap_err();
+        assert!(matches!(e, Error::SizeMismatch { .. }) && e.to_string().contains("c.h5"), "{e}");
+        let e = DataSet::open(&[dir.path().join("missing.h5")]).unwrap_err();
+        assert!(e.to_string().contains("missing.h5"), "{e}");
+    }
+}

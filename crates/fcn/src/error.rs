@@ -1,0 +1,53 @@
+//! The fcn crate's one error type; messages name the file (HDF5 input, checkpoint, output) at fault.
+
+use std::path::PathBuf;
+
+#[derive(Debug, thiserror::Error)]
+pub enum Error {
+    /// Anything the HDF5 data contract refused (missing, incomplete or foreign files).
+    #[error(transparent)]
+    Data(#[from] dataset::Error),
+    #[error("{path}: images are {width}×{height}, but {first} holds {first_width}×{first_height}; all files of one run must share a size")]
+    SizeMismatch { path: PathBuf, width: usize, height: usize, first: PathBuf, first_width: usize, first_height: usize },
+    #[error("{path}: max_depth {found} m differs from {expected} m in the other files")]
+    DepthMismatch { path: PathBuf, found: f32, expected: f32 },
+    #[error("{path}: {why}")]
+    Checkpoint { path: PathBuf, why: String },
+    #[error("{path}: checkpoint holds a '{found}' network, but a '{expected}' network was asked for")]
+    ArchMismatch { path: PathBuf, found: String, expected: String },
+    #[error("{path}: {source}")]
+    Io {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("{path}: {source}")]
+    Image {
+        path: PathBuf,
+        #[source]
+        source: image::ImageError,
+    },
+    #[error("--device cuda: this build has no CUDA support; rebuild with `cargo build -p fcn --release --features cuda`")]
+    CudaUnavailable,
+    #[error("invalid setting: {0}")]
+    Invalid(String),
+    #[error("tensor error: {0}")]
+    Candle(#[from] candle_core::Error),
+}
+
+pub type Result<T, E = Error> = std::result::Result<T, E>;
+
+impl Error {
+    pub(crate) fn io(path: impl Into<PathBuf>) -> impl FnOnce(std::io::Error) -> Error {
+        let path = path.into();
+        move |source| Error::Io { path, source }
+    }
+
+    /// Process exit code for the CLI: 2 for bad input (files, settings), 1 for everything else.
+    pub fn exit_code(&self) -> i32 {
+        match self {
+            Error::Candle(_) => 1,
+            _ => 2,
+        }
+    }
+}

@@ -1,0 +1,174 @@
+//! Optimisers: Torch7's `optim.sgd` (the thesis' settings) and AdamW, with a linear warm-up.
+//!
+//! Torch7 SGD, per step t (0-based) and parameter x with gradient g:
+//! `g += wd·x; v = g (t = 0) or mom·v + (1 - damp)·g; x -= lr / (1 + t·decay) · v`, where the
+//! dampening `damp` defaults to the momentum (Torch7's default, unlike PyTorch's 0).
+
+use std::collections::HashMap;
+use std::path::Path;
+
+use candle_core::{backprop::GradStore, Tensor, Var};
+use candle_nn::VarMap;
+use serde::{Deserialize, Serialize};
+
+use crate::error::{Error, Result};
+
+/// Optimiser and its hyper-parameters.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "lowercase")]
+pub enum Optimiser {
+    Sgd { lr: f64, lr_decay: f64, weight_decay: f64, momentum: f64, dampening: f64 },
+    Adamw { lr: f64, beta1: f64, beta2: f64, eps: f64, weight_decay: f64 },
+}
+
+impl Optimiser {
+    /// §4.1: SGD, lr 0.1, lr decay 0.001, weight decay 1e-4, momentum 0.5 (Torch7 dampening).
+    pub fn thesis() -> Self {
+        Optimiser::Sgd { lr: 0.1, lr_decay: 1e-3, weight_decay: 1e-4, momentum: 0.5, dampening: 0.5 }
+    }
+
+    /// AdamW with PyTorch's defaults, lr 1e-3.
+    pub fn adamw() -> Self {
+        Optimiser::Adamw { lr: 1e-3, beta1: 0.9, beta2: 0.999, eps: 1e-8, weight_decay: 1e-2 }
+    }
+
+    pub fn lr(&self) -> f64 {
+        match self {
+            Optimiser::Sgd { lr, .. } | Optimiser::Adamw { lr, .. } => *lr,
+        }
+    }
+
+    pub fn with_lr(mut self, new: f64) -> Self {
+        match &mut self {
+            Optimiser::Sgd { lr, .. } | Optimiser::Adamw { lr, .. } => *lr = new,
+        }
+        self
+    }
+}
+
+/// Optimiser state over a model's variables (sorted by name, so the order is reproducible).
+pub struct State {
+    pub optimiser: Optimiser,
+    /// Linear warm-up: the learning rate is scaled by (t + 1) / warmup for t < warmup.
+    pub warmup: u64,
+    pub step: u64,
+    vars: Vec<(String, Var)>,
+    /// SGD: velocity; AdamW: first moment.
+    m: Vec<Option<Tensor>>,
+    /// AdamW: second moment.
+    v: Vec<Option<Tensor>>,
+}
+
+impl State {
+    pub fn new(optimiser: Optimiser, warmup: u64, vm: &VarMap) -> Self {
+        let data = vm.data().lock().unwrap();
+        let mut vars: Vec<(String, Var)> = data.iter().map(|(k, v)| (k.clone(), v.clone())).collect();
+        vars.sort_by(|a, b| a.0.cmp(&b.0));
+        let n = vars.len();
+        Self { optimiser, warmup, step: 0, vars, m: vec![None; n], v: vec![None; n] }
+    }
+
+    /// Learning rate of the current step (decay and warm-up applied).
+    pub fn current_lr(&self) -> f64 {
+        let t = self.step as f64;
+        let warm = if self.warmup > 0 && self.step < self.warmup { (t + 1.0) / self.warmup as f64 } else { 1.0 };
+        match &self.optimiser {
+            Optimiser::Sgd { lr, lr_decay, .. } => lr / (1.0 + t * lr_decay) * warm,
+            Optimiser::Adamw { lr, .. } => lr * warm,
+        }
+    }
+
+    pub fn step(&mut self, grads: &GradStore) -> Result<()> {
+        let clr = self.current_lr();
+        let t = self.step + 1;
+        for (i, (_, var)) in self.vars.iter().enumerate() {
+            let Some(g) = grads.get(var.as_tensor()) else { continue };
+            match self.optimiser {
+                Optimiser::Sgd { weight_decay, momentum, dampening, .. } => {
+                    let g = if weight_decay != 0.0 { (g + (var.as_tensor() * weight_decay)?)? } else { g.clone() };
+                    let d = match (&self.m[i], momentum != 0.0) {
+                        (Some(prev), true) => ((prev * momentum)? + (g * (1.0 - dampening))?)?,
+                        _ => g,
+                    };
+                    var.set(&(var.as_tensor() - (&d * clr)?)?)?;
+                    if momentum != 0.0 {
+                        self.m[i] = Some(d);
+                    }
+                }
+                Optimiser::Adamw { beta1, beta2, eps, weight_decay, .. } => {
+                    let m = match &self.m[i] {
+                        Some(m) => ((m * beta1)? + (g * (1.0 - beta1))?)?,
+                        None => (g * (1.0 - beta1))?,
+                    };
+                    let g2 = g.sqr()?;
+                    let v = match &self.v[i] {
+                        Some(v) => ((v * beta2)? + (g2 * (1.0 - beta2))?)?,
+                        None => (g2 * (1.0 - beta2))?,
+                    };
+                    let mhat = (&m / (1.0 - beta1.powi(t as i32)))?;
+                    let vhat = (&v / (1.0 - beta2.powi(t as i32)))?;
+                    let x = (var.as_tensor() * (1.0 - clr * weight_decay))?;
+                    var.set(&(x - (mhat / (vhat.sqrt()? + eps)?)?.affine(clr, 0.0)?)?)?;
+                    self.m[i] = Some(m);
+                    self.v[i] = Some(v);
+                }
+            }
+        }
+        self.step += 1;
+        Ok(())
+    }
+
+    /// Saves the moments (`m.<var>`, `v.<var>`) as safetensors.
+    pub fn save(&self, path: &Path) -> Result<()> {
+        let mut map = HashMap::new();
+        for (i, (name, _)) in self.vars.iter().enumerate() {
+            if let Some(m) = &self.m[i] {
+                map.insert(format!("m.{name}"), m.clone());
+            }
+            if let Some(v) = &self.v[i] {
+                map.insert(format!("v.{name}"), v.clone());
+            }
+        }
+        candle_core::safetensors::save(&map, path).map_err(|e| Error::Checkpoint { path: path.into(), why: e.to_string() })
+    }
+
+    /// Restores moments saved by [`State::save`] (absent file: fresh moments).
+    pub fn load(&mut self, path: &Path, step: u64) -> Result<()> {
+        self.step = step;
+        if !path.exists() {
+            return Ok(());
+        }
+        let dev = self.vars.first().map(|v| v.1.device().clone()).unwrap_or(candle_core::Device::Cpu);
+        let map = candle_core::safetensors::load(path, &dev).map_err(|e| Error::Checkpoint { path: path.into(), why: e.to_string() })?;
+        for (i, (name, _)) in self.vars.iter().enumerate() {
+            self.m[i] = map.get(&format!("m.{name}")).cloned();
+            self.v[i] = map.get(&format!("v.{name}")).cloned();
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use candle_core::{DType, Device};
+
+    #[test]
+    fn torch7_sgd_matches_hand_computation() {
+        let vm = VarMap::new();
+        let x = vm.get(1, "x", candle_nn::Init::Const(1.0), DType::F32, &Device::Cpu).unwrap();
+        let mut s = State::new(Optimiser::thesis(), 0, &vm);
+        // loss = 3x: g = 3. Step 0: g' = 3 + 1e-4, v = g', x = 1 - 0.1 v.
+        let g = (&x * 3.0).unwrap().sum_all().unwrap().backward().unwrap();
+        s.step(&g).unwrap();
+        let x1 = 1.0 - 0.1 * (3.0 + 1e-4);
+        assert!((x.to_vec1::<f32>().unwrap()[0] as f64 - x1).abs() < 1e-6);
+        // Step 1: lr 0.1 / 1.001, v = 0.5 v + 0.5 (3 + 1e-4 x1).
+        let vm_ = vm.data().lock().unwrap()["x"].clone();
+        let g = (vm_.as_tensor() * 3.0).unwrap().sum_all().unwrap().backward().unwrap();
+        s.step(&g).unwrap();
+        let v = 0.5 * (3.0 + 1e-4) + 0.5 * (3.0 + 1e-4 * x1);
+        let x2 = x1 - 0.1 / 1.001 * v;
+        assert!((vm_.to_vec1::<f32>().unwrap()[0] as f64 - x2).abs() < 1e-6);
+    }
+}

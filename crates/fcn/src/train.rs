@@ -1,0 +1,305 @@
+//! Training loop: shuffled prefetched mini-batches, weighted NLL on log-softmax, validation and a
+//! checkpoint after every epoch, `--resume` from the last one.
+
+use std::ops::Range;
+use std::path::PathBuf;
+use std::time::Instant;
+
+use candle_core::{Device, Tensor};
+use dataset::NUM_CLASSES;
+use indicatif::{ProgressBar, ProgressStyle};
+use serde::{Deserialize, Serialize};
+
+use crate::checkpoint::{self, Checkpoint, ModelConfig};
+use crate::data::{self, DataSet, Loader, Normalisation, Prep};
+use crate::error::{Error, Result};
+use crate::eval::{ConfusionMatrix, Metrics};
+use crate::model::{Arch, Model};
+use crate::optim::{Optimiser, State};
+
+/// Training settings stored in the checkpoint.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Settings {
+    pub optimiser: Optimiser,
+    /// Steps of linear learning-rate warm-up (0: none).
+    pub warmup_steps: u64,
+    pub batch: usize,
+    pub epochs: usize,
+    pub seed: u64,
+    /// Median-frequency class weights, when enabled.
+    pub class_weights: Option<Vec<f32>>,
+}
+
+/// A training run, as resolved from the CLI (or built by a test).
+#[derive(Debug, Clone)]
+pub struct TrainConfig {
+    pub data: Vec<PathBuf>,
+    /// Samples of `data` to train on (all when `None`).
+    pub train_range: Option<Range<usize>>,
+    /// Validation files; when empty, `val_range` of `data` (excluded from training) if given.
+    pub val_data: Vec<PathBuf>,
+    pub val_range: Option<Range<usize>>,
+    pub out: PathBuf,
+    pub arch: Arch,
+    pub epochs: usize,
+    pub batch: usize,
+    pub scale: f32,
+    pub seed: u64,
+    pub optimiser: Optimiser,
+    pub warmup_steps: u64,
+    pub class_weights: bool,
+    pub resume: bool,
+    /// Overwrite an existing checkpoint in `out`.
+    pub force: bool,
+    pub progress: bool,
+}
+
+impl TrainConfig {
+    /// The thesis' settings (§4.1) for `data` -> `out`: SGD 0.1, 3 epochs, batch 8, scale 0.25.
+    pub fn thesis(data: Vec<PathBuf>, out: PathBuf) -> Self {
+        Self {
+            data,
+            train_range: None,
+            val_data: Vec::new(),
+            val_range: None,
+            out,
+            arch: Arch::Thesis,
+            epochs: 3,
+            batch: 8,
+            scale: 0.25,
+            seed: 0,
+            optimiser: Optimiser::thesis(),
+            warmup_steps: 100,
+            class_weights: false,
+            resume: false,
+            force: false,
+            progress: true,
+        }
+    }
+}
+
+/// One epoch's numbers.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct EpochReport {
+    pub epoch: usize,
+    pub steps: u64,
+    pub train_loss: f64,
+    pub images_per_s: f64,
+    pub val_pixel_accuracy: Option<f64>,
+    pub val_mean_class_accuracy: Option<f64>,
+    pub val_mean_iou: Option<f64>,
+}
+
+/// What [`train`] did.
+#[derive(Debug, Clone)]
+pub struct TrainReport {
+    pub out: PathBuf,
+    pub parameters: usize,
+    /// This run's epochs (after a resume, only the new ones).
+    pub epochs: Vec<EpochReport>,
+    /// Validation metrics of the initial (untrained, or resumed) network, when validating.
+    pub baseline: Option<Metrics>,
+    pub last: Option<Metrics>,
+}
+
+/// Weighted NLL of `log_probs` [n,13,h,w] against `target` (one-hot × weight) with sum `norm`.
+pub fn nll(log_probs: &Tensor, target: &Tensor, norm: f32) -> Result<Tensor> {
+    Ok(((log_probs * target)?.sum_all()? * (-1.0 / norm as f64))?)
+}
+
+/// One optimisation step on a batch; returns the loss.
+pub fn step(model: &Model, opt: &mut State, batch: &data::Batch, weights: &[f32; NUM_CLASSES]) -> Result<f32> {
+    let dev = model.device();
+    let x = batch.input_tensor(dev)?;
+    let (t, norm) = batch.target_tensor(weights, dev)?;
+    let loss = nll(&model.log_probs(&x)?, &t, norm)?;
+    let grads = loss.backward()?;
+    opt.step(&grads)?;
+    Ok(loss.to_scalar::<f32>()?)
+}
+
+/// Argmax labels [n·h·w] of a batch of inputs [n,1,h,w].
+pub fn argmax(model: &Model, x: &Tensor) -> Result<Vec<u8>> {
+    let y = model.forward(x)?.argmax(1)?.flatten_all()?;
+    Ok(y.to_vec1::<u32>()?.into_iter().map(|v| v as u8).collect())
+}
+
+/// Confusion matrix of `model` on `items` at the prepared (training) size.
+pub fn validate(model: &Model, set: &DataSet, items: &[usize], prep: Prep, batch: usize) -> Result<ConfusionMatrix> {
+    let mut cm = ConfusionMatrix::default();
+    for b in Loader::spawn(set, items.to_vec(), batch, prep, 2) {
+        let b = b?;
+        cm.add(&b.label, &argmax(model, &b.input_tensor(model.device())?)?);
+    }
+    Ok(cm)
+}
+
+fn range_items(r: &Option<Range<usize>>, len: usize, what: &str) -> Result<Vec<usize>> {
+    match r {
+        Some(r) if r.end > len => Err(Error::Invalid(format!("{what} {}..{} beyond the {len} samples of the data", r.start, r.end))),
+        Some(r) => Ok(r.clone().collect()),
+        None => Ok((0..len).collect()),
+    }
+}
+
+/// Trains (or resumes) a network as configured, saving a checkpoint to `cfg.out` after each epoch.
+pub fn train(cfg: &TrainConfig, device: &Device) -> Result<TrainReport> {
+    if cfg.batch == 0 || cfg.epochs == 0 {
+        return Err(Error::Invalid("--batch and --epochs must be at least 1".into()));
+    }
+    let set = DataSet::open(&cfg.data)?;
+    let meta = set.meta().clone();
+    let mut train_items = range_items(&cfg.train_range, set.len(), "--train-range")?;
+    let (val_set, val_items) = if !cfg.val_data.is_empty() {
+        let v = DataSet::open(&cfg.val_data)?;
+        if (v.meta().width, v.meta().height) != (meta.width, meta.height) {
+            return Err(Error::SizeMismatch {
+                path: cfg.val_data[0].clone(),
+                width: v.meta().width,
+                height: v.meta().height,
+                first: cfg.data[0].clone(),
+                first_width: meta.width,
+                first_height: meta.height,
+            });
+        }
+        let items = range_items(&cfg.val_range, v.len(), "--val-range")?;
+        (Some(v), items)
+    } else if cfg.val_range.is_some() {
+        let items = range_items(&cfg.val_range, set.len(), "--val-range")?;
+        train_items.retain(|i| !items.contains(i));
+        (Some(set.clone()), items)
+    } else {
+        (None, Vec::new())
+    };
+    if train_items.is_empty() {
+        return Err(Error::Invalid("no training samples left after the validation split".into()));
+    }
+
+    let config_path = cfg.out.join(checkpoint::CONFIG);
+    let (model, mut config, mut opt) = if cfg.resume {
+        let ck = Checkpoint::load_arch(&cfg.out, device, cfg.arch)?;
+        let mut config = ck.config;
+        if (config.width, config.height) != (meta.width, meta.height) {
+            return Err(Error::SizeMismatch {
+                path: cfg.data[0].clone(),
+                width: meta.width,
+                height: meta.height,
+                first: config_path,
+                first_width: config.width,
+                first_height: config.height,
+            });
+        }
+        config.training.epochs = cfg.epochs;
+        let mut opt = State::new(config.training.optimiser.clone(), config.training.warmup_steps, &ck.model.varmap);
+        opt.load(&cfg.out.join(checkpoint::OPTIMISER), config.steps_done)?;
+        (ck.model, config, opt)
+    } else {
+        if config_path.exists() && !cfg.force {
+            return Err(Error::Checkpoint { path: config_path, why: "a checkpoint is already there (pass --resume to continue it or --force to start over)".into() });
+        }
+        let factor = data::scale_factor(cfg.scale)?;
+        let prep = Prep { factor, norm: Normalisation::from_max_depth(meta.max_depth) };
+        let weights = if cfg.class_weights {
+            Some(data::median_frequency_weights(&set.class_counts(&train_items, &prep, 500)?).to_vec())
+        } else {
+            None
+        };
+        let model = Model::new(cfg.arch, device, cfg.seed)?;
+        let config = ModelConfig {
+            format: checkpoint::FORMAT.into(),
+            arch: cfg.arch,
+            classes: dataset::CLASSES.iter().map(|c| c.name.to_string()).collect(),
+            width: meta.width,
+            height: meta.height,
+            scale: cfg.scale,
+            factor,
+            normalisation: prep.norm,
+            parameters: model.parameters(),
+            training: Settings {
+                optimiser: cfg.optimiser.clone(),
+                warmup_steps: cfg.warmup_steps,
+                batch: cfg.batch,
+                epochs: cfg.epochs,
+                seed: cfg.seed,
+                class_weights: weights,
+            },
+            epochs_done: 0,
+            steps_done: 0,
+            history: Vec::new(),
+            data: cfg.data.clone(),
+        };
+        let opt = State::new(cfg.optimiser.clone(), cfg.warmup_steps, &model.varmap);
+        (model, config, opt)
+    };
+    let prep = config.prep();
+    let batch = config.training.batch;
+    let weights: [f32; NUM_CLASSES] = match &config.training.class_weights {
+        Some(w) => w.clone().try_into().map_err(|_| Error::Checkpoint { path: cfg.out.join(checkpoint::CONFIG), why: "class_weights must hold 13 values".into() })?,
+        None => [1.0; NUM_CLASSES],
+    };
+    let validate_now = |model: &Model| -> Result<Option<Metrics>> {
+        match &val_set {
+            Some(v) if !val_items.is_empty() => Ok(Some(validate(model, v, &val_items, prep, batch)?.metrics())),
+            _ => Ok(None),
+        }
+    };
+    let baseline = validate_now(&model)?;
+    let mut report = TrainReport { out: cfg.out.clone(), parameters: model.parameters(), epochs: Vec::new(), baseline: baseline.clone(), last: baseline };
+
+    for epoch in config.epochs_done..config.training.epochs {
+        let order = data::epoch_order(&train_items, config.training.seed, epoch);
+        let loader = Loader::spawn(&set, order, batch, prep, 3);
+        let bar = if cfg.progress { ProgressBar::new(loader.len() as u64) } else { ProgressBar::hidden() };
+        bar.set_style(
+            ProgressStyle::with_template("{prefix} [{bar:30}] {pos}/{len} {msg} ETA {eta}").unwrap().progress_chars("=> "),
+        );
+        bar.set_prefix(format!("epoch {}/{}", epoch + 1, config.training.epochs));
+        let start = Instant::now();
+        let (mut loss_sum, mut images) = (0f64, 0usize);
+        let mut recent = 0f64;
+        for (k, b) in loader.enumerate() {
+            let b = b?;
+            let loss = step(&model, &mut opt, &b, &weights)?;
+            if !loss.is_finite() {
+                return Err(Error::Invalid(format!("loss became {loss} at step {}: lower --lr or raise --warmup", opt.step)));
+            }
+            loss_sum += loss as f64 * b.n as f64;
+            images += b.n;
+            recent = if k == 0 { loss as f64 } else { 0.9 * recent + 0.1 * loss as f64 };
+            bar.set_message(format!("loss {recent:.4} {:.1} img/s lr {:.4}", images as f64 / start.elapsed().as_secs_f64(), opt.current_lr()));
+            bar.inc(1);
+        }
+        bar.finish_and_clear();
+        let secs = start.elapsed().as_secs_f64();
+        let val = validate_now(&model)?;
+        let e = EpochReport {
+            epoch: epoch + 1,
+            steps: opt.step,
+            train_loss: loss_sum / images.max(1) as f64,
+            images_per_s: images as f64 / secs,
+            val_pixel_accuracy: val.as_ref().map(|m| m.pixel_accuracy),
+            val_mean_class_accuracy: val.as_ref().map(|m| m.mean_class_accuracy),
+            val_mean_iou: val.as_ref().map(|m| m.mean_iou),
+        };
+        if cfg.progress {
+            let v = match &val {
+                Some(m) => format!(
+                    ", validation: pixel accuracy {:.2} %, mean class accuracy {:.2} %, mean IoU {:.2} %",
+                    100.0 * m.pixel_accuracy,
+                    100.0 * m.mean_class_accuracy,
+                    100.0 * m.mean_iou
+                ),
+                None => String::new(),
+            };
+            eprintln!("epoch {}: loss {:.4}, {:.1} img/s{v}", e.epoch, e.train_loss, e.images_per_s);
+        }
+        config.epochs_done = epoch + 1;
+        config.steps_done = opt.step;
+        config.history.push(e.clone());
+        Checkpoint::save(&cfg.out, &config, &model)?;
+        opt.save(&cfg.out.join(checkpoint::OPTIMISER))?;
+        report.epochs.push(e);
+        report.last = val;
+    }
+    Ok(report)
+}

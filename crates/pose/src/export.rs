@@ -1,0 +1,191 @@
+//! Writes a frame's labelled cloud and skeleton for viewers: PLY (Open3D, MeshLab, PCL), PCD
+//! (PCL's `PointXYZRGBL`), and a PNG of the skeleton projected over the label image, all
+//! coloured by Table 3.1.
+
+use std::io::{BufWriter, Write};
+use std::path::{Path, PathBuf};
+
+use dataset::{classes::colour, Intrinsics};
+use glam::DVec3;
+use image::{Rgb, RgbImage};
+
+use crate::cloud::{project, PartClouds};
+use crate::error::{Error, Result};
+use crate::estimate::Options;
+use crate::fit::{fit_parts, Skeleton};
+use crate::source::Source;
+
+/// PLY body encoding.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum PlyFormat {
+    Ascii,
+    #[default]
+    BinaryLittleEndian,
+}
+
+fn create(path: &Path) -> Result<BufWriter<std::fs::File>> {
+    Ok(BufWriter::new(std::fs::File::create(path).map_err(Error::io(path))?))
+}
+
+/// Vertices with colour and class, plus optional edges, as one PLY file.
+fn write_ply(path: &Path, verts: &[(DVec3, u8)], edges: &[(u32, u32)], fmt: PlyFormat) -> Result<()> {
+    let go = || -> std::io::Result<()> {
+        let mut w = create(path).map_err(|e| std::io::Error::other(e.to_string()))?;
+        let enc = match fmt {
+            PlyFormat::Ascii => "ascii",
+            PlyFormat::BinaryLittleEndian => "binary_little_endian",
+        };
+        writeln!(w, "ply\nformat {enc} 1.0\ncomment pose crate: OpenCV camera frame (x right, y down, z forward), metres")?;
+        writeln!(w, "element vertex {}", verts.len())?;
+        writeln!(w, "property float x\nproperty float y\nproperty float z")?;
+        writeln!(w, "property uchar red\nproperty uchar green\nproperty uchar blue\nproperty uchar label")?;
+        if !edges.is_empty() {
+            writeln!(w, "element edge {}\nproperty int vertex1\nproperty int vertex2", edges.len())?;
+        }
+        writeln!(w, "end_header")?;
+        for &(p, c) in verts {
+            let [r, g, b] = colour(c);
+            match fmt {
+                PlyFormat::Ascii => writeln!(w, "{} {} {} {r} {g} {b} {c}", p.x as f32, p.y as f32, p.z as f32)?,
+                PlyFormat::BinaryLittleEndian => {
+                    for x in [p.x as f32, p.y as f32, p.z as f32] {
+                        w.write_all(&x.to_le_bytes())?;
+                    }
+                    w.write_all(&[r, g, b, c])?;
+                }
+            }
+        }
+        for &(a, b) in edges {
+            match fmt {
+                PlyFormat::Ascii => writeln!(w, "{a} {b}")?,
+                PlyFormat::BinaryLittleEndian => {
+                    w.write_all(&(a as i32).to_le_bytes())?;
+                    w.write_all(&(b as i32).to_le_bytes())?;
+                }
+            }
+        }
+        w.flush()
+    };
+    go().map_err(Error::io(path))
+}
+
+/// The labelled cloud as PLY: x y z (float), red green blue label (uchar).
+pub fn write_cloud_ply(path: &Path, clouds: &PartClouds, fmt: PlyFormat) -> Result<()> {
+    let verts: Vec<_> = clouds.labelled().map(|(c, p)| (p, c)).collect();
+    write_ply(path, &verts, &[], fmt)
+}
+
+/// Per fitted part: the centre and both ends of its axis segment (± half length).
+fn skeleton_segments(skel: &Skeleton) -> Vec<(u8, DVec3, DVec3, DVec3)> {
+    skel.parts
+        .iter()
+        .filter_map(|p| {
+            let (c, a) = (p.centre()?, p.axis()?);
+            let h = p.half_length.unwrap_or(0.0);
+            Some((p.class, c, c - a * h, c + a * h))
+        })
+        .collect()
+}
+
+/// The skeleton as PLY: three vertices per fitted part (centre, axis ends) and one edge between
+/// the ends, so Open3D's `read_line_set` and MeshLab show the axes.
+pub fn write_skeleton_ply(path: &Path, skel: &Skeleton, fmt: PlyFormat) -> Result<()> {
+    let mut verts = Vec::new();
+    let mut edges = Vec::new();
+    for (c, centre, a, b) in skeleton_segments(skel) {
+        let i = verts.len() as u32;
+        verts.extend([(centre, c), (a, c), (b, c)]);
+        edges.push((i + 1, i + 2));
+    }
+    write_ply(path, &verts, &edges, fmt)
+}
+
+/// The labelled cloud as a binary PCD v0.7 with PCL's `PointXYZRGBL` layout (rgb packed into a
+/// float as PCL does, label a uint32).
+pub fn write_cloud_pcd(path: &Path, clouds: &PartClouds) -> Result<()> {
+    let go = || -> std::io::Result<()> {
+        let mut w = create(path).map_err(|e| std::io::Error::other(e.to_string()))?;
+        let n = clouds.len();
+        write!(
+            w,
+            "# .PCD v0.7 - Point Cloud Data file format\nVERSION 0.7\nFIELDS x y z rgb label\nSIZE 4 4 4 4 4\nTYPE F F F F U\nCOUNT 1 1 1 1 1\nWIDTH {n}\nHEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS {n}\nDATA binary\n"
+        )?;
+        for (c, p) in clouds.labelled() {
+            let [r, g, b] = colour(c);
+            let rgb = f32::from_bits(((r as u32) << 16) | ((g as u32) << 8) | b as u32);
+            for x in [p.x as f32, p.y as f32, p.z as f32, rgb] {
+                w.write_all(&x.to_le_bytes())?;
+            }
+            w.write_all(&(c as u32).to_le_bytes())?;
+        }
+        w.flush()
+    };
+    go().map_err(Error::io(path))
+}
+
+/// The label image in Table 3.1 colours.
+pub fn label_image(label: &[u8], width: usize, height: usize) -> RgbImage {
+    RgbImage::from_fn(width as u32, height as u32, |u, v| Rgb(colour(label[v as usize * width + u as usize])))
+}
+
+fn dot(img: &mut RgbImage, x: f64, y: f64, r: f64, c: Rgb<u8>) {
+    let (w, h) = (img.width() as i64, img.height() as i64);
+    let ri = r.ceil() as i64;
+    for dy in -ri..=ri {
+        for dx in -ri..=ri {
+            let (px, py) = (x.round() as i64 + dx, y.round() as i64 + dy);
+            if ((dx * dx + dy * dy) as f64) <= r * r && (0..w).contains(&px) && (0..h).contains(&py) {
+                img.put_pixel(px as u32, py as u32, c);
+            }
+        }
+    }
+}
+
+fn line(img: &mut RgbImage, a: (f64, f64), b: (f64, f64), r: f64, c: Rgb<u8>) {
+    let len = ((b.0 - a.0).powi(2) + (b.1 - a.1).powi(2)).sqrt();
+    // Cap the step count: an axis end near the camera plane can project far off the image.
+    let steps = (len * 2.0).ceil().min(20_000.0) as usize + 1;
+    for i in 0..=steps {
+        let t = i as f64 / steps as f64;
+        dot(img, a.0 + (b.0 - a.0) * t, a.1 + (b.1 - a.1) * t, r, c);
+    }
+}
+
+/// Draws the skeleton over `img`: each axis a white segment, each centre a white-ringed dot in
+/// its part's colour (white keeps both visible on their own part's colour).
+pub fn draw_skeleton(img: &mut RgbImage, k: &Intrinsics, skel: &Skeleton) {
+    let scale = (img.width().max(img.height()) as f64 / 640.0).max(0.25);
+    let segs = skeleton_segments(skel);
+    for &(_, _, a, b) in &segs {
+        if let (Some(pa), Some(pb)) = (project(k, a), project(k, b)) {
+            line(img, pa, pb, 1.0 * scale, Rgb([255, 255, 255]));
+        }
+    }
+    for &(c, centre, _, _) in &segs {
+        if let Some((x, y)) = project(k, centre) {
+            dot(img, x, y, 5.0 * scale, Rgb([255, 255, 255]));
+            dot(img, x, y, 3.5 * scale, Rgb(colour(c)));
+        }
+    }
+}
+
+/// Writes `cloud.ply`, `cloud.pcd`, `skeleton.ply`, `skeleton.json` and `skeleton.png` for data
+/// slot `slot` into `out` (created if needed); returns the paths written.
+pub fn export_sample(data: &Path, pred: Option<&Path>, slot: usize, out: &Path, opts: &Options, fmt: PlyFormat) -> Result<Vec<PathBuf>> {
+    let src = Source::open(data, pred)?;
+    let fr = src.load_slot(slot)?;
+    let meta = src.meta();
+    let clouds = fr.clouds(meta, &opts.cloud)?;
+    let skel = fit_parts(&clouds, &opts.fit);
+    std::fs::create_dir_all(out).map_err(Error::io(out))?;
+    let paths: Vec<PathBuf> = ["cloud.ply", "cloud.pcd", "skeleton.ply", "skeleton.json", "skeleton.png"].iter().map(|n| out.join(n)).collect();
+    write_cloud_ply(&paths[0], &clouds, fmt)?;
+    write_cloud_pcd(&paths[1], &clouds)?;
+    write_skeleton_ply(&paths[2], &skel, fmt)?;
+    let json = serde_json::to_string_pretty(&skel).map_err(|source| Error::Json { path: paths[3].clone(), source })?;
+    std::fs::write(&paths[3], json).map_err(Error::io(&paths[3]))?;
+    let mut img = label_image(&fr.label, meta.width, meta.height);
+    draw_skeleton(&mut img, &meta.intrinsics, &skel);
+    img.save(&paths[4]).map_err(|source| Error::Image { path: paths[4].clone(), source })?;
+    Ok(paths)
+}

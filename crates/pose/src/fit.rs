@@ -1,0 +1,437 @@
+//! Pose skeleton from part clouds (thesis §5.2): per part a centre (mean) and an orientation
+//! (first principal axis, eq 5.3), either plainly as in the thesis or robustly.
+//!
+//! The robust default is a reweighted minimum-covariance-determinant estimate (Rousseeuw &
+//! Van Driessen 1999, "A fast algorithm for the minimum covariance determinant estimator",
+//! <https://doi.org/10.1080/00401706.1999.10485670>): C-steps from a median start find the
+//! `keep` share of points with the tightest covariance, then every point within a chi-square
+//! Mahalanobis cutoff of that estimate is kept and fitted plainly. Mislabelled pixels lying off
+//! the part (a bent forearm, a blob on the torso) fall outside the cutoff; clean points of the
+//! part stay in, so on clean data it agrees with the plain fit.
+
+use std::str::FromStr;
+
+use dataset::{CLASSES, NUM_PARTS};
+use glam::{DMat3, DVec3};
+use serde::{Deserialize, Serialize};
+
+use crate::cloud::PartClouds;
+
+/// How a part's centre and axis are estimated.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum Method {
+    /// Reweighted MCD: outlier-resistant centre and axis.
+    #[default]
+    Robust,
+    /// The thesis' estimator: mean and PCA of every point.
+    Plain,
+}
+
+impl Method {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Method::Robust => "robust",
+            Method::Plain => "plain",
+        }
+    }
+}
+
+impl FromStr for Method {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "robust" => Ok(Method::Robust),
+            "plain" => Ok(Method::Plain),
+            _ => Err(format!("unknown method '{s}' (robust, plain)")),
+        }
+    }
+}
+
+impl std::fmt::Display for Method {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+/// Median of the chi-square distribution with 3 degrees of freedom (consistency scaling).
+const CHI2_3_MEDIAN: f64 = 2.365_974;
+
+/// Estimator settings.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct FitParams {
+    pub method: Method,
+    /// Parts with fewer points are reported missing: a handful of stray pixels is no part.
+    pub min_points: usize,
+    /// Robust only: share of points in the MCD subset (1 - breakdown point).
+    pub keep: f64,
+    /// Robust only: squared Mahalanobis cutoff of the reweighting step (chi-square, 3 dof;
+    /// 11.34 is its 99% quantile).
+    pub cutoff: f64,
+    /// Robust only: most C-steps (they usually converge in 3-6).
+    pub max_iter: usize,
+}
+
+impl FitParams {
+    /// The default: reweighted MCD keeping 75%.
+    pub fn robust() -> Self {
+        Self { method: Method::Robust, min_points: 10, keep: 0.75, cutoff: 11.34, max_iter: 20 }
+    }
+
+    /// The thesis' plain mean and PCA.
+    pub fn plain() -> Self {
+        Self { method: Method::Plain, ..Self::robust() }
+    }
+
+    pub fn with_method(method: Method) -> Self {
+        Self { method, ..Self::robust() }
+    }
+}
+
+impl Default for FitParams {
+    fn default() -> Self {
+        Self::robust()
+    }
+}
+
+/// Centre and principal axes of one cloud.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Fit {
+    /// Mean of the kept points, camera frame, metres.
+    pub centre: DVec3,
+    /// Covariance eigenvalues (m²), largest first.
+    pub eigenvalues: [f64; 3],
+    /// Unit eigenvectors matching `eigenvalues`; `[0]` is the part axis. Sign is arbitrary;
+    /// it is fixed so the largest component is positive, to keep output deterministic.
+    pub eigenvectors: [DVec3; 3],
+    /// Points the cloud had.
+    pub points: usize,
+    /// Points the estimate kept (all of them for `Plain`).
+    pub inliers: usize,
+}
+
+impl Fit {
+    pub fn axis(&self) -> DVec3 {
+        self.eigenvectors[0]
+    }
+
+    /// Half the part's length along its axis, assuming points spread evenly along it
+    /// (variance of a uniform segment of length L is L²/12).
+    pub fn half_length(&self) -> f64 {
+        (3.0 * self.eigenvalues[0].max(0.0)).sqrt()
+    }
+
+    /// 0..1: share of points kept times how well-defined the axis is (1 - λ2/λ1; 0 for a
+    /// round blob whose "axis" is noise, 1 for a line).
+    pub fn confidence(&self) -> f64 {
+        let aniso = if self.eigenvalues[0] > 0.0 { 1.0 - self.eigenvalues[1] / self.eigenvalues[0] } else { 0.0 };
+        (self.inliers as f64 / self.points.max(1) as f64) * aniso.clamp(0.0, 1.0)
+    }
+}
+
+/// Eigen-decomposition of a symmetric 3×3 matrix by cyclic Jacobi rotations.
+/// Returns eigenvalues, largest first, and matching unit eigenvectors.
+pub fn sym_eigen3(m: DMat3) -> ([f64; 3], [DVec3; 3]) {
+    let mut a = m.to_cols_array_2d(); // symmetric, so rows vs columns does not matter
+    let mut v = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
+    let scale: f64 = a.iter().flatten().map(|x| x * x).sum();
+    for _sweep in 0..32 {
+        let off = a[0][1] * a[0][1] + a[0][2] * a[0][2] + a[1][2] * a[1][2];
+        if off <= 1e-30 * scale || off == 0.0 {
+            break;
+        }
+        for (p, q) in [(0, 1), (0, 2), (1, 2)] {
+            if a[p][q] == 0.0 {
+                continue;
+            }
+            let theta = (a[q][q] - a[p][p]) / (2.0 * a[p][q]);
+            let t = theta.signum() / (theta.abs() + (theta * theta + 1.0).sqrt());
+            let c = 1.0 / (t * t + 1.0).sqrt();
+            let s = t * c;
+            for row in a.iter_mut() {
+                let (kp, kq) = (row[p], row[q]);
+                row[p] = c * kp - s * kq;
+                row[q] = s * kp + c * kq;
+            }
+            for k in 0..3 {
+                let (pk, qk) = (a[p][k], a[q][k]);
+                a[p][k] = c * pk - s * qk;
+                a[q][k] = s * pk + c * qk;
+            }
+            for row in v.iter_mut() {
+                let (kp, kq) = (row[p], row[q]);
+                row[p] = c * kp - s * kq;
+                row[q] = s * kp + c * kq;
+            }
+        }
+    }
+    let mut idx = [0usize, 1, 2];
+    idx.sort_by(|&i, &j| a[j][j].total_cmp(&a[i][i]));
+    let vals = idx.map(|i| a[i][i]);
+    let vecs = idx.map(|i| {
+        let e = DVec3::new(v[0][i], v[1][i], v[2][i]).normalize();
+        let big = if e.x.abs() >= e.y.abs() && e.x.abs() >= e.z.abs() {
+            e.x
+        } else if e.y.abs() >= e.z.abs() {
+            e.y
+        } else {
+            e.z
+        };
+        if big < 0.0 {
+            -e
+        } else {
+            e
+        }
+    });
+    (vals, vecs)
+}
+
+/// Mean and (population) covariance of the points where `keep` is true (all when `None`).
+fn moments(points: &[DVec3], keep: Option<&[bool]>) -> (DVec3, DMat3, usize) {
+    let sel = |i: usize| keep.is_none_or(|k| k[i]);
+    let (mut sum, mut n) = (DVec3::ZERO, 0usize);
+    for (i, p) in points.iter().enumerate() {
+        if sel(i) {
+            sum += *p;
+            n += 1;
+        }
+    }
+    let mean = sum / n.max(1) as f64;
+    // Second pass about the mean: points sit metres from the origin, so raw sums lose digits.
+    let mut c = [[0.0f64; 3]; 3];
+    for (i, p) in points.iter().enumerate() {
+        if sel(i) {
+            let d = (*p - mean).to_array();
+            for r in 0..3 {
+                for s in r..3 {
+                    c[r][s] += d[r] * d[s];
+                }
+            }
+        }
+    }
+    let k = 1.0 / n.max(1) as f64;
+    let cov = DMat3::from_cols_array_2d(&[
+        [c[0][0] * k, c[0][1] * k, c[0][2] * k],
+        [c[0][1] * k, c[1][1] * k, c[1][2] * k],
+        [c[0][2] * k, c[1][2] * k, c[2][2] * k],
+    ]);
+    (mean, cov, n)
+}
+
+fn fit_from(points: &[DVec3], keep: Option<&[bool]>) -> Fit {
+    let (centre, cov, inliers) = moments(points, keep);
+    let (eigenvalues, eigenvectors) = sym_eigen3(cov);
+    Fit { centre, eigenvalues, eigenvectors, points: points.len(), inliers }
+}
+
+fn median(v: &mut [f64]) -> f64 {
+    let m = v.len() / 2;
+    *v.select_nth_unstable_by(m, f64::total_cmp).1
+}
+
+/// Marks the `h` smallest of `d` (ties at the threshold included).
+fn smallest(d: &[f64], h: usize, scratch: &mut Vec<f64>) -> Vec<bool> {
+    scratch.clear();
+    scratch.extend_from_slice(d);
+    let thr = *scratch.select_nth_unstable_by(h - 1, f64::total_cmp).1;
+    d.iter().map(|&x| x <= thr).collect()
+}
+
+fn mahalanobis2(points: &[DVec3], centre: DVec3, cov: DMat3) -> Vec<f64> {
+    // (1 mm)² on the diagonal keeps a flat or degenerate patch invertible.
+    let inv = (cov + DMat3::from_diagonal(DVec3::splat(1e-6))).inverse();
+    points.iter().map(|p| (*p - centre).dot(inv * (*p - centre))).collect()
+}
+
+fn robust(points: &[DVec3], params: &FitParams) -> Fit {
+    let n = points.len();
+    let h = ((params.keep * n as f64).ceil() as usize).clamp(4.min(n), n);
+    let mut scratch = Vec::with_capacity(n);
+    // Start from the coordinate-wise median: unlike the mean, a minority of strays cannot drag it.
+    let mut col = |f: fn(&DVec3) -> f64| {
+        scratch.clear();
+        scratch.extend(points.iter().map(f));
+        median(&mut scratch)
+    };
+    let start = DVec3::new(col(|p| p.x), col(|p| p.y), col(|p| p.z));
+    let d: Vec<f64> = points.iter().map(|p| p.distance_squared(start)).collect();
+    let mut subset = smallest(&d, h, &mut scratch);
+    let (mut centre, mut cov, _) = moments(points, Some(&subset));
+    for _ in 0..params.max_iter {
+        let d = mahalanobis2(points, centre, cov);
+        let next = smallest(&d, h, &mut scratch);
+        if next == subset {
+            break;
+        }
+        subset = next;
+        (centre, cov, _) = moments(points, Some(&subset));
+    }
+    // Reweighting: rescale so the median distance matches a Gaussian's, then keep everything
+    // inside the cutoff. This gives back the clean points the h-subset trimmed.
+    let mut d = mahalanobis2(points, centre, cov);
+    scratch.clear();
+    scratch.extend_from_slice(&d);
+    let s = (median(&mut scratch) / CHI2_3_MEDIAN).max(1e-12);
+    d.iter_mut().for_each(|x| *x /= s);
+    let keep: Vec<bool> = d.iter().map(|&x| x <= params.cutoff).collect();
+    fit_from(points, Some(&keep))
+}
+
+/// Fits one cloud; `None` when it has fewer than `params.min_points` points.
+pub fn fit_points(points: &[DVec3], params: &FitParams) -> Option<Fit> {
+    if points.len() < params.min_points.max(1) {
+        return None;
+    }
+    Some(match params.method {
+        // Too few points for a covariance worth trimming: the plain fit is all there is.
+        Method::Robust if points.len() >= 8 => robust(points, params),
+        _ => fit_from(points, None),
+    })
+}
+
+/// One part of the skeleton as written to JSON. A missing part has `missing: true` and nulls,
+/// never NaN.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PartPose {
+    /// Class id 1..=12.
+    pub class: u8,
+    pub name: String,
+    /// Points in the part's cloud.
+    pub points: usize,
+    /// Points the estimate kept.
+    pub inliers: usize,
+    /// True when the cloud had fewer than `min_points` points.
+    pub missing: bool,
+    /// Camera frame, metres.
+    pub centre: Option<[f64; 3]>,
+    /// Unit principal axis, camera frame; sign arbitrary.
+    pub axis: Option<[f64; 3]>,
+    /// sqrt(3 λ1), metres: half the part length under an even spread along the axis.
+    pub half_length: Option<f64>,
+    /// Covariance eigenvalues, m², largest first.
+    pub eigenvalues: Option<[f64; 3]>,
+    /// 0..1, see [`Fit::confidence`]; 0 when missing.
+    pub confidence: f64,
+}
+
+impl PartPose {
+    pub fn new(class: u8, points: usize, fit: Option<&Fit>) -> Self {
+        Self {
+            class,
+            name: CLASSES[class as usize].name.to_string(),
+            points,
+            inliers: fit.map_or(0, |f| f.inliers),
+            missing: fit.is_none(),
+            centre: fit.map(|f| f.centre.to_array()),
+            axis: fit.map(|f| f.axis().to_array()),
+            half_length: fit.map(Fit::half_length),
+            eigenvalues: fit.map(|f| f.eigenvalues),
+            confidence: fit.map_or(0.0, Fit::confidence),
+        }
+    }
+
+    pub fn centre(&self) -> Option<DVec3> {
+        self.centre.map(DVec3::from_array)
+    }
+
+    pub fn axis(&self) -> Option<DVec3> {
+        self.axis.map(DVec3::from_array)
+    }
+}
+
+/// The pose skeleton of one frame: `parts[k - 1]` is class k.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Skeleton {
+    pub parts: Vec<PartPose>,
+}
+
+impl Skeleton {
+    pub fn part(&self, class: u8) -> &PartPose {
+        &self.parts[class as usize - 1]
+    }
+
+    pub fn missing(&self) -> usize {
+        self.parts.iter().filter(|p| p.missing).count()
+    }
+}
+
+/// Fits every part of a frame.
+pub fn fit_parts(clouds: &PartClouds, params: &FitParams) -> Skeleton {
+    let parts = (0..NUM_PARTS)
+        .map(|k| {
+            let pts = &clouds.parts[k];
+            PartPose::new(k as u8 + 1, pts.len(), fit_points(pts, params).as_ref())
+        })
+        .collect();
+    Skeleton { parts }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::synth::{self, Rng};
+
+    fn angle_deg(a: DVec3, b: DVec3) -> f64 {
+        crate::score::axis_angle_deg(a, b).unwrap()
+    }
+
+    #[test]
+    fn jacobi_recovers_a_known_spectrum() {
+        let mut rng = Rng::new(3);
+        for _ in 0..50 {
+            let r = DMat3::from_quat(glam::DQuat::from_scaled_axis(DVec3::new(rng.normal(), rng.normal(), rng.normal())));
+            let l = DVec3::new(3.0, 1.5, 0.01 + rng.uniform());
+            let m = r * DMat3::from_diagonal(l) * r.transpose();
+            let (vals, vecs) = sym_eigen3(m);
+            let mut want = l.to_array();
+            want.sort_by(|a, b| b.total_cmp(a));
+            for i in 0..3 {
+                assert!((vals[i] - want[i]).abs() < 1e-10, "{vals:?} vs {want:?}");
+                assert!(((m * vecs[i]) - vecs[i] * vals[i]).length() < 1e-10);
+            }
+        }
+        // Already diagonal and degenerate inputs.
+        assert_eq!(sym_eigen3(DMat3::from_diagonal(DVec3::new(1.0, 5.0, 2.0))).0, [5.0, 2.0, 1.0]);
+        assert_eq!(sym_eigen3(DMat3::ZERO).0, [0.0; 3]);
+    }
+
+    #[test]
+    fn pca_of_a_cylinder_recovers_its_axis_within_a_degree() {
+        let mut rng = Rng::new(11);
+        for trial in 0..20 {
+            let axis = DVec3::new(rng.normal(), rng.normal(), rng.normal()).normalize();
+            let centre = DVec3::new(0.2, -0.1, 2.5);
+            // Upper-arm sized: 30 cm long, 4.5 cm radius, whole surface.
+            let pts = synth::cylinder(&mut rng, centre, axis, 0.30, 0.045, 3000, false);
+            for params in [FitParams::plain(), FitParams::robust()] {
+                let f = fit_points(&pts, &params).unwrap();
+                let err = angle_deg(f.axis(), axis);
+                assert!(err < 1.0, "trial {trial} {:?}: axis off by {err:.3}°", params.method);
+                assert!(f.centre.distance(centre) < 0.005, "centre off by {:.4} m", f.centre.distance(centre));
+                assert!(f.confidence() > 0.8, "{}", f.confidence());
+                assert!((f.half_length() - 0.15).abs() < 0.01, "{}", f.half_length());
+            }
+        }
+    }
+
+    #[test]
+    fn robust_keeps_clean_points() {
+        let mut rng = Rng::new(5);
+        let pts = synth::cylinder(&mut rng, DVec3::new(0.0, 0.0, 2.0), DVec3::Y, 0.3, 0.045, 2000, true);
+        let f = fit_points(&pts, &FitParams::robust()).unwrap();
+        assert!(f.inliers as f64 >= 0.97 * pts.len() as f64, "kept {} of {}", f.inliers, pts.len());
+    }
+
+    #[test]
+    fn few_points_are_missing_and_serialise_as_null() {
+        let clouds = PartClouds { parts: vec![vec![DVec3::ONE; 3]; NUM_PARTS], trimmed: [0; NUM_PARTS] };
+        let s = fit_parts(&clouds, &FitParams::robust());
+        assert_eq!(s.missing(), 12);
+        let j = serde_json::to_string(&s.parts[0]).unwrap();
+        assert!(j.contains("\"centre\":null") && j.contains("\"missing\":true") && !j.contains("NaN"), "{j}");
+        // Exactly coincident points: a centre, a zero spectrum, finite confidence.
+        let f = fit_points(&[DVec3::ONE; 20], &FitParams::robust()).unwrap();
+        assert_eq!(f.centre, DVec3::ONE);
+        assert!(f.confidence().is_finite());
+    }
+}

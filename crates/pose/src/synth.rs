@@ -1,0 +1,111 @@
+//! Seeded synthetic shapes (cylinders as point samples or rendered depth images) for tests,
+//! examples and benches; no HDF5 involved.
+
+use dataset::Intrinsics;
+use glam::DVec3;
+
+/// SplitMix64: tiny, seeded, the same on every platform.
+pub struct Rng(u64);
+
+impl Rng {
+    pub fn new(seed: u64) -> Self {
+        Self(seed)
+    }
+
+    pub fn next_u64(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^ (z >> 31)
+    }
+
+    /// Uniform in [0, 1).
+    pub fn uniform(&mut self) -> f64 {
+        (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
+    }
+
+    /// Standard normal (Box–Muller).
+    pub fn normal(&mut self) -> f64 {
+        let u = self.uniform().max(1e-300);
+        (-2.0 * u.ln()).sqrt() * (std::f64::consts::TAU * self.uniform()).cos()
+    }
+
+    pub fn below(&mut self, n: usize) -> usize {
+        (self.uniform() * n as f64) as usize % n.max(1)
+    }
+}
+
+/// Two unit vectors completing `a` to an orthonormal basis.
+fn basis(a: DVec3) -> (DVec3, DVec3) {
+    let e1 = a.any_orthonormal_vector();
+    (e1, a.cross(e1))
+}
+
+/// `n` points spread evenly over the side of a cylinder (no caps) with centre `c`, unit axis
+/// `a`, `length` and `radius` (metres). With `visible_half`, only the side facing a camera at
+/// the origin, as a depth sensor sees it.
+pub fn cylinder(rng: &mut Rng, c: DVec3, a: DVec3, length: f64, radius: f64, n: usize, visible_half: bool) -> Vec<DVec3> {
+    let (e1, e2) = basis(a);
+    let mut out = Vec::with_capacity(n);
+    while out.len() < n {
+        let t = (rng.uniform() - 0.5) * length;
+        let th = rng.uniform() * std::f64::consts::TAU;
+        let normal = e1 * th.cos() + e2 * th.sin();
+        let p = c + a * t + normal * radius;
+        if !visible_half || normal.dot(-p) > 0.0 {
+            out.push(p);
+        }
+    }
+    out
+}
+
+/// An open cylinder (no caps) to ray-cast.
+#[derive(Debug, Clone, Copy)]
+pub struct Tube {
+    pub centre: DVec3,
+    pub axis: DVec3,
+    pub length: f64,
+    pub radius: f64,
+    pub class: u8,
+}
+
+impl Tube {
+    /// Distance along ray `d` (from the origin) to the first hit of the tube's side.
+    fn hit(&self, d: DVec3) -> Option<f64> {
+        let a = self.axis;
+        let m = d - a * d.dot(a);
+        let q = -self.centre - a * (-self.centre).dot(a);
+        let (qa, qb, qc) = (m.dot(m), 2.0 * m.dot(q), q.dot(q) - self.radius * self.radius);
+        let disc = qb * qb - 4.0 * qa * qc;
+        if qa < 1e-15 || disc < 0.0 {
+            return None;
+        }
+        let r = disc.sqrt();
+        [(-qb - r) / (2.0 * qa), (-qb + r) / (2.0 * qa)]
+            .into_iter()
+            .find(|&s| s > 0.0 && ((d * s - self.centre).dot(a)).abs() <= self.length / 2.0)
+    }
+}
+
+/// Ray-casts `tubes` into a depth image and mask (`max_depth` and class 0 where nothing is hit).
+pub fn render(width: usize, height: usize, k: &Intrinsics, max_depth: f32, tubes: &[Tube]) -> (Vec<f32>, Vec<u8>) {
+    let mut depth = vec![max_depth; width * height];
+    let mut label = vec![0u8; width * height];
+    for v in 0..height {
+        for u in 0..width {
+            // Ray with z = 1, so the hit distance along it is the depth.
+            let d = DVec3::new((u as f64 - k.cx) / k.fx, (v as f64 - k.cy) / k.fy, 1.0);
+            let i = v * width + u;
+            for t in tubes {
+                if let Some(z) = t.hit(d) {
+                    if (z as f32) < depth[i] {
+                        depth[i] = z as f32;
+                        label[i] = t.class;
+                    }
+                }
+            }
+        }
+    }
+    (depth, label)
+}
