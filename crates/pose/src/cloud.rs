@@ -39,7 +39,10 @@ pub struct CloudParams {
 
 impl Default for CloudParams {
     fn default() -> Self {
-        Self { trim_margin: 0.25, min_depth: 0.05 }
+        Self {
+            trim_margin: 0.25,
+            min_depth: 0.05,
+        }
     }
 }
 
@@ -70,7 +73,10 @@ impl PartClouds {
 
     /// Every kept point with its class, for export.
     pub fn labelled(&self) -> impl Iterator<Item = (u8, DVec3)> + '_ {
-        self.parts.iter().enumerate().flat_map(|(k, ps)| ps.iter().map(move |&p| (k as u8 + 1, p)))
+        self.parts
+            .iter()
+            .enumerate()
+            .flat_map(|(k, ps)| ps.iter().map(move |&p| (k as u8 + 1, p)))
     }
 
     pub fn len(&self) -> usize {
@@ -86,7 +92,13 @@ impl PartClouds {
 ///
 /// `context` names the frame in errors (e.g. "pred.h5 sample 3"). Fails when depth or mask do
 /// not hold `width × height` values or a label is not a class id.
-pub fn part_clouds(frame: &Frame, k: &Intrinsics, max_depth: f32, params: &CloudParams, context: &str) -> Result<PartClouds> {
+pub fn part_clouds(
+    frame: &Frame,
+    k: &Intrinsics,
+    max_depth: f32,
+    params: &CloudParams,
+    context: &str,
+) -> Result<PartClouds> {
     let n = frame.width * frame.height;
     if frame.depth.len() != n || frame.label.len() != n {
         return Err(Error::input(
@@ -101,14 +113,20 @@ pub fn part_clouds(frame: &Frame, k: &Intrinsics, max_depth: f32, params: &Cloud
         ));
     }
     let far = max_depth - params.trim_margin;
-    let mut out = PartClouds { parts: vec![Vec::new(); NUM_PARTS], trimmed: [0; NUM_PARTS] };
+    let mut out = PartClouds {
+        parts: vec![Vec::new(); NUM_PARTS],
+        trimmed: [0; NUM_PARTS],
+    };
     for (i, (&z, &c)) in frame.depth.iter().zip(frame.label).enumerate() {
         if c == 0 {
             continue;
         }
         if c as usize >= NUM_CLASSES {
             let (u, v) = (i % frame.width, i / frame.width);
-            return Err(Error::input(context, format!("label {c} at pixel (u={u}, v={v}) is not a class id (0..=12)")));
+            return Err(Error::input(
+                context,
+                format!("label {c} at pixel (u={u}, v={v}) is not a class id (0..=12)"),
+            ));
         }
         let slot = c as usize - 1;
         // NaN fails both comparisons and is trimmed too.
@@ -133,7 +151,19 @@ mod tests {
         // A fronto-parallel plane at 2.5 m over the whole image, labelled torso_left.
         let depth = vec![2.5f32; w * h];
         let label = vec![3u8; w * h];
-        let c = part_clouds(&Frame { width: w, height: h, depth: &depth, label: &label }, &k, 10.0, &CloudParams::default(), "t").unwrap();
+        let c = part_clouds(
+            &Frame {
+                width: w,
+                height: h,
+                depth: &depth,
+                label: &label,
+            },
+            &k,
+            10.0,
+            &CloudParams::default(),
+            "t",
+        )
+        .unwrap();
         let ps = c.part(3);
         assert_eq!(ps.len(), w * h);
         assert!(ps.iter().all(|p| (p.z - 2.5).abs() < 1e-9));
@@ -154,11 +184,27 @@ mod tests {
         let k = Intrinsics::kinect(w, h);
         let depth: Vec<f32> = (0..w * h).map(|i| 2.0 + 0.01 * (i % w) as f32).collect();
         let label = vec![9u8; w * h];
-        let c = part_clouds(&Frame { width: w, height: h, depth: &depth, label: &label }, &k, 10.0, &CloudParams::default(), "t").unwrap();
+        let c = part_clouds(
+            &Frame {
+                width: w,
+                height: h,
+                depth: &depth,
+                label: &label,
+            },
+            &k,
+            10.0,
+            &CloudParams::default(),
+            "t",
+        )
+        .unwrap();
         let fit = crate::fit::fit_points(c.part(9), &crate::fit::FitParams::plain()).unwrap();
         // Smallest-variance direction is the plane normal; all points lie on the plane.
         let n = fit.eigenvectors[2];
-        let off: f64 = c.part(9).iter().map(|p| (*p - fit.centre).dot(n).abs()).fold(0.0, f64::max);
+        let off: f64 = c
+            .part(9)
+            .iter()
+            .map(|p| (*p - fit.centre).dot(n).abs())
+            .fold(0.0, f64::max);
         assert!(off < 1e-4, "max off-plane distance {off} m");
     }
 
@@ -168,20 +214,61 @@ mod tests {
         let k = Intrinsics::kinect(w, h);
         let depth = [2.0, 10.0, 9.9, f32::NAN, 2.0, 2.0, 0.0, 3.0];
         let label = [5u8, 5, 5, 5, 0, 6, 6, 6];
-        let c = part_clouds(&Frame { width: w, height: h, depth: &depth, label: &label }, &k, 10.0, &CloudParams::default(), "t").unwrap();
+        let c = part_clouds(
+            &Frame {
+                width: w,
+                height: h,
+                depth: &depth,
+                label: &label,
+            },
+            &k,
+            10.0,
+            &CloudParams::default(),
+            "t",
+        )
+        .unwrap();
         assert_eq!((c.part(5).len(), c.trimmed[4]), (1, 3));
         assert_eq!((c.part(6).len(), c.trimmed[5]), (2, 1));
         let bad = [5u8, 13, 0, 0, 0, 0, 0, 0];
-        let e = part_clouds(&Frame { width: w, height: h, depth: &depth, label: &bad }, &k, 10.0, &CloudParams::default(), "x.h5 sample 0").unwrap_err();
-        assert!(e.to_string().contains("x.h5 sample 0") && e.to_string().contains("label 13"), "{e}");
+        let e = part_clouds(
+            &Frame {
+                width: w,
+                height: h,
+                depth: &depth,
+                label: &bad,
+            },
+            &k,
+            10.0,
+            &CloudParams::default(),
+            "x.h5 sample 0",
+        )
+        .unwrap_err();
+        assert!(
+            e.to_string().contains("x.h5 sample 0") && e.to_string().contains("label 13"),
+            "{e}"
+        );
     }
 
     #[test]
     fn mask_and_depth_of_different_sizes_are_refused() {
         let k = Intrinsics::kinect(4, 4);
-        let e = part_clouds(&Frame { width: 4, height: 4, depth: &[2.0; 16], label: &[1; 12] }, &k, 10.0, &CloudParams::default(), "pred.h5 sample 2")
-            .unwrap_err();
+        let e = part_clouds(
+            &Frame {
+                width: 4,
+                height: 4,
+                depth: &[2.0; 16],
+                label: &[1; 12],
+            },
+            &k,
+            10.0,
+            &CloudParams::default(),
+            "pred.h5 sample 2",
+        )
+        .unwrap_err();
         let s = e.to_string();
-        assert!(s.contains("pred.h5 sample 2") && s.contains("16") && s.contains("12"), "{s}");
+        assert!(
+            s.contains("pred.h5 sample 2") && s.contains("16") && s.contains("12"),
+            "{s}"
+        );
     }
 }

@@ -34,7 +34,10 @@ pub type Result<T, E = Error> = std::result::Result<T, E>;
 
 impl Error {
     pub(crate) fn input(context: impl Into<String>, why: impl Into<String>) -> Self {
-        Error::Input { context: context.into(), why: why.into() }
+        Error::Input {
+            context: context.into(),
+            why: why.into(),
+        }
     }
 
     pub(crate) fn io(path: impl Into<PathBuf>) -> impl FnOnce(std::io::Error) -> Self {

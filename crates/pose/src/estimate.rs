@@ -46,13 +46,19 @@ pub struct PoseFile {
 
 impl PoseFile {
     pub fn write(&self, path: &Path) -> Result<()> {
-        let s = serde_json::to_string_pretty(self).map_err(|source| Error::Json { path: path.into(), source })?;
+        let s = serde_json::to_string_pretty(self).map_err(|source| Error::Json {
+            path: path.into(),
+            source,
+        })?;
         std::fs::write(path, s).map_err(Error::io(path))
     }
 
     pub fn read(path: &Path) -> Result<Self> {
         let s = std::fs::read_to_string(path).map_err(Error::io(path))?;
-        serde_json::from_str(&s).map_err(|source| Error::Json { path: PathBuf::from(path), source })
+        serde_json::from_str(&s).map_err(|source| Error::Json {
+            path: PathBuf::from(path),
+            source,
+        })
     }
 }
 
@@ -77,7 +83,11 @@ pub fn estimate_file(data: &Path, pred: Option<&Path>, opts: &Options) -> Result
     let src = Source::open(data, pred)?;
     let mut samples = Vec::new();
     for_each_frame(&src, opts, |fr, skel| {
-        samples.push(SamplePoses { slot: fr.slot, index: fr.index, parts: skel.parts });
+        samples.push(SamplePoses {
+            slot: fr.slot,
+            index: fr.index,
+            parts: skel.parts,
+        });
         Ok(())
     })?;
     Ok(PoseFile {

@@ -24,11 +24,18 @@ pub enum PlyFormat {
 }
 
 fn create(path: &Path) -> Result<BufWriter<std::fs::File>> {
-    Ok(BufWriter::new(std::fs::File::create(path).map_err(Error::io(path))?))
+    Ok(BufWriter::new(
+        std::fs::File::create(path).map_err(Error::io(path))?,
+    ))
 }
 
 /// Vertices with colour and class, plus optional edges, as one PLY file.
-fn write_ply(path: &Path, verts: &[(DVec3, u8)], edges: &[(u32, u32)], fmt: PlyFormat) -> Result<()> {
+fn write_ply(
+    path: &Path,
+    verts: &[(DVec3, u8)],
+    edges: &[(u32, u32)],
+    fmt: PlyFormat,
+) -> Result<()> {
     let go = || -> std::io::Result<()> {
         let mut w = create(path).map_err(|e| std::io::Error::other(e.to_string()))?;
         let enc = match fmt {
@@ -38,15 +45,26 @@ fn write_ply(path: &Path, verts: &[(DVec3, u8)], edges: &[(u32, u32)], fmt: PlyF
         writeln!(w, "ply\nformat {enc} 1.0\ncomment pose crate: OpenCV camera frame (x right, y down, z forward), metres")?;
         writeln!(w, "element vertex {}", verts.len())?;
         writeln!(w, "property float x\nproperty float y\nproperty float z")?;
-        writeln!(w, "property uchar red\nproperty uchar green\nproperty uchar blue\nproperty uchar label")?;
+        writeln!(
+            w,
+            "property uchar red\nproperty uchar green\nproperty uchar blue\nproperty uchar label"
+        )?;
         if !edges.is_empty() {
-            writeln!(w, "element edge {}\nproperty int vertex1\nproperty int vertex2", edges.len())?;
+            writeln!(
+                w,
+                "element edge {}\nproperty int vertex1\nproperty int vertex2",
+                edges.len()
+            )?;
         }
         writeln!(w, "end_header")?;
         for &(p, c) in verts {
             let [r, g, b] = colour(c);
             match fmt {
-                PlyFormat::Ascii => writeln!(w, "{} {} {} {r} {g} {b} {c}", p.x as f32, p.y as f32, p.z as f32)?,
+                PlyFormat::Ascii => writeln!(
+                    w,
+                    "{} {} {} {r} {g} {b} {c}",
+                    p.x as f32, p.y as f32, p.z as f32
+                )?,
                 PlyFormat::BinaryLittleEndian => {
                     for x in [p.x as f32, p.y as f32, p.z as f32] {
                         w.write_all(&x.to_le_bytes())?;
@@ -125,7 +143,9 @@ pub fn write_cloud_pcd(path: &Path, clouds: &PartClouds) -> Result<()> {
 
 /// The label image in Table 3.1 colours.
 pub fn label_image(label: &[u8], width: usize, height: usize) -> RgbImage {
-    RgbImage::from_fn(width as u32, height as u32, |u, v| Rgb(colour(label[v as usize * width + u as usize])))
+    RgbImage::from_fn(width as u32, height as u32, |u, v| {
+        Rgb(colour(label[v as usize * width + u as usize]))
+    })
 }
 
 fn dot(img: &mut RgbImage, x: f64, y: f64, r: f64, c: Rgb<u8>) {
@@ -134,7 +154,8 @@ fn dot(img: &mut RgbImage, x: f64, y: f64, r: f64, c: Rgb<u8>) {
     for dy in -ri..=ri {
         for dx in -ri..=ri {
             let (px, py) = (x.round() as i64 + dx, y.round() as i64 + dy);
-            if ((dx * dx + dy * dy) as f64) <= r * r && (0..w).contains(&px) && (0..h).contains(&py) {
+            if ((dx * dx + dy * dy) as f64) <= r * r && (0..w).contains(&px) && (0..h).contains(&py)
+            {
                 img.put_pixel(px as u32, py as u32, c);
             }
         }
@@ -171,21 +192,43 @@ pub fn draw_skeleton(img: &mut RgbImage, k: &Intrinsics, skel: &Skeleton) {
 
 /// Writes `cloud.ply`, `cloud.pcd`, `skeleton.ply`, `skeleton.json` and `skeleton.png` for data
 /// slot `slot` into `out` (created if needed); returns the paths written.
-pub fn export_sample(data: &Path, pred: Option<&Path>, slot: usize, out: &Path, opts: &Options, fmt: PlyFormat) -> Result<Vec<PathBuf>> {
+pub fn export_sample(
+    data: &Path,
+    pred: Option<&Path>,
+    slot: usize,
+    out: &Path,
+    opts: &Options,
+    fmt: PlyFormat,
+) -> Result<Vec<PathBuf>> {
     let src = Source::open(data, pred)?;
     let fr = src.load_slot(slot)?;
     let meta = src.meta();
     let clouds = fr.clouds(meta, &opts.cloud)?;
     let skel = fit_parts(&clouds, &opts.fit);
     std::fs::create_dir_all(out).map_err(Error::io(out))?;
-    let paths: Vec<PathBuf> = ["cloud.ply", "cloud.pcd", "skeleton.ply", "skeleton.json", "skeleton.png"].iter().map(|n| out.join(n)).collect();
+    let paths: Vec<PathBuf> = [
+        "cloud.ply",
+        "cloud.pcd",
+        "skeleton.ply",
+        "skeleton.json",
+        "skeleton.png",
+    ]
+    .iter()
+    .map(|n| out.join(n))
+    .collect();
     write_cloud_ply(&paths[0], &clouds, fmt)?;
     write_cloud_pcd(&paths[1], &clouds)?;
     write_skeleton_ply(&paths[2], &skel, fmt)?;
-    let json = serde_json::to_string_pretty(&skel).map_err(|source| Error::Json { path: paths[3].clone(), source })?;
+    let json = serde_json::to_string_pretty(&skel).map_err(|source| Error::Json {
+        path: paths[3].clone(),
+        source,
+    })?;
     std::fs::write(&paths[3], json).map_err(Error::io(&paths[3]))?;
     let mut img = label_image(&fr.label, meta.width, meta.height);
     draw_skeleton(&mut img, &meta.intrinsics, &skel);
-    img.save(&paths[4]).map_err(|source| Error::Image { path: paths[4].clone(), source })?;
+    img.save(&paths[4]).map_err(|source| Error::Image {
+        path: paths[4].clone(),
+        source,
+    })?;
     Ok(paths)
 }

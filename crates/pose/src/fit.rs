@@ -75,16 +75,28 @@ pub struct FitParams {
 impl FitParams {
     /// The default: reweighted MCD keeping 75%.
     pub fn robust() -> Self {
-        Self { method: Method::Robust, min_points: 10, keep: 0.75, cutoff: 11.34, max_iter: 20 }
+        Self {
+            method: Method::Robust,
+            min_points: 10,
+            keep: 0.75,
+            cutoff: 11.34,
+            max_iter: 20,
+        }
     }
 
     /// The thesis' plain mean and PCA.
     pub fn plain() -> Self {
-        Self { method: Method::Plain, ..Self::robust() }
+        Self {
+            method: Method::Plain,
+            ..Self::robust()
+        }
     }
 
     pub fn with_method(method: Method) -> Self {
-        Self { method, ..Self::robust() }
+        Self {
+            method,
+            ..Self::robust()
+        }
     }
 }
 
@@ -124,7 +136,11 @@ impl Fit {
     /// 0..1: share of points kept times how well-defined the axis is (1 - λ2/λ1; 0 for a
     /// round blob whose "axis" is noise, 1 for a line).
     pub fn confidence(&self) -> f64 {
-        let aniso = if self.eigenvalues[0] > 0.0 { 1.0 - self.eigenvalues[1] / self.eigenvalues[0] } else { 0.0 };
+        let aniso = if self.eigenvalues[0] > 0.0 {
+            1.0 - self.eigenvalues[1] / self.eigenvalues[0]
+        } else {
+            0.0
+        };
         (self.inliers as f64 / self.points.max(1) as f64) * aniso.clamp(0.0, 1.0)
     }
 }
@@ -221,7 +237,13 @@ fn moments(points: &[DVec3], keep: Option<&[bool]>) -> (DVec3, DMat3, usize) {
 fn fit_from(points: &[DVec3], keep: Option<&[bool]>) -> Fit {
     let (centre, cov, inliers) = moments(points, keep);
     let (eigenvalues, eigenvectors) = sym_eigen3(cov);
-    Fit { centre, eigenvalues, eigenvectors, points: points.len(), inliers }
+    Fit {
+        centre,
+        eigenvalues,
+        eigenvectors,
+        points: points.len(),
+        inliers,
+    }
 }
 
 fn median(v: &mut [f64]) -> f64 {
@@ -240,7 +262,10 @@ fn smallest(d: &[f64], h: usize, scratch: &mut Vec<f64>) -> Vec<bool> {
 fn mahalanobis2(points: &[DVec3], centre: DVec3, cov: DMat3) -> Vec<f64> {
     // (1 mm)² on the diagonal keeps a flat or degenerate patch invertible.
     let inv = (cov + DMat3::from_diagonal(DVec3::splat(1e-6))).inverse();
-    points.iter().map(|p| (*p - centre).dot(inv * (*p - centre))).collect()
+    points
+        .iter()
+        .map(|p| (*p - centre).dot(inv * (*p - centre)))
+        .collect()
 }
 
 fn robust(points: &[DVec3], params: &FitParams) -> Fit {
@@ -379,7 +404,11 @@ mod tests {
     fn jacobi_recovers_a_known_spectrum() {
         let mut rng = Rng::new(3);
         for _ in 0..50 {
-            let r = DMat3::from_quat(glam::DQuat::from_scaled_axis(DVec3::new(rng.normal(), rng.normal(), rng.normal())));
+            let r = DMat3::from_quat(glam::DQuat::from_scaled_axis(DVec3::new(
+                rng.normal(),
+                rng.normal(),
+                rng.normal(),
+            )));
             let l = DVec3::new(3.0, 1.5, 0.01 + rng.uniform());
             let m = r * DMat3::from_diagonal(l) * r.transpose();
             let (vals, vecs) = sym_eigen3(m);
@@ -391,7 +420,10 @@ mod tests {
             }
         }
         // Already diagonal and degenerate inputs.
-        assert_eq!(sym_eigen3(DMat3::from_diagonal(DVec3::new(1.0, 5.0, 2.0))).0, [5.0, 2.0, 1.0]);
+        assert_eq!(
+            sym_eigen3(DMat3::from_diagonal(DVec3::new(1.0, 5.0, 2.0))).0,
+            [5.0, 2.0, 1.0]
+        );
         assert_eq!(sym_eigen3(DMat3::ZERO).0, [0.0; 3]);
     }
 
@@ -406,8 +438,16 @@ mod tests {
             for params in [FitParams::plain(), FitParams::robust()] {
                 let f = fit_points(&pts, &params).unwrap();
                 let err = angle_deg(f.axis(), axis);
-                assert!(err < 1.0, "trial {trial} {:?}: axis off by {err:.3}°", params.method);
-                assert!(f.centre.distance(centre) < 0.005, "centre off by {:.4} m", f.centre.distance(centre));
+                assert!(
+                    err < 1.0,
+                    "trial {trial} {:?}: axis off by {err:.3}°",
+                    params.method
+                );
+                assert!(
+                    f.centre.distance(centre) < 0.005,
+                    "centre off by {:.4} m",
+                    f.centre.distance(centre)
+                );
                 assert!(f.confidence() > 0.8, "{}", f.confidence());
                 assert!((f.half_length() - 0.15).abs() < 0.01, "{}", f.half_length());
             }
@@ -417,18 +457,37 @@ mod tests {
     #[test]
     fn robust_keeps_clean_points() {
         let mut rng = Rng::new(5);
-        let pts = synth::cylinder(&mut rng, DVec3::new(0.0, 0.0, 2.0), DVec3::Y, 0.3, 0.045, 2000, true);
+        let pts = synth::cylinder(
+            &mut rng,
+            DVec3::new(0.0, 0.0, 2.0),
+            DVec3::Y,
+            0.3,
+            0.045,
+            2000,
+            true,
+        );
         let f = fit_points(&pts, &FitParams::robust()).unwrap();
-        assert!(f.inliers as f64 >= 0.97 * pts.len() as f64, "kept {} of {}", f.inliers, pts.len());
+        assert!(
+            f.inliers as f64 >= 0.97 * pts.len() as f64,
+            "kept {} of {}",
+            f.inliers,
+            pts.len()
+        );
     }
 
     #[test]
     fn few_points_are_missing_and_serialise_as_null() {
-        let clouds = PartClouds { parts: vec![vec![DVec3::ONE; 3]; NUM_PARTS], trimmed: [0; NUM_PARTS] };
+        let clouds = PartClouds {
+            parts: vec![vec![DVec3::ONE; 3]; NUM_PARTS],
+            trimmed: [0; NUM_PARTS],
+        };
         let s = fit_parts(&clouds, &FitParams::robust());
         assert_eq!(s.missing(), 12);
         let j = serde_json::to_string(&s.parts[0]).unwrap();
-        assert!(j.contains("\"centre\":null") && j.contains("\"missing\":true") && !j.contains("NaN"), "{j}");
+        assert!(
+            j.contains("\"centre\":null") && j.contains("\"missing\":true") && !j.contains("NaN"),
+            "{j}"
+        );
         // Exactly coincident points: a centre, a zero spectrum, finite confidence.
         let f = fit_points(&[DVec3::ONE; 20], &FitParams::robust()).unwrap();
         assert_eq!(f.centre, DVec3::ONE);

@@ -53,7 +53,8 @@ pub fn score_skeleton(skel: &Skeleton, truth: &GroundTruth) -> Vec<PartError> {
                 class: k as u8 + 1,
                 missing: p.missing,
                 centre_mm: centre.map(|c| c.distance(tc) * 1e3),
-                toward_camera_mm: centre.and_then(|c| (tc.length() > 1e-9).then(|| (tc - c).dot(tc.normalize()) * 1e3)),
+                toward_camera_mm: centre
+                    .and_then(|c| (tc.length() > 1e-9).then(|| (tc - c).dot(tc.normalize()) * 1e3)),
                 axis_deg: p.axis().and_then(|a| axis_angle_deg(a, ta)),
             }
         })
@@ -89,7 +90,11 @@ fn median(v: &[f64]) -> Option<f64> {
     let mut s = v.to_vec();
     s.sort_by(f64::total_cmp);
     let m = s.len() / 2;
-    Some(if s.len() % 2 == 1 { s[m] } else { (s[m - 1] + s[m]) / 2.0 })
+    Some(if s.len() % 2 == 1 {
+        s[m]
+    } else {
+        (s[m - 1] + s[m]) / 2.0
+    })
 }
 
 impl Summary {
@@ -144,12 +149,30 @@ pub struct ScoreReport {
 
 impl ScoreReport {
     /// Builds the report from per-sample errors (each `NUM_PARTS` long).
-    pub fn from_errors(data: String, pred: Option<String>, masks: String, method: Method, errors: &[Vec<PartError>]) -> Self {
+    pub fn from_errors(
+        data: String,
+        pred: Option<String>,
+        masks: String,
+        method: Method,
+        errors: &[Vec<PartError>],
+    ) -> Self {
         let parts = (0..NUM_PARTS)
-            .map(|k| PartSummary { class: k as u8 + 1, name: CLASSES[k + 1].name.into(), summary: Summary::of(errors.iter().map(|e| &e[k])) })
+            .map(|k| PartSummary {
+                class: k as u8 + 1,
+                name: CLASSES[k + 1].name.into(),
+                summary: Summary::of(errors.iter().map(|e| &e[k])),
+            })
             .collect();
         let overall = Summary::of(errors.iter().flatten());
-        ScoreReport { data, pred, masks, method, samples: errors.len(), parts, overall }
+        ScoreReport {
+            data,
+            pred,
+            masks,
+            method,
+            samples: errors.len(),
+            parts,
+            overall,
+        }
     }
 }
 
@@ -161,7 +184,13 @@ pub fn score_file(data: &Path, pred: Option<&Path>, opts: &Options) -> Result<Sc
         errors.push(score_skeleton(&skel, &fr.truth));
         Ok(())
     })?;
-    Ok(ScoreReport::from_errors(shown(data), pred.map(shown), src.masks().into(), opts.fit.method, &errors))
+    Ok(ScoreReport::from_errors(
+        shown(data),
+        pred.map(shown),
+        src.masks().into(),
+        opts.fit.method,
+        &errors,
+    ))
 }
 
 struct Cell(Option<f64>, usize);
@@ -182,14 +211,25 @@ impl fmt::Display for ScoreReport {
             "{} masks of {}{}, method {}, {} samples",
             self.masks,
             self.data,
-            self.pred.as_deref().map(|p| format!(" (labels from {p})")).unwrap_or_default(),
+            self.pred
+                .as_deref()
+                .map(|p| format!(" (labels from {p})"))
+                .unwrap_or_default(),
             self.method,
             self.samples
         )?;
         writeln!(
             f,
             "{:<16} {:>6} {:>7} {:>10} {:>10} {:>9} {:>9} {:>9} {:>8}",
-            "part", "scored", "missing", "centre mm", "median mm", "nearer mm", "axis deg", "median °", "≤10 cm"
+            "part",
+            "scored",
+            "missing",
+            "centre mm",
+            "median mm",
+            "nearer mm",
+            "axis deg",
+            "median °",
+            "≤10 cm"
         )?;
         let row = |f: &mut fmt::Formatter<'_>, name: &str, s: &Summary| {
             writeln!(
@@ -211,7 +251,11 @@ impl fmt::Display for ScoreReport {
         }
         row(f, "all parts", &self.overall)?;
         if let Some(x) = self.overall.within_10cm_of_all {
-            writeln!(f, "within 10 cm counting missing parts as failures: {:.1}%", x * 100.0)?;
+            writeln!(
+                f,
+                "within 10 cm counting missing parts as failures: {:.1}%",
+                x * 100.0
+            )?;
         }
         Ok(())
     }
@@ -245,8 +289,17 @@ mod tests {
         parts[1].centre = Some([0.2, 0.0, 2.0]);
         parts[1].axis = Some([1.0, 0.0, 0.0]);
         let errs = score_skeleton(&Skeleton { parts }, &truth);
-        assert!((errs[0].centre_mm.unwrap() - 50.0).abs() < 1e-6 && (errs[0].toward_camera_mm.unwrap() - 50.0).abs() < 1e-6);
-        let r = ScoreReport::from_errors("d.h5".into(), None, "ground truth".into(), Method::Robust, &[errs]);
+        assert!(
+            (errs[0].centre_mm.unwrap() - 50.0).abs() < 1e-6
+                && (errs[0].toward_camera_mm.unwrap() - 50.0).abs() < 1e-6
+        );
+        let r = ScoreReport::from_errors(
+            "d.h5".into(),
+            None,
+            "ground truth".into(),
+            Method::Robust,
+            &[errs],
+        );
         let o = &r.overall;
         assert_eq!((o.scored, o.missing), (2, 10));
         assert!((o.centre_mean_mm.unwrap() - 125.0).abs() < 1e-6);
@@ -255,8 +308,14 @@ mod tests {
         assert_eq!(o.within_10cm_of_all, Some(1.0 / 12.0));
         assert_eq!(r.parts[5].summary.centre_mean_mm, None);
         let j = serde_json::to_string(&r).unwrap();
-        assert!(!j.contains("NaN") && j.contains("\"centre_mean_mm\":null"), "{j}");
+        assert!(
+            !j.contains("NaN") && j.contains("\"centre_mean_mm\":null"),
+            "{j}"
+        );
         let table = r.to_string();
-        assert!(table.contains("upper_arm_left") && table.contains("all parts"), "{table}");
+        assert!(
+            table.contains("upper_arm_left") && table.contains("all parts"),
+            "{table}"
+        );
     }
 }

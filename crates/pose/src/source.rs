@@ -37,7 +37,11 @@ impl Source {
         let data = Reader::open_samples(data)?;
         let Some(pred_path) = pred else {
             let pairs = (0..data.len()).map(|i| (i, None)).collect();
-            return Ok(Self { data, pred: None, pairs });
+            return Ok(Self {
+                data,
+                pred: None,
+                pairs,
+            });
         };
         let pred = Reader::open(pred_path)?;
         let ctx = pred_path.display().to_string();
@@ -48,18 +52,40 @@ impl Source {
         if (dm.width, dm.height) != (pm.width, pm.height) {
             return Err(Error::input(
                 ctx,
-                format!("masks are {}×{} but the depth images of {} are {}×{}", pm.width, pm.height, data.path().display(), dm.width, dm.height),
+                format!(
+                    "masks are {}×{} but the depth images of {} are {}×{}",
+                    pm.width,
+                    pm.height,
+                    data.path().display(),
+                    dm.width,
+                    dm.height
+                ),
             ));
         }
-        let slot_of: HashMap<u64, usize> = data.indices()?.into_iter().enumerate().map(|(s, i)| (i, s)).collect();
+        let slot_of: HashMap<u64, usize> = data
+            .indices()?
+            .into_iter()
+            .enumerate()
+            .map(|(s, i)| (i, s))
+            .collect();
         let mut pairs = Vec::with_capacity(pred.len());
         for (ps, idx) in pred.indices()?.into_iter().enumerate() {
             let ds = *slot_of.get(&idx).ok_or_else(|| {
-                Error::input(&ctx, format!("sample {ps} predicts set index {idx}, which {} does not hold", data.path().display()))
+                Error::input(
+                    &ctx,
+                    format!(
+                        "sample {ps} predicts set index {idx}, which {} does not hold",
+                        data.path().display()
+                    ),
+                )
             })?;
             pairs.push((ds, Some(ps)));
         }
-        Ok(Self { data, pred: Some(pred), pairs })
+        Ok(Self {
+            data,
+            pred: Some(pred),
+            pairs,
+        })
     }
 
     /// Metadata of the data file (intrinsics, size, max depth).
@@ -102,14 +128,31 @@ impl Source {
     /// Loads data slot `slot` with its prediction, if a predictions file is open.
     pub fn load_slot(&self, slot: usize) -> Result<Loaded> {
         if slot >= self.data.len() {
-            return Err(Error::input(self.data.path().display().to_string(), format!("sample {slot} out of range (file holds {})", self.data.len())));
+            return Err(Error::input(
+                self.data.path().display().to_string(),
+                format!(
+                    "sample {slot} out of range (file holds {})",
+                    self.data.len()
+                ),
+            ));
         }
         match &self.pred {
             None => self.load_pair(slot, None),
             Some(p) => {
-                let ps = self.pairs.iter().find(|(d, _)| *d == slot).and_then(|(_, p)| *p).ok_or_else(|| {
-                    Error::input(p.path().display().to_string(), format!("holds no prediction for sample {slot} of {}", self.data.path().display()))
-                })?;
+                let ps = self
+                    .pairs
+                    .iter()
+                    .find(|(d, _)| *d == slot)
+                    .and_then(|(_, p)| *p)
+                    .ok_or_else(|| {
+                        Error::input(
+                            p.path().display().to_string(),
+                            format!(
+                                "holds no prediction for sample {slot} of {}",
+                                self.data.path().display()
+                            ),
+                        )
+                    })?;
                 self.load_pair(slot, Some(ps))
             }
         }
@@ -120,20 +163,41 @@ impl Source {
         let depth = self.data.depth(ds)?;
         let (label, context) = match (ps, &self.pred) {
             (Some(ps), Some(p)) => (p.label(ps)?, format!("{} sample {ps}", p.path().display())),
-            _ => (self.data.label(ds)?, format!("{} sample {ds}", self.data.path().display())),
+            _ => (
+                self.data.label(ds)?,
+                format!("{} sample {ds}", self.data.path().display()),
+            ),
         };
-        Ok(Loaded { slot: ds, index: truth.index, depth, label, truth, context })
+        Ok(Loaded {
+            slot: ds,
+            index: truth.index,
+            depth,
+            label,
+            truth,
+            context,
+        })
     }
 }
 
 impl Loaded {
     pub fn frame<'a>(&'a self, meta: &Meta) -> Frame<'a> {
-        Frame { width: meta.width, height: meta.height, depth: &self.depth, label: &self.label }
+        Frame {
+            width: meta.width,
+            height: meta.height,
+            depth: &self.depth,
+            label: &self.label,
+        }
     }
 
     /// Back-projects this frame with the file's intrinsics and depth threshold.
     pub fn clouds(&self, meta: &Meta, params: &CloudParams) -> Result<PartClouds> {
-        part_clouds(&self.frame(meta), &meta.intrinsics, meta.max_depth, params, &self.context)
+        part_clouds(
+            &self.frame(meta),
+            &meta.intrinsics,
+            meta.max_depth,
+            params,
+            &self.context,
+        )
     }
 }
 

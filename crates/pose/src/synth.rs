@@ -45,7 +45,15 @@ fn basis(a: DVec3) -> (DVec3, DVec3) {
 /// `n` points spread evenly over the side of a cylinder (no caps) with centre `c`, unit axis
 /// `a`, `length` and `radius` (metres). With `visible_half`, only the side facing a camera at
 /// the origin, as a depth sensor sees it.
-pub fn cylinder(rng: &mut Rng, c: DVec3, a: DVec3, length: f64, radius: f64, n: usize, visible_half: bool) -> Vec<DVec3> {
+pub fn cylinder(
+    rng: &mut Rng,
+    c: DVec3,
+    a: DVec3,
+    length: f64,
+    radius: f64,
+    n: usize,
+    visible_half: bool,
+) -> Vec<DVec3> {
     let (e1, e2) = basis(a);
     let mut out = Vec::with_capacity(n);
     while out.len() < n {
@@ -76,7 +84,11 @@ impl Tube {
         let a = self.axis;
         let m = d - a * d.dot(a);
         let q = -self.centre - a * (-self.centre).dot(a);
-        let (qa, qb, qc) = (m.dot(m), 2.0 * m.dot(q), q.dot(q) - self.radius * self.radius);
+        let (qa, qb, qc) = (
+            m.dot(m),
+            2.0 * m.dot(q),
+            q.dot(q) - self.radius * self.radius,
+        );
         let disc = qb * qb - 4.0 * qa * qc;
         if qa < 1e-15 || disc < 0.0 {
             return None;
@@ -89,7 +101,13 @@ impl Tube {
 }
 
 /// Ray-casts `tubes` into a depth image and mask (`max_depth` and class 0 where nothing is hit).
-pub fn render(width: usize, height: usize, k: &Intrinsics, max_depth: f32, tubes: &[Tube]) -> (Vec<f32>, Vec<u8>) {
+pub fn render(
+    width: usize,
+    height: usize,
+    k: &Intrinsics,
+    max_depth: f32,
+    tubes: &[Tube],
+) -> (Vec<f32>, Vec<u8>) {
     let mut depth = vec![max_depth; width * height];
     let mut label = vec![0u8; width * height];
     for v in 0..height {

@@ -10,7 +10,10 @@ use pose::export::PlyFormat;
 use pose::{FitParams, Method, Options};
 
 #[derive(Parser)]
-#[command(version, about = "Body-part masks + depth -> labelled point clouds -> pose skeleton (thesis ch. 5)")]
+#[command(
+    version,
+    about = "Body-part masks + depth -> labelled point clouds -> pose skeleton (thesis ch. 5)"
+)]
 struct Cli {
     #[command(subcommand)]
     cmd: Cmd,
@@ -42,10 +45,23 @@ impl Common {
     /// Raw flags to the library's validated options.
     fn options(&self) -> anyhow::Result<Options> {
         anyhow::ensure!(self.min_points >= 1, "--min-points must be at least 1");
-        anyhow::ensure!(self.trim_margin >= 0.0, "--trim-margin must not be negative");
-        let fit = FitParams { min_points: self.min_points, ..FitParams::with_method(self.method) };
-        let cloud = CloudParams { trim_margin: self.trim_margin, ..CloudParams::default() };
-        Ok(Options { cloud, fit, limit: self.limit })
+        anyhow::ensure!(
+            self.trim_margin >= 0.0,
+            "--trim-margin must not be negative"
+        );
+        let fit = FitParams {
+            min_points: self.min_points,
+            ..FitParams::with_method(self.method)
+        };
+        let cloud = CloudParams {
+            trim_margin: self.trim_margin,
+            ..CloudParams::default()
+        };
+        Ok(Options {
+            cloud,
+            fit,
+            limit: self.limit,
+        })
     }
 }
 
@@ -85,23 +101,49 @@ enum Cmd {
 fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.cmd {
         Cmd::Estimate { common, out } => {
-            let poses = pose::estimate_file(&common.data, common.pred.as_deref(), &common.options()?)?;
+            let poses =
+                pose::estimate_file(&common.data, common.pred.as_deref(), &common.options()?)?;
             poses.write(&out)?;
-            let missing: usize = poses.samples.iter().map(|s| s.parts.iter().filter(|p| p.missing).count()).sum();
-            eprintln!("{}: {} samples, {missing} missing parts", out.display(), poses.samples.len());
+            let missing: usize = poses
+                .samples
+                .iter()
+                .map(|s| s.parts.iter().filter(|p| p.missing).count())
+                .sum();
+            eprintln!(
+                "{}: {} samples, {missing} missing parts",
+                out.display(),
+                poses.samples.len()
+            );
         }
         Cmd::Score { common, json } => {
-            let report = pose::score_file(&common.data, common.pred.as_deref(), &common.options()?)?;
+            let report =
+                pose::score_file(&common.data, common.pred.as_deref(), &common.options()?)?;
             if json {
                 println!("{}", serde_json::to_string_pretty(&report)?);
             } else {
                 print!("{report}");
             }
         }
-        Cmd::Export { common, index, out, ascii } => {
-            let fmt = if ascii { PlyFormat::Ascii } else { PlyFormat::BinaryLittleEndian };
-            let paths = pose::export::export_sample(&common.data, common.pred.as_deref(), index, &out, &common.options()?, fmt)
-                .with_context(|| format!("exporting sample {index}"))?;
+        Cmd::Export {
+            common,
+            index,
+            out,
+            ascii,
+        } => {
+            let fmt = if ascii {
+                PlyFormat::Ascii
+            } else {
+                PlyFormat::BinaryLittleEndian
+            };
+            let paths = pose::export::export_sample(
+                &common.data,
+                common.pred.as_deref(),
+                index,
+                &out,
+                &common.options()?,
+                fmt,
+            )
+            .with_context(|| format!("exporting sample {index}"))?;
             for p in paths {
                 println!("{}", p.display());
             }
