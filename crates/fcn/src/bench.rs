@@ -39,7 +39,14 @@ pub fn synthetic_batch(n: usize, w: usize, h: usize) -> Batch {
             }
         }
     }
-    Batch { input, label, n, width: w, height: h, items: (0..n).collect() }
+    Batch {
+        input,
+        label,
+        n,
+        width: w,
+        height: h,
+        items: (0..n).collect(),
+    }
 }
 
 /// One measurement.
@@ -61,7 +68,15 @@ impl Measurement {
 }
 
 /// Training images/s: `runs` timings of `steps` SGD steps each, after one untimed warm-up step.
-pub fn train_speed(arch: Arch, batch: usize, w: usize, h: usize, steps: usize, runs: usize, device: &Device) -> Result<Measurement> {
+pub fn train_speed(
+    arch: Arch,
+    batch: usize,
+    w: usize,
+    h: usize,
+    steps: usize,
+    runs: usize,
+    device: &Device,
+) -> Result<Measurement> {
     let model = Model::new(arch, device, 0)?;
     let mut opt = State::new(Optimiser::thesis().with_lr(0.01), 0, &model.varmap);
     let b = synthetic_batch(batch, w, h);
@@ -76,11 +91,24 @@ pub fn train_speed(arch: Arch, batch: usize, w: usize, h: usize, steps: usize, r
         device.synchronize()?;
         out.push((steps * batch) as f64 / t.elapsed().as_secs_f64());
     }
-    Ok(Measurement { arch, what: "train img/s", batch, width: w, height: h, runs: out })
+    Ok(Measurement {
+        arch,
+        what: "train img/s",
+        batch,
+        width: w,
+        height: h,
+        runs: out,
+    })
 }
 
 /// Inference ms per image at batch 1 (forward + argmax to host), after one untimed run.
-pub fn infer_speed(arch: Arch, w: usize, h: usize, runs: usize, device: &Device) -> Result<Measurement> {
+pub fn infer_speed(
+    arch: Arch,
+    w: usize,
+    h: usize,
+    runs: usize,
+    device: &Device,
+) -> Result<Measurement> {
     let model = Model::new(arch, device, 0)?;
     let b = synthetic_batch(1, w, h);
     let x = b.input_tensor(device)?;
@@ -91,5 +119,12 @@ pub fn infer_speed(arch: Arch, w: usize, h: usize, runs: usize, device: &Device)
         train::argmax(&model, &x)?;
         out.push(t.elapsed().as_secs_f64() * 1e3);
     }
-    Ok(Measurement { arch, what: "infer ms/img", batch: 1, width: w, height: h, runs: out })
+    Ok(Measurement {
+        arch,
+        what: "infer ms/img",
+        batch: 1,
+        width: w,
+        height: h,
+        runs: out,
+    })
 }

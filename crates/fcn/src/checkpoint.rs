@@ -42,7 +42,10 @@ pub struct ModelConfig {
 
 impl ModelConfig {
     pub fn prep(&self) -> Prep {
-        Prep { factor: self.factor, norm: self.normalisation }
+        Prep {
+            factor: self.factor,
+            norm: self.normalisation,
+        }
     }
 }
 
@@ -57,17 +60,34 @@ pub struct Checkpoint {
 pub fn read_config(dir: &Path) -> Result<ModelConfig> {
     let path = dir.join(CONFIG);
     if !path.exists() {
-        return Err(Error::Checkpoint { path, why: "no such file (not a model directory written by `fcn train`?)".into() });
+        return Err(Error::Checkpoint {
+            path,
+            why: "no such file (not a model directory written by `fcn train`?)".into(),
+        });
     }
     let text = std::fs::read_to_string(&path).map_err(Error::io(&path))?;
-    let config: ModelConfig =
-        serde_json::from_str(&text).map_err(|e| Error::Checkpoint { path: path.clone(), why: format!("not a checkpoint config: {e}") })?;
+    let config: ModelConfig = serde_json::from_str(&text).map_err(|e| Error::Checkpoint {
+        path: path.clone(),
+        why: format!("not a checkpoint config: {e}"),
+    })?;
     if config.format != FORMAT {
-        return Err(Error::Checkpoint { path, why: format!("format '{}', this build reads '{FORMAT}'", config.format) });
+        return Err(Error::Checkpoint {
+            path,
+            why: format!("format '{}', this build reads '{FORMAT}'", config.format),
+        });
     }
-    let names: Vec<String> = dataset::CLASSES.iter().map(|c| c.name.to_string()).collect();
+    let names: Vec<String> = dataset::CLASSES
+        .iter()
+        .map(|c| c.name.to_string())
+        .collect();
     if config.classes != names {
-        return Err(Error::Checkpoint { path, why: format!("trained for classes {:?}, this build has {:?}", config.classes, names) });
+        return Err(Error::Checkpoint {
+            path,
+            why: format!(
+                "trained for classes {:?}, this build has {:?}",
+                config.classes, names
+            ),
+        });
     }
     Ok(config)
 }
@@ -78,17 +98,28 @@ impl Checkpoint {
         let config = read_config(dir)?;
         let weights = dir.join(WEIGHTS);
         if !weights.exists() {
-            return Err(Error::Checkpoint { path: weights, why: "no such file".into() });
+            return Err(Error::Checkpoint {
+                path: weights,
+                why: "no such file".into(),
+            });
         }
         let model = Model::load(config.arch, device, &weights)?;
-        Ok(Self { dir: dir.into(), config, model })
+        Ok(Self {
+            dir: dir.into(),
+            config,
+            model,
+        })
     }
 
     /// Loads `dir`, refusing a checkpoint of another architecture than `arch`.
     pub fn load_arch(dir: &Path, device: &Device, arch: Arch) -> Result<Self> {
         let config = read_config(dir)?;
         if config.arch != arch {
-            return Err(Error::ArchMismatch { path: dir.join(CONFIG), found: config.arch.to_string(), expected: arch.to_string() });
+            return Err(Error::ArchMismatch {
+                path: dir.join(CONFIG),
+                found: config.arch.to_string(),
+                expected: arch.to_string(),
+            });
         }
         Self::load(dir, device)
     }
@@ -98,7 +129,8 @@ impl Checkpoint {
         std::fs::create_dir_all(dir).map_err(Error::io(dir))?;
         model.save(&dir.join(WEIGHTS))?;
         let path = dir.join(CONFIG);
-        std::fs::write(&path, serde_json::to_string_pretty(config).unwrap()).map_err(Error::io(&path))?;
+        std::fs::write(&path, serde_json::to_string_pretty(config).unwrap())
+            .map_err(Error::io(&path))?;
         Ok(())
     }
 }

@@ -34,12 +34,20 @@ pub struct Normalisation {
 impl Normalisation {
     /// Background 0, camera plane 2: `x = (max_depth - d) / (max_depth / 2)`.
     pub fn from_max_depth(max_depth: f32) -> Self {
-        Self { max_depth, offset: max_depth, divisor: -max_depth / 2.0 }
+        Self {
+            max_depth,
+            offset: max_depth,
+            divisor: -max_depth / 2.0,
+        }
     }
 
     #[inline]
     pub fn apply(&self, d: f32) -> f32 {
-        let d = if d.is_finite() { d.clamp(0.0, self.max_depth) } else { self.max_depth };
+        let d = if d.is_finite() {
+            d.clamp(0.0, self.max_depth)
+        } else {
+            self.max_depth
+        };
         (d - self.offset) / self.divisor
     }
 }
@@ -47,11 +55,15 @@ impl Normalisation {
 /// Integer downscaling factor of a `--scale` value (0.25 -> 4). Only 1/k scales are allowed.
 pub fn scale_factor(scale: f32) -> Result<usize> {
     if !(scale > 0.0 && scale <= 1.0) {
-        return Err(Error::Invalid(format!("--scale {scale}: must be in (0, 1]")));
+        return Err(Error::Invalid(format!(
+            "--scale {scale}: must be in (0, 1]"
+        )));
     }
     let k = (1.0 / scale).round();
     if ((1.0 / scale) - k).abs() > 1e-3 {
-        return Err(Error::Invalid(format!("--scale {scale}: must be 1/k for an integer k (1, 0.5, 0.25, ...)")));
+        return Err(Error::Invalid(format!(
+            "--scale {scale}: must be 1/k for an integer k (1, 0.5, 0.25, ...)"
+        )));
     }
     Ok(k as usize)
 }
@@ -72,7 +84,13 @@ impl Prep {
 
     /// Downscales one image (block-min depth, label of the chosen pixel) and normalises the depth.
     /// Returns the normalised input and the labels, both `w/k × h/k`.
-    pub fn image(&self, depth: &[f32], label: Option<&[u8]>, width: usize, height: usize) -> (Vec<f32>, Vec<u8>) {
+    pub fn image(
+        &self,
+        depth: &[f32],
+        label: Option<&[u8]>,
+        width: usize,
+        height: usize,
+    ) -> (Vec<f32>, Vec<u8>) {
         let k = self.factor;
         let (w, h) = self.size(width, height);
         let mut x = Vec::with_capacity(w * h);
@@ -100,7 +118,15 @@ impl Prep {
 }
 
 /// Nearest-neighbour upsampling of a `w×h` map (with `planes` planes) by `k` to `width×height`.
-pub fn upsample_nearest<T: Copy>(v: &[T], planes: usize, w: usize, h: usize, k: usize, width: usize, height: usize) -> Vec<T> {
+pub fn upsample_nearest<T: Copy>(
+    v: &[T],
+    planes: usize,
+    w: usize,
+    h: usize,
+    k: usize,
+    width: usize,
+    height: usize,
+) -> Vec<T> {
     if k == 1 && w == width && h == height {
         return v.to_vec();
     }
@@ -139,7 +165,9 @@ pub struct DataSet {
 impl DataSet {
     /// Opens and validates every file: present, complete, a samples file, same size and depth range.
     pub fn open(paths: &[PathBuf]) -> Result<Self> {
-        let first = paths.first().ok_or_else(|| Error::Invalid("no --data file given".into()))?;
+        let first = paths
+            .first()
+            .ok_or_else(|| Error::Invalid("no --data file given".into()))?;
         let mut files = Vec::new();
         let mut meta: Option<Meta> = None;
         for p in paths {
@@ -157,7 +185,11 @@ impl DataSet {
                     });
                 }
                 if m.max_depth != m0.max_depth {
-                    return Err(Error::DepthMismatch { path: p.clone(), found: m.max_depth, expected: m0.max_depth });
+                    return Err(Error::DepthMismatch {
+                        path: p.clone(),
+                        found: m.max_depth,
+                        expected: m0.max_depth,
+                    });
                 }
             } else {
                 meta = Some(m.clone());
@@ -196,7 +228,10 @@ impl DataSet {
 
     /// Readers for all files (one set per thread: HDF5 handles stay on the thread that opened them).
     pub fn readers(&self) -> Result<Vec<Reader>> {
-        self.files.iter().map(|(p, _)| Ok(Reader::open_samples(p)?)).collect()
+        self.files
+            .iter()
+            .map(|(p, _)| Ok(Reader::open_samples(p)?))
+            .collect()
     }
 
     /// Reads and prepares the samples `items` (global indices) as one batch.
@@ -212,11 +247,23 @@ impl DataSet {
             input.extend_from_slice(&x);
             label.extend_from_slice(&y);
         }
-        Ok(Batch { input, label, n: items.len(), width: w, height: h, items: items.to_vec() })
+        Ok(Batch {
+            input,
+            label,
+            n: items.len(),
+            width: w,
+            height: h,
+            items: items.to_vec(),
+        })
     }
 
     /// Class pixel counts over (up to `max_images` evenly spaced of) `items`, at the prepared size.
-    pub fn class_counts(&self, items: &[usize], prep: &Prep, max_images: usize) -> Result<[u64; NUM_CLASSES]> {
+    pub fn class_counts(
+        &self,
+        items: &[usize],
+        prep: &Prep,
+        max_images: usize,
+    ) -> Result<[u64; NUM_CLASSES]> {
         let readers = self.readers()?;
         let step = items.len().div_ceil(max_images.max(1)).max(1);
         let mut counts = [0u64; NUM_CLASSES];
@@ -233,16 +280,28 @@ impl DataSet {
 /// Median-frequency balancing (Eigen & Fergus 2015): `w_c = median(f) / f_c` over classes present.
 pub fn median_frequency_weights(counts: &[u64; NUM_CLASSES]) -> [f32; NUM_CLASSES] {
     let total: u64 = counts.iter().sum();
-    let mut present: Vec<f64> = counts.iter().filter(|&&c| c > 0).map(|&c| c as f64 / total as f64).collect();
+    let mut present: Vec<f64> = counts
+        .iter()
+        .filter(|&&c| c > 0)
+        .map(|&c| c as f64 / total as f64)
+        .collect();
     present.sort_by(|a, b| a.partial_cmp(b).unwrap());
     let mut w = [1.0f32; NUM_CLASSES];
     if present.is_empty() {
         return w;
     }
     let n = present.len();
-    let median = if n % 2 == 1 { present[n / 2] } else { 0.5 * (present[n / 2 - 1] + present[n / 2]) };
+    let median = if n % 2 == 1 {
+        present[n / 2]
+    } else {
+        0.5 * (present[n / 2 - 1] + present[n / 2])
+    };
     for (c, &cnt) in counts.iter().enumerate() {
-        w[c] = if cnt > 0 { (median / (cnt as f64 / total as f64)) as f32 } else { 1.0 };
+        w[c] = if cnt > 0 {
+            (median / (cnt as f64 / total as f64)) as f32
+        } else {
+            1.0
+        };
     }
     w
 }
@@ -261,12 +320,20 @@ pub struct Batch {
 
 impl Batch {
     pub fn input_tensor(&self, dev: &Device) -> Result<Tensor> {
-        Ok(Tensor::from_slice(&self.input, (self.n, 1, self.height, self.width), dev)?)
+        Ok(Tensor::from_slice(
+            &self.input,
+            (self.n, 1, self.height, self.width),
+            dev,
+        )?)
     }
 
     /// Per-pixel loss targets `[n,13,h,w]`: one-hot labels times the class weight, and their sum
     /// (the weighted-mean denominator, as PyTorch's weighted NLL).
-    pub fn target_tensor(&self, weights: &[f32; NUM_CLASSES], dev: &Device) -> Result<(Tensor, f32)> {
+    pub fn target_tensor(
+        &self,
+        weights: &[f32; NUM_CLASSES],
+        dev: &Device,
+    ) -> Result<(Tensor, f32)> {
         let hw = self.width * self.height;
         let mut t = vec![0f32; self.n * NUM_CLASSES * hw];
         let mut total = 0f64;
@@ -277,14 +344,19 @@ impl Batch {
                 total += weights[c] as f64;
             }
         }
-        Ok((Tensor::from_vec(t, (self.n, NUM_CLASSES, self.height, self.width), dev)?, total as f32))
+        Ok((
+            Tensor::from_vec(t, (self.n, NUM_CLASSES, self.height, self.width), dev)?,
+            total as f32,
+        ))
     }
 }
 
 /// Shuffled order of `items` for one epoch, reproducible from (seed, epoch).
 pub fn epoch_order(items: &[usize], seed: u64, epoch: usize) -> Vec<usize> {
     let mut order = items.to_vec();
-    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed ^ (0x9e37_79b9_7f4a_7c15u64.wrapping_mul(epoch as u64 + 1)));
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(
+        seed ^ (0x9e37_79b9_7f4a_7c15u64.wrapping_mul(epoch as u64 + 1)),
+    );
     order.shuffle(&mut rng);
     order
 }
@@ -318,7 +390,11 @@ impl Loader {
                 }
             }
         });
-        Self { rx, handle: Some(handle), batches }
+        Self {
+            rx,
+            handle: Some(handle),
+            batches,
+        }
     }
 
     /// Number of batches this loader yields.
@@ -354,14 +430,20 @@ mod tests {
 
     #[test]
     fn downscale_keeps_the_nearest_surface_and_its_label() {
-        let prep = Prep { factor: 2, norm: Normalisation::from_max_depth(10.0) };
+        let prep = Prep {
+            factor: 2,
+            norm: Normalisation::from_max_depth(10.0),
+        };
         // 4×2 image: two 2×2 blocks.
         let depth = [10.0, 3.0, 10.0, 10.0, 2.0, 10.0, 10.0, 10.0];
         let label = [0, 5, 0, 0, 7, 0, 0, 0];
         let (x, y) = prep.image(&depth, Some(&label), 4, 2);
         assert_eq!(y, vec![7, 0]);
         assert!((x[0] - 1.6).abs() < 1e-6 && x[1] == 0.0, "{x:?}");
-        assert_eq!(upsample_nearest(&y, 1, 2, 1, 2, 4, 2), vec![7, 7, 0, 0, 7, 7, 0, 0]);
+        assert_eq!(
+            upsample_nearest(&y, 1, 2, 1, 2, 4, 2),
+            vec![7, 7, 0, 0, 7, 7, 0, 0]
+        );
     }
 
     #[test]
@@ -387,14 +469,21 @@ mod tests {
     #[test]
     fn loader_yields_every_sample_once_and_checks_sizes() {
         let dir = tempfile::tempdir().unwrap();
-        let (a, b, c) = (dir.path().join("a.h5"), dir.path().join("b.h5"), dir.path().join("c.h5"));
+        let (a, b, c) = (
+            dir.path().join("a.h5"),
+            dir.path().join("b.h5"),
+            dir.path().join("c.h5"),
+        );
         dataset::test_util::write_file(&a, 3, 16, 12).unwrap();
         dataset::test_util::write_file(&b, 2, 16, 12).unwrap();
         dataset::test_util::write_file(&c, 2, 8, 6).unwrap();
         let set = DataSet::open(&[a.clone(), b.clone()]).unwrap();
         assert_eq!(set.len(), 5);
         assert_eq!(set.locate(3), (1, 0));
-        let prep = Prep { factor: 2, norm: Normalisation::from_max_depth(10.0) };
+        let prep = Prep {
+            factor: 2,
+            norm: Normalisation::from_max_depth(10.0),
+        };
         let order = epoch_order(&(0..5).collect::<Vec<_>>(), 1, 0);
         assert_eq!(order, epoch_order(&(0..5).collect::<Vec<_>>(), 1, 0));
         let loader = Loader::spawn(&set, order.clone(), 2, prep, 2);
@@ -402,9 +491,15 @@ mod tests {
         let batches: Vec<Batch> = loader.map(|b| b.unwrap()).collect();
         let seen: Vec<usize> = batches.iter().flat_map(|b| b.items.clone()).collect();
         assert_eq!(seen, order);
-        assert_eq!((batches[0].width, batches[0].height, batches[2].n), (8, 6, 1));
+        assert_eq!(
+            (batches[0].width, batches[0].height, batches[2].n),
+            (8, 6, 1)
+        );
         let e = DataSet::open(&[a, c.clone()]).unwrap_err();
-        assert!(matches!(e, Error::SizeMismatch { .. }) && e.to_string().contains("c.h5"), "{e}");
+        assert!(
+            matches!(e, Error::SizeMismatch { .. }) && e.to_string().contains("c.h5"),
+            "{e}"
+        );
         let e = DataSet::open(&[dir.path().join("missing.h5")]).unwrap_err();
         assert!(e.to_string().contains("missing.h5"), "{e}");
     }

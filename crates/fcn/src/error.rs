@@ -8,13 +8,30 @@ pub enum Error {
     #[error(transparent)]
     Data(#[from] dataset::Error),
     #[error("{path}: images are {width}×{height}, but {first} holds {first_width}×{first_height}; all files of one run must share a size")]
-    SizeMismatch { path: PathBuf, width: usize, height: usize, first: PathBuf, first_width: usize, first_height: usize },
+    SizeMismatch {
+        path: PathBuf,
+        width: usize,
+        height: usize,
+        first: PathBuf,
+        first_width: usize,
+        first_height: usize,
+    },
     #[error("{path}: max_depth {found} m differs from {expected} m in the other files")]
-    DepthMismatch { path: PathBuf, found: f32, expected: f32 },
+    DepthMismatch {
+        path: PathBuf,
+        found: f32,
+        expected: f32,
+    },
     #[error("{path}: {why}")]
     Checkpoint { path: PathBuf, why: String },
-    #[error("{path}: checkpoint holds a '{found}' network, but a '{expected}' network was asked for")]
-    ArchMismatch { path: PathBuf, found: String, expected: String },
+    #[error(
+        "{path}: checkpoint holds a '{found}' network, but a '{expected}' network was asked for"
+    )]
+    ArchMismatch {
+        path: PathBuf,
+        found: String,
+        expected: String,
+    },
     #[error("{path}: {source}")]
     Io {
         path: PathBuf,

@@ -20,7 +20,9 @@ pub struct ConfusionMatrix {
 
 impl Default for ConfusionMatrix {
     fn default() -> Self {
-        Self { counts: [[0; NUM_CLASSES]; NUM_CLASSES] }
+        Self {
+            counts: [[0; NUM_CLASSES]; NUM_CLASSES],
+        }
     }
 }
 
@@ -58,8 +60,9 @@ impl ConfusionMatrix {
         let diag: u64 = (0..NUM_CLASSES).map(|c| self.counts[c][c]).sum();
         let row = |c: usize| self.counts[c].iter().sum::<u64>();
         let col = |c: usize| (0..NUM_CLASSES).map(|t| self.counts[t][c]).sum::<u64>();
-        let class_accuracy: Vec<Option<f64>> =
-            (0..NUM_CLASSES).map(|c| (row(c) > 0).then(|| self.counts[c][c] as f64 / row(c) as f64)).collect();
+        let class_accuracy: Vec<Option<f64>> = (0..NUM_CLASSES)
+            .map(|c| (row(c) > 0).then(|| self.counts[c][c] as f64 / row(c) as f64))
+            .collect();
         let iou: Vec<Option<f64>> = (0..NUM_CLASSES)
             .map(|c| {
                 let union = row(c) + col(c) - self.counts[c][c];
@@ -75,7 +78,11 @@ impl ConfusionMatrix {
             }
         };
         Metrics {
-            pixel_accuracy: if total > 0 { diag as f64 / total as f64 } else { 0.0 },
+            pixel_accuracy: if total > 0 {
+                diag as f64 / total as f64
+            } else {
+                0.0
+            },
             mean_class_accuracy: mean(&class_accuracy),
             mean_iou: mean(&iou),
             class_accuracy,
@@ -110,11 +117,31 @@ pub fn table(m: &Metrics) -> String {
     let mut s = String::new();
     writeln!(s, "{:<18} {:>10} {:>8}", "Class", "Accuracy %", "IoU %").unwrap();
     for &c in &TABLE_ORDER {
-        let f = |v: Option<f64>| v.map(|x| format!("{:.2}", 100.0 * x)).unwrap_or_else(|| "-".into());
-        writeln!(s, "{:<18} {:>10} {:>8}", display_name(c), f(m.class_accuracy[c as usize]), f(m.iou[c as usize])).unwrap();
+        let f = |v: Option<f64>| {
+            v.map(|x| format!("{:.2}", 100.0 * x))
+                .unwrap_or_else(|| "-".into())
+        };
+        writeln!(
+            s,
+            "{:<18} {:>10} {:>8}",
+            display_name(c),
+            f(m.class_accuracy[c as usize]),
+            f(m.iou[c as usize])
+        )
+        .unwrap();
     }
-    writeln!(s, "overall pixel accuracy  {:.2} %", 100.0 * m.pixel_accuracy).unwrap();
-    writeln!(s, "mean class accuracy     {:.2} %", 100.0 * m.mean_class_accuracy).unwrap();
+    writeln!(
+        s,
+        "overall pixel accuracy  {:.2} %",
+        100.0 * m.pixel_accuracy
+    )
+    .unwrap();
+    writeln!(
+        s,
+        "mean class accuracy     {:.2} %",
+        100.0 * m.mean_class_accuracy
+    )
+    .unwrap();
     writeln!(s, "mean IoU                {:.2} %", 100.0 * m.mean_iou).unwrap();
     s
 }
@@ -149,7 +176,10 @@ pub fn evaluate(cfg: &EvalConfig, device: &Device) -> Result<EvalReport> {
     let predictor = Predictor::new(ck);
     let items: Vec<usize> = match &cfg.range {
         Some(r) if r.end > set.len() => {
-            return Err(Error::Invalid(format!("range {r:?} beyond the {} samples of the data", set.len())));
+            return Err(Error::Invalid(format!(
+                "range {r:?} beyond the {} samples of the data",
+                set.len()
+            )));
         }
         Some(r) => r.clone().collect(),
         None => (0..set.len()).collect(),
@@ -171,7 +201,13 @@ pub fn evaluate(cfg: &EvalConfig, device: &Device) -> Result<EvalReport> {
     if let Some(dir) = &cfg.confusion_out {
         write_confusion(dir, &cm)?;
     }
-    Ok(EvalReport { model: cfg.model.clone(), data: cfg.data.clone(), images: items.len(), metrics: cm.metrics(), confusion: cm })
+    Ok(EvalReport {
+        model: cfg.model.clone(),
+        data: cfg.data.clone(),
+        images: items.len(),
+        metrics: cm.metrics(),
+        confusion: cm,
+    })
 }
 
 /// Writes `confusion.csv` and `confusion.json` (matrix and metrics) into `dir`.

@@ -34,32 +34,72 @@ impl Predictor {
 
     /// Segments `n` depth images of `width`×`height` (raw metres, row-major, concatenated).
     /// The model runs at its training scale; results are upsampled (nearest) to full size.
-    pub fn predict(&self, depth: &[f32], n: usize, width: usize, height: usize, with_prob: bool) -> Result<Prediction> {
+    pub fn predict(
+        &self,
+        depth: &[f32],
+        n: usize,
+        width: usize,
+        height: usize,
+        with_prob: bool,
+    ) -> Result<Prediction> {
         let prep = self.checkpoint.config.prep();
         let (w, h) = prep.size(width, height);
         if w == 0 || h == 0 {
-            return Err(Error::Invalid(format!("{width}×{height} images are too small for scale {}", self.checkpoint.config.scale)));
+            return Err(Error::Invalid(format!(
+                "{width}×{height} images are too small for scale {}",
+                self.checkpoint.config.scale
+            )));
         }
         let px = width * height;
         let mut input = Vec::with_capacity(n * w * h);
         for i in 0..n {
-            input.extend(prep.image(&depth[i * px..(i + 1) * px], None, width, height).0);
+            input.extend(
+                prep.image(&depth[i * px..(i + 1) * px], None, width, height)
+                    .0,
+            );
         }
         let model = &self.checkpoint.model;
         let x = Tensor::from_vec(input, (n, 1, h, w), model.device())?;
         let scores = model.forward(&x)?;
-        let small: Vec<u8> = scores.argmax(1)?.flatten_all()?.to_vec1::<u32>()?.into_iter().map(|v| v as u8).collect();
+        let small: Vec<u8> = scores
+            .argmax(1)?
+            .flatten_all()?
+            .to_vec1::<u32>()?
+            .into_iter()
+            .map(|v| v as u8)
+            .collect();
         let mut labels = Vec::with_capacity(n * px);
         for i in 0..n {
-            labels.extend(upsample_nearest(&small[i * w * h..(i + 1) * w * h], 1, w, h, prep.factor, width, height));
+            labels.extend(upsample_nearest(
+                &small[i * w * h..(i + 1) * w * h],
+                1,
+                w,
+                h,
+                prep.factor,
+                width,
+                height,
+            ));
         }
         let prob = if with_prob {
-            let p = candle_nn::ops::softmax(&scores, 1)?.flatten_all()?.to_vec1::<f32>()?;
-            let q: Vec<u8> = p.iter().map(|&v| (v * 255.0).round().clamp(0.0, 255.0) as u8).collect();
+            let p = candle_nn::ops::softmax(&scores, 1)?
+                .flatten_all()?
+                .to_vec1::<f32>()?;
+            let q: Vec<u8> = p
+                .iter()
+                .map(|&v| (v * 255.0).round().clamp(0.0, 255.0) as u8)
+                .collect();
             let per = NUM_CLASSES * w * h;
             let mut out = Vec::with_capacity(n * NUM_CLASSES * px);
             for i in 0..n {
-                out.extend(upsample_nearest(&q[i * per..(i + 1) * per], NUM_CLASSES, w, h, prep.factor, width, height));
+                out.extend(upsample_nearest(
+                    &q[i * per..(i + 1) * per],
+                    NUM_CLASSES,
+                    w,
+                    h,
+                    prep.factor,
+                    width,
+                    height,
+                ));
             }
             Some(out)
         } else {
@@ -98,7 +138,11 @@ pub fn predict(cfg: &PredictConfig, device: &Device) -> Result<PredictReport> {
     let predictor = Predictor::load(&cfg.model, device)?;
     let reader = Reader::open_samples(&cfg.data)?;
     let meta = reader.meta().clone();
-    let out_meta = Meta { kind: Kind::Predictions, source: cfg.data.display().to_string(), ..meta.clone() };
+    let out_meta = Meta {
+        kind: Kind::Predictions,
+        source: cfg.data.display().to_string(),
+        ..meta.clone()
+    };
     let mut writer = Writer::create(&cfg.out, &out_meta, Compression::Gzip1, cfg.force)?;
     let indices = reader.indices()?;
     let (w, h) = (meta.width, meta.height);
@@ -109,27 +153,55 @@ pub fn predict(cfg: &PredictConfig, device: &Device) -> Result<PredictReport> {
         let e = (s + batch).min(meta.len);
         let depth = reader.depth_range(s..e)?;
         let p = predictor.predict(&depth, e - s, w, h, cfg.prob)?;
-        let truth = if cfg.preview.is_some() && previews.len() < cfg.preview_count { Some(reader.label_range(s..e)?) } else { None };
+        let truth = if cfg.preview.is_some() && previews.len() < cfg.preview_count {
+            Some(reader.label_range(s..e)?)
+        } else {
+            None
+        };
         for i in 0..e - s {
             let labels = &p.labels[i * w * h..(i + 1) * w * h];
-            let prob = p.prob.as_ref().map(|q| &q[i * NUM_CLASSES * w * h..(i + 1) * NUM_CLASSES * w * h]);
+            let prob = p
+                .prob
+                .as_ref()
+                .map(|q| &q[i * NUM_CLASSES * w * h..(i + 1) * NUM_CLASSES * w * h]);
             writer.write_prediction(s + i, indices[s + i], labels, prob)?;
             if let (Some(dir), Some(t)) = (&cfg.preview, &truth) {
                 if previews.len() < cfg.preview_count {
                     let path = dir.join(format!("{:06}.png", indices[s + i]));
                     let d = &depth[i * w * h..(i + 1) * w * h];
-                    write_preview(&path, d, &t[i * w * h..(i + 1) * w * h], labels, w, h, meta.max_depth)?;
+                    write_preview(
+                        &path,
+                        d,
+                        &t[i * w * h..(i + 1) * w * h],
+                        labels,
+                        w,
+                        h,
+                        meta.max_depth,
+                    )?;
                     previews.push(path);
                 }
             }
         }
     }
     let out = writer.finish()?;
-    Ok(PredictReport { out, images: meta.len, seconds: start.elapsed().as_secs_f64(), previews })
+    Ok(PredictReport {
+        out,
+        images: meta.len,
+        seconds: start.elapsed().as_secs_f64(),
+        previews,
+    })
 }
 
 /// Writes a PNG of three panels side by side: depth (near = bright), ground truth, prediction.
-pub fn write_preview(path: &Path, depth: &[f32], truth: &[u8], pred: &[u8], w: usize, h: usize, max_depth: f32) -> Result<()> {
+pub fn write_preview(
+    path: &Path,
+    depth: &[f32],
+    truth: &[u8],
+    pred: &[u8],
+    w: usize,
+    h: usize,
+    max_depth: f32,
+) -> Result<()> {
     if let Some(dir) = path.parent() {
         std::fs::create_dir_all(dir).map_err(Error::io(dir))?;
     }
@@ -143,5 +215,8 @@ pub fn write_preview(path: &Path, depth: &[f32], truth: &[u8], pred: &[u8], w: u
             img.put_pixel((2 * w + x) as u32, y as u32, image::Rgb(colour(pred[i])));
         }
     }
-    img.save(path).map_err(|source| Error::Image { path: path.into(), source })
+    img.save(path).map_err(|source| Error::Image {
+        path: path.into(),
+        source,
+    })
 }

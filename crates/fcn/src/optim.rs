@@ -17,19 +17,43 @@ use crate::error::{Error, Result};
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "lowercase")]
 pub enum Optimiser {
-    Sgd { lr: f64, lr_decay: f64, weight_decay: f64, momentum: f64, dampening: f64 },
-    Adamw { lr: f64, beta1: f64, beta2: f64, eps: f64, weight_decay: f64 },
+    Sgd {
+        lr: f64,
+        lr_decay: f64,
+        weight_decay: f64,
+        momentum: f64,
+        dampening: f64,
+    },
+    Adamw {
+        lr: f64,
+        beta1: f64,
+        beta2: f64,
+        eps: f64,
+        weight_decay: f64,
+    },
 }
 
 impl Optimiser {
     /// §4.1: SGD, lr 0.1, lr decay 0.001, weight decay 1e-4, momentum 0.5 (Torch7 dampening).
     pub fn thesis() -> Self {
-        Optimiser::Sgd { lr: 0.1, lr_decay: 1e-3, weight_decay: 1e-4, momentum: 0.5, dampening: 0.5 }
+        Optimiser::Sgd {
+            lr: 0.1,
+            lr_decay: 1e-3,
+            weight_decay: 1e-4,
+            momentum: 0.5,
+            dampening: 0.5,
+        }
     }
 
     /// AdamW with PyTorch's defaults, lr 1e-3.
     pub fn adamw() -> Self {
-        Optimiser::Adamw { lr: 1e-3, beta1: 0.9, beta2: 0.999, eps: 1e-8, weight_decay: 1e-2 }
+        Optimiser::Adamw {
+            lr: 1e-3,
+            beta1: 0.9,
+            beta2: 0.999,
+            eps: 1e-8,
+            weight_decay: 1e-2,
+        }
     }
 
     pub fn lr(&self) -> f64 {
@@ -62,16 +86,28 @@ pub struct State {
 impl State {
     pub fn new(optimiser: Optimiser, warmup: u64, vm: &VarMap) -> Self {
         let data = vm.data().lock().unwrap();
-        let mut vars: Vec<(String, Var)> = data.iter().map(|(k, v)| (k.clone(), v.clone())).collect();
+        let mut vars: Vec<(String, Var)> =
+            data.iter().map(|(k, v)| (k.clone(), v.clone())).collect();
         vars.sort_by(|a, b| a.0.cmp(&b.0));
         let n = vars.len();
-        Self { optimiser, warmup, step: 0, vars, m: vec![None; n], v: vec![None; n] }
+        Self {
+            optimiser,
+            warmup,
+            step: 0,
+            vars,
+            m: vec![None; n],
+            v: vec![None; n],
+        }
     }
 
     /// Learning rate of the current step (decay and warm-up applied).
     pub fn current_lr(&self) -> f64 {
         let t = self.step as f64;
-        let warm = if self.warmup > 0 && self.step < self.warmup { (t + 1.0) / self.warmup as f64 } else { 1.0 };
+        let warm = if self.warmup > 0 && self.step < self.warmup {
+            (t + 1.0) / self.warmup as f64
+        } else {
+            1.0
+        };
         match &self.optimiser {
             Optimiser::Sgd { lr, lr_decay, .. } => lr / (1.0 + t * lr_decay) * warm,
             Optimiser::Adamw { lr, .. } => lr * warm,
@@ -82,10 +118,21 @@ impl State {
         let clr = self.current_lr();
         let t = self.step + 1;
         for (i, (_, var)) in self.vars.iter().enumerate() {
-            let Some(g) = grads.get(var.as_tensor()) else { continue };
+            let Some(g) = grads.get(var.as_tensor()) else {
+                continue;
+            };
             match self.optimiser {
-                Optimiser::Sgd { weight_decay, momentum, dampening, .. } => {
-                    let g = if weight_decay != 0.0 { (g + (var.as_tensor() * weight_decay)?)? } else { g.clone() };
+                Optimiser::Sgd {
+                    weight_decay,
+                    momentum,
+                    dampening,
+                    ..
+                } => {
+                    let g = if weight_decay != 0.0 {
+                        (g + (var.as_tensor() * weight_decay)?)?
+                    } else {
+                        g.clone()
+                    };
                     let d = match (&self.m[i], momentum != 0.0) {
                         (Some(prev), true) => ((prev * momentum)? + (g * (1.0 - dampening))?)?,
                         _ => g,
@@ -95,7 +142,13 @@ impl State {
                         self.m[i] = Some(d);
                     }
                 }
-                Optimiser::Adamw { beta1, beta2, eps, weight_decay, .. } => {
+                Optimiser::Adamw {
+                    beta1,
+                    beta2,
+                    eps,
+                    weight_decay,
+                    ..
+                } => {
                     let m = match &self.m[i] {
                         Some(m) => ((m * beta1)? + (g * (1.0 - beta1))?)?,
                         None => (g * (1.0 - beta1))?,
@@ -129,7 +182,10 @@ impl State {
                 map.insert(format!("v.{name}"), v.clone());
             }
         }
-        candle_core::safetensors::save(&map, path).map_err(|e| Error::Checkpoint { path: path.into(), why: e.to_string() })
+        candle_core::safetensors::save(&map, path).map_err(|e| Error::Checkpoint {
+            path: path.into(),
+            why: e.to_string(),
+        })
     }
 
     /// Restores moments saved by [`State::save`] (absent file: fresh moments).
@@ -138,8 +194,15 @@ impl State {
         if !path.exists() {
             return Ok(());
         }
-        let dev = self.vars.first().map(|v| v.1.device().clone()).unwrap_or(candle_core::Device::Cpu);
-        let map = candle_core::safetensors::load(path, &dev).map_err(|e| Error::Checkpoint { path: path.into(), why: e.to_string() })?;
+        let dev = self
+            .vars
+            .first()
+            .map(|v| v.1.device().clone())
+            .unwrap_or(candle_core::Device::Cpu);
+        let map = candle_core::safetensors::load(path, &dev).map_err(|e| Error::Checkpoint {
+            path: path.into(),
+            why: e.to_string(),
+        })?;
         for (i, (name, _)) in self.vars.iter().enumerate() {
             self.m[i] = map.get(&format!("m.{name}")).cloned();
             self.v[i] = map.get(&format!("v.{name}")).cloned();
@@ -156,7 +219,15 @@ mod tests {
     #[test]
     fn torch7_sgd_matches_hand_computation() {
         let vm = VarMap::new();
-        let x = vm.get(1, "x", candle_nn::Init::Const(1.0), DType::F32, &Device::Cpu).unwrap();
+        let x = vm
+            .get(
+                1,
+                "x",
+                candle_nn::Init::Const(1.0),
+                DType::F32,
+                &Device::Cpu,
+            )
+            .unwrap();
         let mut s = State::new(Optimiser::thesis(), 0, &vm);
         // loss = 3x: g = 3. Step 0: g' = 3 + 1e-4, v = g', x = 1 - 0.1 v.
         let g = (&x * 3.0).unwrap().sum_all().unwrap().backward().unwrap();
@@ -165,7 +236,12 @@ mod tests {
         assert!((x.to_vec1::<f32>().unwrap()[0] as f64 - x1).abs() < 1e-6);
         // Step 1: lr 0.1 / 1.001, v = 0.5 v + 0.5 (3 + 1e-4 x1).
         let vm_ = vm.data().lock().unwrap()["x"].clone();
-        let g = (vm_.as_tensor() * 3.0).unwrap().sum_all().unwrap().backward().unwrap();
+        let g = (vm_.as_tensor() * 3.0)
+            .unwrap()
+            .sum_all()
+            .unwrap()
+            .backward()
+            .unwrap();
         s.step(&g).unwrap();
         let v = 0.5 * (3.0 + 1e-4) + 0.5 * (3.0 + 1e-4 * x1);
         let x2 = x1 - 0.1 / 1.001 * v;

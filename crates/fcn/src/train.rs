@@ -108,7 +108,12 @@ pub fn nll(log_probs: &Tensor, target: &Tensor, norm: f32) -> Result<Tensor> {
 }
 
 /// One optimisation step on a batch; returns the loss.
-pub fn step(model: &Model, opt: &mut State, batch: &data::Batch, weights: &[f32; NUM_CLASSES]) -> Result<f32> {
+pub fn step(
+    model: &Model,
+    opt: &mut State,
+    batch: &data::Batch,
+    weights: &[f32; NUM_CLASSES],
+) -> Result<f32> {
     let dev = model.device();
     let x = batch.input_tensor(dev)?;
     let (t, norm) = batch.target_tensor(weights, dev)?;
@@ -125,7 +130,13 @@ pub fn argmax(model: &Model, x: &Tensor) -> Result<Vec<u8>> {
 }
 
 /// Confusion matrix of `model` on `items` at the prepared (training) size.
-pub fn validate(model: &Model, set: &DataSet, items: &[usize], prep: Prep, batch: usize) -> Result<ConfusionMatrix> {
+pub fn validate(
+    model: &Model,
+    set: &DataSet,
+    items: &[usize],
+    prep: Prep,
+    batch: usize,
+) -> Result<ConfusionMatrix> {
     let mut cm = ConfusionMatrix::default();
     for b in Loader::spawn(set, items.to_vec(), batch, prep, 2) {
         let b = b?;
@@ -136,7 +147,10 @@ pub fn validate(model: &Model, set: &DataSet, items: &[usize], prep: Prep, batch
 
 fn range_items(r: &Option<Range<usize>>, len: usize, what: &str) -> Result<Vec<usize>> {
     match r {
-        Some(r) if r.end > len => Err(Error::Invalid(format!("{what} {}..{} beyond the {len} samples of the data", r.start, r.end))),
+        Some(r) if r.end > len => Err(Error::Invalid(format!(
+            "{what} {}..{} beyond the {len} samples of the data",
+            r.start, r.end
+        ))),
         Some(r) => Ok(r.clone().collect()),
         None => Ok((0..len).collect()),
     }
@@ -145,7 +159,9 @@ fn range_items(r: &Option<Range<usize>>, len: usize, what: &str) -> Result<Vec<u
 /// Trains (or resumes) a network as configured, saving a checkpoint to `cfg.out` after each epoch.
 pub fn train(cfg: &TrainConfig, device: &Device) -> Result<TrainReport> {
     if cfg.batch == 0 || cfg.epochs == 0 {
-        return Err(Error::Invalid("--batch and --epochs must be at least 1".into()));
+        return Err(Error::Invalid(
+            "--batch and --epochs must be at least 1".into(),
+        ));
     }
     let set = DataSet::open(&cfg.data)?;
     let meta = set.meta().clone();
@@ -172,7 +188,9 @@ pub fn train(cfg: &TrainConfig, device: &Device) -> Result<TrainReport> {
         (None, Vec::new())
     };
     if train_items.is_empty() {
-        return Err(Error::Invalid("no training samples left after the validation split".into()));
+        return Err(Error::Invalid(
+            "no training samples left after the validation split".into(),
+        ));
     }
 
     let config_path = cfg.out.join(checkpoint::CONFIG);
@@ -190,7 +208,11 @@ pub fn train(cfg: &TrainConfig, device: &Device) -> Result<TrainReport> {
             });
         }
         config.training.epochs = cfg.epochs;
-        let mut opt = State::new(config.training.optimiser.clone(), config.training.warmup_steps, &ck.model.varmap);
+        let mut opt = State::new(
+            config.training.optimiser.clone(),
+            config.training.warmup_steps,
+            &ck.model.varmap,
+        );
         opt.load(&cfg.out.join(checkpoint::OPTIMISER), config.steps_done)?;
         (ck.model, config, opt)
     } else {
@@ -198,9 +220,15 @@ pub fn train(cfg: &TrainConfig, device: &Device) -> Result<TrainReport> {
             return Err(Error::Checkpoint { path: config_path, why: "a checkpoint is already there (pass --resume to continue it or --force to start over)".into() });
         }
         let factor = data::scale_factor(cfg.scale)?;
-        let prep = Prep { factor, norm: Normalisation::from_max_depth(meta.max_depth) };
+        let prep = Prep {
+            factor,
+            norm: Normalisation::from_max_depth(meta.max_depth),
+        };
         let weights = if cfg.class_weights {
-            Some(data::median_frequency_weights(&set.class_counts(&train_items, &prep, 500)?).to_vec())
+            Some(
+                data::median_frequency_weights(&set.class_counts(&train_items, &prep, 500)?)
+                    .to_vec(),
+            )
         } else {
             None
         };
@@ -208,7 +236,10 @@ pub fn train(cfg: &TrainConfig, device: &Device) -> Result<TrainReport> {
         let config = ModelConfig {
             format: checkpoint::FORMAT.into(),
             arch: cfg.arch,
-            classes: dataset::CLASSES.iter().map(|c| c.name.to_string()).collect(),
+            classes: dataset::CLASSES
+                .iter()
+                .map(|c| c.name.to_string())
+                .collect(),
             width: meta.width,
             height: meta.height,
             scale: cfg.scale,
@@ -234,24 +265,41 @@ pub fn train(cfg: &TrainConfig, device: &Device) -> Result<TrainReport> {
     let prep = config.prep();
     let batch = config.training.batch;
     let weights: [f32; NUM_CLASSES] = match &config.training.class_weights {
-        Some(w) => w.clone().try_into().map_err(|_| Error::Checkpoint { path: cfg.out.join(checkpoint::CONFIG), why: "class_weights must hold 13 values".into() })?,
+        Some(w) => w.clone().try_into().map_err(|_| Error::Checkpoint {
+            path: cfg.out.join(checkpoint::CONFIG),
+            why: "class_weights must hold 13 values".into(),
+        })?,
         None => [1.0; NUM_CLASSES],
     };
     let validate_now = |model: &Model| -> Result<Option<Metrics>> {
         match &val_set {
-            Some(v) if !val_items.is_empty() => Ok(Some(validate(model, v, &val_items, prep, batch)?.metrics())),
+            Some(v) if !val_items.is_empty() => {
+                Ok(Some(validate(model, v, &val_items, prep, batch)?.metrics()))
+            }
             _ => Ok(None),
         }
     };
     let baseline = validate_now(&model)?;
-    let mut report = TrainReport { out: cfg.out.clone(), parameters: model.parameters(), epochs: Vec::new(), baseline: baseline.clone(), last: baseline };
+    let mut report = TrainReport {
+        out: cfg.out.clone(),
+        parameters: model.parameters(),
+        epochs: Vec::new(),
+        baseline: baseline.clone(),
+        last: baseline,
+    };
 
     for epoch in config.epochs_done..config.training.epochs {
         let order = data::epoch_order(&train_items, config.training.seed, epoch);
         let loader = Loader::spawn(&set, order, batch, prep, 3);
-        let bar = if cfg.progress { ProgressBar::new(loader.len() as u64) } else { ProgressBar::hidden() };
+        let bar = if cfg.progress {
+            ProgressBar::new(loader.len() as u64)
+        } else {
+            ProgressBar::hidden()
+        };
         bar.set_style(
-            ProgressStyle::with_template("{prefix} [{bar:30}] {pos}/{len} {msg} ETA {eta}").unwrap().progress_chars("=> "),
+            ProgressStyle::with_template("{prefix} [{bar:30}] {pos}/{len} {msg} ETA {eta}")
+                .unwrap()
+                .progress_chars("=> "),
         );
         bar.set_prefix(format!("epoch {}/{}", epoch + 1, config.training.epochs));
         let start = Instant::now();
@@ -261,12 +309,23 @@ pub fn train(cfg: &TrainConfig, device: &Device) -> Result<TrainReport> {
             let b = b?;
             let loss = step(&model, &mut opt, &b, &weights)?;
             if !loss.is_finite() {
-                return Err(Error::Invalid(format!("loss became {loss} at step {}: lower --lr or raise --warmup", opt.step)));
+                return Err(Error::Invalid(format!(
+                    "loss became {loss} at step {}: lower --lr or raise --warmup",
+                    opt.step
+                )));
             }
             loss_sum += loss as f64 * b.n as f64;
             images += b.n;
-            recent = if k == 0 { loss as f64 } else { 0.9 * recent + 0.1 * loss as f64 };
-            bar.set_message(format!("loss {recent:.4} {:.1} img/s lr {:.4}", images as f64 / start.elapsed().as_secs_f64(), opt.current_lr()));
+            recent = if k == 0 {
+                loss as f64
+            } else {
+                0.9 * recent + 0.1 * loss as f64
+            };
+            bar.set_message(format!(
+                "loss {recent:.4} {:.1} img/s lr {:.4}",
+                images as f64 / start.elapsed().as_secs_f64(),
+                opt.current_lr()
+            ));
             bar.inc(1);
         }
         bar.finish_and_clear();
@@ -291,7 +350,10 @@ pub fn train(cfg: &TrainConfig, device: &Device) -> Result<TrainReport> {
                 ),
                 None => String::new(),
             };
-            eprintln!("epoch {}: loss {:.4}, {:.1} img/s{v}", e.epoch, e.train_loss, e.images_per_s);
+            eprintln!(
+                "epoch {}: loss {:.4}, {:.1} img/s{v}",
+                e.epoch, e.train_loss, e.images_per_s
+            );
         }
         config.epochs_done = epoch + 1;
         config.steps_done = opt.step;

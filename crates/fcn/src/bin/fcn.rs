@@ -7,7 +7,11 @@ use clap::{Parser, Subcommand};
 use fcn::{bench, data, eval, infer, optim::Optimiser, train, Arch, DeviceKind};
 
 #[derive(Parser)]
-#[command(name = "fcn", version, about = "FCN body-part segmentation of depth images (thesis §4)")]
+#[command(
+    name = "fcn",
+    version,
+    about = "FCN body-part segmentation of depth images (thesis §4)"
+)]
 struct Cli {
     #[command(subcommand)]
     cmd: Cmd,
@@ -153,7 +157,9 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             let mut opt = match optimiser.as_str() {
                 "sgd" => Optimiser::thesis(),
                 "adamw" => Optimiser::adamw(),
-                o => anyhow::bail!(fcn::Error::Invalid(format!("--optimiser {o}: expected sgd or adamw"))),
+                o => anyhow::bail!(fcn::Error::Invalid(format!(
+                    "--optimiser {o}: expected sgd or adamw"
+                ))),
             };
             if let Some(lr) = lr {
                 opt = opt.with_lr(lr);
@@ -176,7 +182,11 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 ..train::TrainConfig::thesis(data, out)
             };
             let r = train::train(&cfg, &dev)?;
-            println!("{} parameters; checkpoint in {}", r.parameters, r.out.display());
+            println!(
+                "{} parameters; checkpoint in {}",
+                r.parameters,
+                r.out.display()
+            );
             if let (Some(b), Some(l)) = (&r.baseline, &r.last) {
                 println!(
                     "validation pixel accuracy {:.2} % (untrained {:.2} %), mean class accuracy {:.2} % (untrained {:.2} %)",
@@ -187,7 +197,15 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 );
             }
         }
-        Cmd::Eval { model, data, range, confusion, batch, json, device } => {
+        Cmd::Eval {
+            model,
+            data,
+            range,
+            confusion,
+            batch,
+            json,
+            device,
+        } => {
             let dev = fcn::device(device.device)?;
             let cfg = eval::EvalConfig {
                 confusion_out: Some(confusion.unwrap_or_else(|| model.clone())),
@@ -202,12 +220,34 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             } else {
                 println!("{} images, {} pixels", r.images, r.metrics.pixels);
                 print!("{}", eval::table(&r.metrics));
-                println!("confusion matrix: {}", cfg.confusion_out.unwrap().join("confusion.csv").display());
+                println!(
+                    "confusion matrix: {}",
+                    cfg.confusion_out.unwrap().join("confusion.csv").display()
+                );
             }
         }
-        Cmd::Predict { model, data, out, prob, preview, preview_count, batch, force, device } => {
+        Cmd::Predict {
+            model,
+            data,
+            out,
+            prob,
+            preview,
+            preview_count,
+            batch,
+            force,
+            device,
+        } => {
             let dev = fcn::device(device.device)?;
-            let cfg = infer::PredictConfig { model, data, out, prob, preview, preview_count, batch, force };
+            let cfg = infer::PredictConfig {
+                model,
+                data,
+                out,
+                prob,
+                preview,
+                preview_count,
+                batch,
+                force,
+            };
             let r = infer::predict(&cfg, &dev)?;
             println!(
                 "{} images in {:.1} s ({:.1} ms/image) -> {}",
@@ -217,15 +257,27 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 r.out.display()
             );
             if !r.previews.is_empty() {
-                println!("{} previews in {}", r.previews.len(), r.previews[0].parent().unwrap().display());
+                println!(
+                    "{} previews in {}",
+                    r.previews.len(),
+                    r.previews[0].parent().unwrap().display()
+                );
             }
         }
-        Cmd::Bench { arch, runs, quick, device } => {
+        Cmd::Bench {
+            arch,
+            runs,
+            quick,
+            device,
+        } => {
             let dev = fcn::device(device.device)?;
             if cfg!(debug_assertions) {
                 eprintln!("warning: a debug build; run `cargo run -p fcn --release -- bench` for real numbers");
             }
-            println!("{:<7} {:<13} {:>5} {:>9} {:>10}  runs", "arch", "measure", "batch", "size", "median");
+            println!(
+                "{:<7} {:<13} {:>5} {:>9} {:>10}  runs",
+                "arch", "measure", "batch", "size", "median"
+            );
             for a in arch {
                 let mut cases = vec![bench::train_speed(a, 8, 160, 120, 3, runs, &dev)?];
                 if !quick {

@@ -19,7 +19,11 @@ impl Conv {
     pub fn new(vb: VarBuilder, c_in: usize, c_out: usize, k: usize) -> Result<Self> {
         let weight = vb.get_with_hints((c_out, c_in, k, k), "weight", Init::Const(0.0))?;
         let bias = vb.get_with_hints(c_out, "bias", Init::Const(0.0))?;
-        Ok(Self { weight, bias, padding: k / 2 })
+        Ok(Self {
+            weight,
+            bias,
+            padding: k / 2,
+        })
     }
 
     pub fn forward(&self, x: &Tensor) -> Result<Tensor> {

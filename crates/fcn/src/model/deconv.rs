@@ -21,7 +21,12 @@ impl Deconv {
         let k = 2 * s;
         let weight = vb.get_with_hints((c_in, c_out, k, k), "weight", Init::Const(0.0))?;
         let bias = vb.get_with_hints(c_out, "bias", Init::Const(0.0))?;
-        Ok(Self { weight, bias, stride: s, padding: s / 2 })
+        Ok(Self {
+            weight,
+            bias,
+            stride: s,
+            padding: s / 2,
+        })
     }
 
     pub fn forward(&self, x: &Tensor) -> Result<Tensor> {

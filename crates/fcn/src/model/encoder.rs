@@ -23,7 +23,10 @@ impl Encoder {
         let mut stages = Vec::new();
         for (i, &c) in STAGES.iter().enumerate() {
             let vs = vb.pp(format!("s{i}"));
-            stages.push([Conv::new(vs.pp("c0"), c_in, c, 3)?, Conv::new(vs.pp("c1"), c, c, 3)?]);
+            stages.push([
+                Conv::new(vs.pp("c0"), c_in, c, 3)?,
+                Conv::new(vs.pp("c1"), c, c, 3)?,
+            ]);
             c_in = c;
         }
         Ok(Self { stages })

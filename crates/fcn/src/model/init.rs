@@ -20,7 +20,11 @@ use crate::error::Result;
 /// Bilinear upsampling kernel of size `k` (FCN's `upsample_filt`).
 pub fn bilinear(k: usize) -> Vec<f32> {
     let factor = k.div_ceil(2) as f32;
-    let centre = if k % 2 == 1 { factor - 1.0 } else { factor - 0.5 };
+    let centre = if k % 2 == 1 {
+        factor - 1.0
+    } else {
+        factor - 0.5
+    };
     let mut v = Vec::with_capacity(k * k);
     for r in 0..k {
         for c in 0..k {
@@ -49,7 +53,10 @@ pub fn initialise(vm: &VarMap, seed: u64) -> Result<()> {
         let var = &data[name];
         let dims = var.dims().to_vec();
         let n: usize = dims.iter().product();
-        let is_up = name.rsplit('.').nth(1).is_some_and(|layer| layer.starts_with("up"));
+        let is_up = name
+            .rsplit('.')
+            .nth(1)
+            .is_some_and(|layer| layer.starts_with("up"));
         let values: Vec<f32> = if name.ends_with(".bias") {
             vec![0.0; n]
         } else if is_up {

@@ -78,7 +78,12 @@ impl Model {
             Arch::Skip => Net::Skip(skip::Skip::new(vb)?),
         };
         init::initialise(&varmap, seed)?;
-        Ok(Self { arch, varmap, net, device: device.clone() })
+        Ok(Self {
+            arch,
+            varmap,
+            net,
+            device: device.clone(),
+        })
     }
 
     /// Loads weights saved with [`Model::save`]; fails naming the file if any are missing.
@@ -92,7 +97,10 @@ impl Model {
     }
 
     pub fn save(&self, path: &std::path::Path) -> Result<()> {
-        self.varmap.save(path).map_err(|e| Error::Checkpoint { path: path.into(), why: format!("cannot save weights: {e}") })
+        self.varmap.save(path).map_err(|e| Error::Checkpoint {
+            path: path.into(),
+            why: format!("cannot save weights: {e}"),
+        })
     }
 
     pub fn device(&self) -> &Device {
@@ -107,13 +115,24 @@ impl Model {
     /// Normalised depth [n, 1, h, w] (any h, w) -> class scores [n, 13, h, w] (before softmax).
     pub fn forward(&self, x: &Tensor) -> Result<Tensor> {
         let (_, _, h, w) = x.dims4()?;
-        let (ph, pw) = (h.next_multiple_of(STRIDE) - h, w.next_multiple_of(STRIDE) - w);
-        let xp = if ph + pw > 0 { x.pad_with_zeros(2, 0, ph)?.pad_with_zeros(3, 0, pw)? } else { x.clone() };
+        let (ph, pw) = (
+            h.next_multiple_of(STRIDE) - h,
+            w.next_multiple_of(STRIDE) - w,
+        );
+        let xp = if ph + pw > 0 {
+            x.pad_with_zeros(2, 0, ph)?.pad_with_zeros(3, 0, pw)?
+        } else {
+            x.clone()
+        };
         let y = match &self.net {
             Net::Thesis(n) => n.forward(&xp)?,
             Net::Skip(n) => n.forward(&xp)?,
         };
-        Ok(if ph + pw > 0 { y.narrow(2, 0, h)?.narrow(3, 0, w)? } else { y })
+        Ok(if ph + pw > 0 {
+            y.narrow(2, 0, h)?.narrow(3, 0, w)?
+        } else {
+            y
+        })
     }
 
     /// Per-pixel log-probabilities [n, 13, h, w].
@@ -124,7 +143,10 @@ impl Model {
 
 /// Multiply-accumulates of one forward pass at `w`×`h` (after padding to multiples of 16).
 pub fn macs(arch: Arch, w: usize, h: usize) -> u64 {
-    let (w, h) = (w.next_multiple_of(STRIDE) as u64, h.next_multiple_of(STRIDE) as u64);
+    let (w, h) = (
+        w.next_multiple_of(STRIDE) as u64,
+        h.next_multiple_of(STRIDE) as u64,
+    );
     let n = dataset::NUM_CLASSES as u64;
     let mut total = 0u64;
     let mut c_in = 1u64;
@@ -177,9 +199,15 @@ mod tests {
     #[test]
     fn same_seed_same_weights() {
         let dev = Device::Cpu;
-        let (a, b) = (Model::new(Arch::Thesis, &dev, 3).unwrap(), Model::new(Arch::Thesis, &dev, 3).unwrap());
+        let (a, b) = (
+            Model::new(Arch::Thesis, &dev, 3).unwrap(),
+            Model::new(Arch::Thesis, &dev, 3).unwrap(),
+        );
         let x = Tensor::rand(0f32, 2.0, (1, 1, 32, 48), &dev).unwrap();
         let (ya, yb) = (a.forward(&x).unwrap(), b.forward(&x).unwrap());
-        assert_eq!(ya.flatten_all().unwrap().to_vec1::<f32>().unwrap(), yb.flatten_all().unwrap().to_vec1::<f32>().unwrap());
+        assert_eq!(
+            ya.flatten_all().unwrap().to_vec1::<f32>().unwrap(),
+            yb.flatten_all().unwrap().to_vec1::<f32>().unwrap()
+        );
     }
 }

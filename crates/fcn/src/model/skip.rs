@@ -41,7 +41,8 @@ impl Skip {
     /// [n, 1, h, w] (multiples of 16) -> class scores [n, 13, h, w].
     pub fn forward(&self, x: &Tensor) -> Result<Tensor> {
         let f = self.enc.forward(x)?;
-        let s8 = (self.up16.forward(&self.score16.forward(&f[3])?)? + self.score8.forward(&f[2])?)?;
+        let s8 =
+            (self.up16.forward(&self.score16.forward(&f[3])?)? + self.score8.forward(&f[2])?)?;
         let s4 = (self.up8.forward(&s8)? + self.score4.forward(&f[1])?)?;
         self.up4.forward(&s4)
     }
