@@ -179,10 +179,20 @@ mod tests {
 
     #[test]
     fn tilted_plane_stays_a_plane() {
-        // z = 2 + 0.01·u: back-projected points satisfy one plane equation in camera space.
+        // Plane n·X = d seen by the camera: the ray through (u, v) meets it at z = d / (n·ray).
         let (w, h) = (40, 30);
         let k = Intrinsics::kinect(w, h);
-        let depth: Vec<f32> = (0..w * h).map(|i| 2.0 + 0.01 * (i % w) as f32).collect();
+        let (n, d) = (DVec3::new(0.3, -0.2, 1.0).normalize(), 2.5);
+        let depth: Vec<f32> = (0..w * h)
+            .map(|i| {
+                let ray = DVec3::new(
+                    ((i % w) as f64 - k.cx) / k.fx,
+                    ((i / w) as f64 - k.cy) / k.fy,
+                    1.0,
+                );
+                (d / n.dot(ray)) as f32
+            })
+            .collect();
         let label = vec![9u8; w * h];
         let c = part_clouds(
             &Frame {
@@ -197,15 +207,16 @@ mod tests {
             "t",
         )
         .unwrap();
-        let fit = crate::fit::fit_points(c.part(9), &crate::fit::FitParams::plain()).unwrap();
-        // Smallest-variance direction is the plane normal; all points lie on the plane.
-        let n = fit.eigenvectors[2];
-        let off: f64 = c
+        // f32 depth limits agreement to ~0.2 µm at 2.5 m.
+        let off = c
             .part(9)
             .iter()
-            .map(|p| (*p - fit.centre).dot(n).abs())
+            .map(|p| (p.dot(n) - d).abs())
             .fold(0.0, f64::max);
-        assert!(off < 1e-4, "max off-plane distance {off} m");
+        assert!(off < 1e-5, "max off-plane distance {off} m");
+        // PCA finds the plane: its least-variance direction is the normal.
+        let fit = crate::fit::fit_points(c.part(9), &crate::fit::FitParams::plain()).unwrap();
+        assert!(crate::score::axis_angle_deg(fit.eigenvectors[2], n).unwrap() < 0.01);
     }
 
     #[test]

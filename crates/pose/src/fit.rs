@@ -65,8 +65,10 @@ pub struct FitParams {
     pub min_points: usize,
     /// Robust only: share of points in the MCD subset (1 - breakdown point).
     pub keep: f64,
-    /// Robust only: squared Mahalanobis cutoff of the reweighting step (chi-square, 3 dof;
-    /// 11.34 is its 99% quantile).
+    /// Robust only: squared Mahalanobis cutoff of the reweighting steps (chi-square, 3 dof, 99%).
+    /// A seen surface is a bounded shell, not a Gaussian blob, yet on a clean visible
+    /// half-cylinder its farthest points reach only about 9-11, so nothing clean is lost; looser
+    /// cutoffs (15, 20, 30) let more of a bent forearm back in (measured in tests/pose.rs).
     pub cutoff: f64,
     /// Robust only: most C-steps (they usually converge in 3-6).
     pub max_iter: usize,
@@ -291,14 +293,27 @@ fn robust(points: &[DVec3], params: &FitParams) -> Fit {
         subset = next;
         (centre, cov, _) = moments(points, Some(&subset));
     }
-    // Reweighting: rescale so the median distance matches a Gaussian's, then keep everything
-    // inside the cutoff. This gives back the clean points the h-subset trimmed.
+    // Reweighting: rescale so the median distance matches a Gaussian's, keep everything inside
+    // the cutoff, then refit on the kept points with their own (untrimmed) covariance until the
+    // set settles. This gives back the clean points the h-subset trimmed.
     let mut d = mahalanobis2(points, centre, cov);
     scratch.clear();
     scratch.extend_from_slice(&d);
     let s = (median(&mut scratch) / CHI2_3_MEDIAN).max(1e-12);
     d.iter_mut().for_each(|x| *x /= s);
-    let keep: Vec<bool> = d.iter().map(|&x| x <= params.cutoff).collect();
+    let mut keep: Vec<bool> = d.iter().map(|&x| x <= params.cutoff).collect();
+    for _ in 0..params.max_iter {
+        let (c, cov, n) = moments(points, Some(&keep));
+        if n < 4 {
+            break;
+        }
+        let d = mahalanobis2(points, c, cov);
+        let next: Vec<bool> = d.iter().map(|&x| x <= params.cutoff).collect();
+        if next == keep {
+            break;
+        }
+        keep = next;
+    }
     fit_from(points, Some(&keep))
 }
 
@@ -434,7 +449,7 @@ mod tests {
             let axis = DVec3::new(rng.normal(), rng.normal(), rng.normal()).normalize();
             let centre = DVec3::new(0.2, -0.1, 2.5);
             // Upper-arm sized: 30 cm long, 4.5 cm radius, whole surface.
-            let pts = synth::cylinder(&mut rng, centre, axis, 0.30, 0.045, 3000, false);
+            let pts = synth::cylinder(&mut rng, centre, axis, 0.30, 0.045, 10_000, false);
             for params in [FitParams::plain(), FitParams::robust()] {
                 let f = fit_points(&pts, &params).unwrap();
                 let err = angle_deg(f.axis(), axis);

@@ -93,10 +93,10 @@ impl Tube {
         if qa < 1e-15 || disc < 0.0 {
             return None;
         }
-        let r = disc.sqrt();
-        [(-qb - r) / (2.0 * qa), (-qb + r) / (2.0 * qa)]
-            .into_iter()
-            .find(|&s| s > 0.0 && ((d * s - self.centre).dot(a)).abs() <= self.length / 2.0)
+        // Only the entry point: the outer side facing the camera. The tube has no caps, so a ray
+        // through an open end sees nothing rather than the inner wall (a solid limb shows none).
+        let s = (-qb - disc.sqrt()) / (2.0 * qa);
+        (s > 0.0 && ((d * s - self.centre).dot(a)).abs() <= self.length / 2.0).then_some(s)
     }
 }
 

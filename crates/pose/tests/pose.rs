@@ -1,0 +1,376 @@
+//! Cross-module and CLI tests of the pose stage on synthetic shapes and tiny contract files.
+
+use std::path::{Path, PathBuf};
+
+use dataset::{test_util, Compression, Intrinsics, Kind, Writer};
+use glam::DVec3;
+use pose::cloud::{part_clouds, CloudParams, Frame};
+use pose::fit::{fit_points, FitParams};
+use pose::score::axis_angle_deg;
+use pose::synth::{self, Rng, Tube};
+use pose::Options;
+
+/// Upper arm (class 5) hanging down at 2.5 m, 30 cm long, 4.5 cm radius.
+fn upper_arm() -> Tube {
+    Tube {
+        centre: DVec3::new(0.2, 0.0, 2.5),
+        axis: DVec3::Y,
+        length: 0.30,
+        radius: 0.045,
+        class: 5,
+    }
+}
+
+fn render_fit(tube: Tube, params: &FitParams) -> pose::fit::Fit {
+    let (w, h) = (320, 240);
+    let k = Intrinsics::kinect(w, h);
+    let (depth, label) = synth::render(w, h, &k, 10.0, &[tube]);
+    let clouds = part_clouds(
+        &Frame {
+            width: w,
+            height: h,
+            depth: &depth,
+            label: &label,
+        },
+        &k,
+        10.0,
+        &CloudParams::default(),
+        "render",
+    )
+    .unwrap();
+    fit_points(clouds.part(tube.class), params).unwrap()
+}
+
+#[test]
+fn rendered_cylinder_axis_and_visible_surface_bias() {
+    let mut rng = Rng::new(21);
+    let ray = upper_arm().centre.normalize();
+    for params in [FitParams::plain(), FitParams::robust()] {
+        let (mut bias, mut worst_axis) = (Vec::new(), 0.0f64);
+        for trial in 0..12 {
+            // First half: axis in the plane facing the camera; second half: tilted up to 30° out of it.
+            let tilt = if trial < 6 {
+                0.0
+            } else {
+                (rng.uniform() - 0.5) * 60f64.to_radians()
+            };
+            let q = glam::DQuat::from_axis_angle(ray, rng.uniform() * std::f64::consts::PI);
+            let side = ray.cross(DVec3::Y).normalize();
+            let axis = q * (glam::DQuat::from_axis_angle(side, tilt) * DVec3::Y);
+            let tube = Tube {
+                axis,
+                ..upper_arm()
+            };
+            let f = render_fit(tube, &params);
+            let err = axis_angle_deg(f.axis(), axis).unwrap();
+            worst_axis = worst_axis.max(err);
+            assert!(
+                err < 1.0,
+                "{:?} trial {trial}: axis off by {err:.2}°",
+                params.method
+            );
+            if trial < 6 {
+                // Only the front of the tube is seen, so the mean sits in front of the axis.
+                let off = tube.centre - f.centre;
+                assert!(
+                    off.reject_from(ray).length() < 0.002,
+                    "lateral offset {:.1} mm",
+                    off.reject_from(ray).length() * 1e3
+                );
+                bias.push(off.dot(ray));
+            }
+        }
+        // Pixels sample the visible half evenly in the image, i.e. with density ∝ cos(incidence),
+        // so the offset toward the camera is π r / 4 = 35.3 mm for r = 45 mm.
+        let mean = bias.iter().sum::<f64>() / bias.len() as f64;
+        eprintln!("{:?}: worst axis error {worst_axis:.2}°, centre {:.1} mm nearer the camera than the axis", params.method, mean * 1e3);
+        assert!(
+            (mean - std::f64::consts::FRAC_PI_4 * 0.045).abs() < 0.003,
+            "bias {:.1} mm",
+            mean * 1e3
+        );
+    }
+}
+
+/// Upper-arm cloud with `share` of its points replaced by forearm points (Figure 6.5's failure).
+fn contaminated(
+    rng: &mut Rng,
+    elbow_deg: f64,
+    share: f64,
+    reach: f64,
+) -> (Vec<DVec3>, DVec3, DVec3) {
+    let t = upper_arm();
+    let n = 3000;
+    let mut pts = synth::cylinder(rng, t.centre, t.axis, t.length, t.radius, n, true);
+    let elbow = t.centre + t.axis * (t.length / 2.0);
+    // Forearm leaves the elbow bent by `elbow_deg` (forwards, towards the camera: the harder case
+    // for depth) and is 26 cm long, 3.5 cm radius.
+    let fa = (glam::DQuat::from_rotation_x(elbow_deg.to_radians()) * DVec3::Y).normalize();
+    let forearm_len = 0.26;
+    let fore: Vec<DVec3> = synth::cylinder(
+        rng,
+        elbow + fa * (forearm_len / 2.0),
+        fa,
+        forearm_len,
+        0.035,
+        20 * n,
+        true,
+    );
+    let m = (share * n as f64) as usize;
+    // Mislabelled pixels anywhere on the forearm's first `reach` share of its length (1.0: the whole
+    // forearm; 0.5: the half next to the elbow, as a mask bleeding past the elbow would give).
+    let near: Vec<DVec3> = fore
+        .iter()
+        .copied()
+        .filter(|p| (*p - elbow).dot(fa) <= reach * forearm_len)
+        .collect();
+    let chosen: Vec<DVec3> = (0..m).map(|_| near[rng.below(near.len())]).collect();
+    for (i, p) in chosen.into_iter().enumerate() {
+        // Replace evenly spaced points so the clean remainder still covers the whole arm.
+        let j = (i * n) / m;
+        pts[j] = p;
+    }
+    // Reference: the estimate on the clean cloud (removes the visible-surface bias from the comparison).
+    let clean = synth::cylinder(
+        &mut Rng::new(99),
+        t.centre,
+        t.axis,
+        t.length,
+        t.radius,
+        n,
+        true,
+    );
+    let c = fit_points(&clean, &FitParams::plain()).unwrap().centre;
+    (pts, c, t.axis)
+}
+
+#[test]
+fn robust_beats_plain_when_a_tenth_of_an_upper_arm_is_forearm() {
+    let mut rng = Rng::new(7);
+    // (elbow bend, forearm reach, required plain/robust error ratio)
+    for (elbow, reach, factor) in [
+        (90.0, 1.0, 5.0),
+        (90.0, 0.5, 5.0),
+        (45.0, 1.0, 5.0),
+        (0.0, 1.0, 1.1),
+    ] {
+        let (pts, clean_centre, axis) = contaminated(&mut rng, elbow, 0.10, reach);
+        let plain = fit_points(&pts, &FitParams::plain()).unwrap();
+        let robust = fit_points(&pts, &FitParams::robust()).unwrap();
+        let (pe, re) = (
+            plain.centre.distance(clean_centre) * 1e3,
+            robust.centre.distance(clean_centre) * 1e3,
+        );
+        let (pa, ra) = (
+            axis_angle_deg(plain.axis(), axis).unwrap(),
+            axis_angle_deg(robust.axis(), axis).unwrap(),
+        );
+        eprintln!(
+            "elbow {elbow}°, reach {reach}: centre plain {pe:.1} mm robust {re:.1} mm; axis plain {pa:.2}° robust {ra:.2}°; kept {} of {}",
+            robust.inliers, robust.points
+        );
+        // A straight arm's forearm just extends the upper arm: no estimator can tell them apart
+        // without a length prior, so there robust need only be a little better.
+        assert!(
+            re * factor < pe,
+            "elbow {elbow}: robust {re:.1} mm vs plain {pe:.1} mm"
+        );
+        assert!(
+            ra <= pa + 0.05,
+            "elbow {elbow}: robust axis {ra:.2}° vs plain {pa:.2}°"
+        );
+    }
+}
+
+// ---- files ----
+
+fn predictions(path: &Path, labels: &[Vec<u8>], indices: &[u64], width: usize, height: usize) {
+    let mut m = test_util::meta(labels.len(), width, height);
+    m.kind = Kind::Predictions;
+    let mut w = Writer::create(path, &m, Compression::Gzip1, true).unwrap();
+    for (slot, (l, &i)) in labels.iter().zip(indices).enumerate() {
+        w.write_prediction(slot, i, l, None).unwrap();
+    }
+    w.finish().unwrap();
+}
+
+fn fixture(dir: &Path) -> (PathBuf, dataset::Meta) {
+    let p = dir.join("set.h5");
+    let m = test_util::write_file(&p, 3, 32, 24).unwrap();
+    (p, m)
+}
+
+#[test]
+fn score_file_on_ground_truth_and_predictions() {
+    let dir = tempfile::tempdir().unwrap();
+    let (data, m) = fixture(dir.path());
+    let opts = Options::default();
+    let gt = pose::score_file(&data, None, &opts).unwrap();
+    // Each test_util sample shows one part (a tilted rectangle); the other 11 are missing.
+    assert_eq!(gt.samples, 3);
+    assert_eq!((gt.overall.scored, gt.overall.missing), (3, 33));
+    assert_eq!(gt.parts[0].summary.scored, 1);
+    assert_eq!(gt.parts[4].summary.scored, 0);
+    assert_eq!(gt.parts[4].summary.centre_mean_mm, None);
+    assert!(gt.overall.centre_mean_mm.unwrap().is_finite());
+    let json = serde_json::to_string(&gt).unwrap();
+    assert!(!json.contains("NaN"));
+
+    // Predictions for samples 2 and 0 only, in that order; sample 2's mask is all class 1.
+    let pred = dir.path().join("pred.h5");
+    let s0 = test_util::sample(&m, 0).label;
+    predictions(
+        &pred,
+        &[vec![1u8; m.pixels()], s0],
+        &[2, 0],
+        m.width,
+        m.height,
+    );
+    let sys = pose::score_file(&data, Some(&pred), &opts).unwrap();
+    assert_eq!(sys.samples, 2);
+    assert_eq!(sys.masks, "predicted");
+    // Sample 2's class-1 pixels on the 10 m background are trimmed; only its rectangle remains.
+    assert_eq!(sys.parts[0].summary.scored, 2);
+
+    let est = pose::estimate_file(&data, Some(&pred), &opts).unwrap();
+    assert_eq!(
+        est.samples.iter().map(|s| s.index).collect::<Vec<_>>(),
+        vec![2, 0]
+    );
+    let out = dir.path().join("poses.json");
+    est.write(&out).unwrap();
+    let text = std::fs::read_to_string(&out).unwrap();
+    assert!(
+        text.contains("\"centre\": null")
+            && text.contains("\"missing\": true")
+            && !text.contains("NaN")
+    );
+    // JSON floats round-trip to within an ulp or so, not bit-exactly.
+    let back = pose::PoseFile::read(&out).unwrap();
+    assert_eq!(back.samples.len(), 2);
+    let (a, b) = (
+        back.samples[1].parts[0].centre.unwrap(),
+        est.samples[1].parts[0].centre.unwrap(),
+    );
+    assert!((0..3).all(|i| (a[i] - b[i]).abs() < 1e-12));
+    assert_eq!(back.samples[1].parts[4].centre, None);
+}
+
+#[test]
+fn bad_inputs_get_messages_that_name_the_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let (data, m) = fixture(dir.path());
+    let opts = Options::default();
+    let pred = dir.path().join("pred.h5");
+    predictions(&pred, &[vec![0u8; m.pixels()]], &[0], m.width, m.height);
+
+    // A predictions file where samples are needed.
+    let e = pose::score_file(&pred, None, &opts)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("pred.h5") && e.contains("samples file"), "{e}");
+    // A samples file given as predictions.
+    let e = pose::score_file(&data, Some(&data), &opts)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("set.h5") && e.contains("--pred"), "{e}");
+    // Masks of another size.
+    let small = dir.path().join("small.h5");
+    predictions(&small, &[vec![0u8; 16 * 12]], &[0], 16, 12);
+    let e = pose::score_file(&data, Some(&small), &opts)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("small.h5") && e.contains("16×12") && e.contains("32×24"),
+        "{e}"
+    );
+    // Predictions of samples the data file does not hold.
+    let other = dir.path().join("other.h5");
+    predictions(&other, &[vec![0u8; m.pixels()]], &[42], m.width, m.height);
+    let e = pose::score_file(&data, Some(&other), &opts)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("other.h5") && e.contains("42"), "{e}");
+    // Missing file.
+    let e = pose::score_file(&dir.path().join("nope.h5"), None, &opts)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("nope.h5"), "{e}");
+    // Export of a sample the predictions do not cover.
+    let e =
+        pose::export::export_sample(&data, Some(&pred), 1, dir.path(), &opts, Default::default())
+            .unwrap_err()
+            .to_string();
+    assert!(e.contains("pred.h5") && e.contains("sample 1"), "{e}");
+}
+
+fn read_ply_header(p: &Path) -> (String, usize) {
+    let bytes = std::fs::read(p).unwrap();
+    let end = bytes
+        .windows(11)
+        .position(|w| w == b"end_header\n")
+        .unwrap()
+        + 11;
+    (
+        String::from_utf8(bytes[..end].to_vec()).unwrap(),
+        bytes.len() - end,
+    )
+}
+
+#[test]
+fn export_writes_ply_pcd_and_png() {
+    let dir = tempfile::tempdir().unwrap();
+    let (data, m) = fixture(dir.path());
+    let out = dir.path().join("out");
+    let paths = pose::export::export_sample(
+        &data,
+        None,
+        1,
+        &out,
+        &Options::default(),
+        Default::default(),
+    )
+    .unwrap();
+    assert_eq!(paths.len(), 5);
+    let n = (m.width / 2) * (m.height / 2); // test_util's rectangle
+    let (h, body) = read_ply_header(&out.join("cloud.ply"));
+    assert!(
+        h.contains(&format!("element vertex {n}")) && h.contains("binary_little_endian"),
+        "{h}"
+    );
+    assert_eq!(body, n * 16);
+    let (h, body) = read_ply_header(&out.join("skeleton.ply"));
+    assert!(
+        h.contains("element vertex 3") && h.contains("element edge 1"),
+        "{h}"
+    );
+    assert_eq!(body, 3 * 16 + 8);
+    let pcd = std::fs::read(out.join("cloud.pcd")).unwrap();
+    let text = String::from_utf8_lossy(&pcd);
+    assert!(text.contains(&format!("POINTS {n}\nDATA binary\n")));
+    let hdr = text.find("DATA binary\n").unwrap() + 12;
+    assert_eq!(pcd.len() - hdr, n * 20);
+    // Sample 1 is class 2 (head_right, dark red): its packed rgb is 0x800000.
+    let rgb = u32::from_le_bytes(pcd[hdr + 12..hdr + 16].try_into().unwrap());
+    assert_eq!(rgb, 0x80_00_00);
+    let img = image::open(out.join("skeleton.png")).unwrap().to_rgb8();
+    assert_eq!(
+        (img.width() as usize, img.height() as usize),
+        (m.width, m.height)
+    );
+    // The centre dot is white-ringed: some white pixel exists, and the label colours remain.
+    assert!(img.pixels().any(|p| p.0 == [255, 255, 255]));
+    assert!(img.pixels().any(|p| p.0 == [128, 0, 0]));
+
+    pose::export::export_sample(
+        &data,
+        None,
+        1,
+        &out,
+        &Options::default(),
+        pose::export::PlyFormat::Ascii,
+    )
+    .unwrap();
+    let text = std::fs::read_to_string(out.join("cloud.ply")).unwrap();
+    assert!(text.contains("format ascii 1.0") && text.lines().count() > n);
+}
