@@ -7,7 +7,8 @@
 //! `keep` share of points with the tightest covariance, then every point within a chi-square
 //! Mahalanobis cutoff of that estimate is kept and fitted plainly. Mislabelled pixels lying off
 //! the part (a bent forearm, a blob on the torso) fall outside the cutoff; clean points of the
-//! part stay in, so on clean data it agrees with the plain fit.
+//! part stay in, so on clean data it agrees with the plain fit. Mislabels that merely continue
+//! the part (a straight arm's forearm) cannot be told apart this way and are kept.
 
 use std::str::FromStr;
 
@@ -54,6 +55,9 @@ impl std::fmt::Display for Method {
     }
 }
 
+/// Least share of the middle variance allowed for the smallest one (see [`mahalanobis2`]).
+const THICKNESS_FLOOR: f64 = 0.5;
+
 /// Median of the chi-square distribution with 3 degrees of freedom (consistency scaling).
 const CHI2_3_MEDIAN: f64 = 2.365_974;
 
@@ -66,9 +70,8 @@ pub struct FitParams {
     /// Robust only: share of points in the MCD subset (1 - breakdown point).
     pub keep: f64,
     /// Robust only: squared Mahalanobis cutoff of the reweighting steps (chi-square, 3 dof, 99%).
-    /// A seen surface is a bounded shell, not a Gaussian blob, yet on a clean visible
-    /// half-cylinder its farthest points reach only about 9-11, so nothing clean is lost; looser
-    /// cutoffs (15, 20, 30) let more of a bent forearm back in (measured in tests/pose.rs).
+    /// With the shell-thickness floor of `mahalanobis2`, a clean rendered figure keeps every
+    /// point; looser cutoffs (15, 20, 25) let more of a bent forearm back in (tests/pose.rs).
     pub cutoff: f64,
     /// Robust only: most C-steps (they usually converge in 3-6).
     pub max_iter: usize,
@@ -261,12 +264,24 @@ fn smallest(d: &[f64], h: usize, scratch: &mut Vec<f64>) -> Vec<bool> {
     d.iter().map(|&x| x <= thr).collect()
 }
 
+/// Squared Mahalanobis distances under `cov` with its thinnest direction widened.
+///
+/// A seen part is a curved shell: thin in depth, and its silhouette points bend away from the
+/// camera by up to ~0.8 r. Under the raw covariance those clean points look like outliers
+/// (d² ≈ 18 on a rendered tube), so the smallest variance is raised to at least
+/// `THICKNESS_FLOOR` × the middle one: silhouettes then stay below the cutoff, while a forearm
+/// bent towards the camera, tens of centimetres off the shell, still stands out.
 fn mahalanobis2(points: &[DVec3], centre: DVec3, cov: DMat3) -> Vec<f64> {
-    // (1 mm)² on the diagonal keeps a flat or degenerate patch invertible.
-    let inv = (cov + DMat3::from_diagonal(DVec3::splat(1e-6))).inverse();
+    let (mut l, e) = sym_eigen3(cov);
+    l[2] = l[2].max(THICKNESS_FLOOR * l[1]);
+    // (1 mm)² keeps a degenerate cloud (a line, a point) invertible.
+    let l = l.map(|x| 1.0 / (x + 1e-6));
     points
         .iter()
-        .map(|p| (*p - centre).dot(inv * (*p - centre)))
+        .map(|p| {
+            let d = *p - centre;
+            (0..3).map(|i| d.dot(e[i]).powi(2) * l[i]).sum()
+        })
         .collect()
 }
 

@@ -127,3 +127,34 @@ pub fn render(
     }
     (depth, label)
 }
+
+/// A stick figure of 12 tubes, one per class, standing `distance` metres in front of the camera
+/// (head and torso halves as side-by-side tubes); metres, OpenCV camera frame.
+pub fn figure(distance: f64) -> Vec<Tube> {
+    let t = |class: u8, top: [f64; 3], bottom: [f64; 3], radius: f64| {
+        let (a, b) = (DVec3::from_array(top), DVec3::from_array(bottom));
+        let (top, bottom) = (a + DVec3::Z * distance, b + DVec3::Z * distance);
+        Tube {
+            centre: (top + bottom) / 2.0,
+            axis: (bottom - top).normalize(),
+            length: top.distance(bottom),
+            radius,
+            class,
+        }
+    };
+    // The person's left is the image's right when they face the camera.
+    vec![
+        t(1, [0.04, -0.85, 0.0], [0.04, -0.62, 0.0], 0.05),
+        t(2, [-0.04, -0.85, 0.0], [-0.04, -0.62, 0.0], 0.05),
+        t(3, [0.08, -0.55, 0.0], [0.08, -0.02, 0.0], 0.08),
+        t(4, [-0.08, -0.55, 0.0], [-0.08, -0.02, 0.0], 0.08),
+        t(5, [0.22, -0.52, 0.0], [0.30, -0.24, 0.0], 0.045),
+        t(6, [-0.22, -0.52, 0.0], [-0.30, -0.24, 0.0], 0.045),
+        t(7, [0.30, -0.22, 0.0], [0.32, 0.04, -0.08], 0.035),
+        t(8, [-0.30, -0.22, 0.0], [-0.34, 0.04, 0.0], 0.035),
+        t(9, [0.10, 0.0, 0.0], [0.12, 0.42, 0.0], 0.075),
+        t(10, [-0.10, 0.0, 0.0], [-0.12, 0.42, 0.0], 0.075),
+        t(11, [0.12, 0.45, 0.0], [0.13, 0.85, 0.0], 0.05),
+        t(12, [-0.12, 0.45, 0.0], [-0.13, 0.85, 0.0], 0.05),
+    ]
+}

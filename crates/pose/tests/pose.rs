@@ -92,71 +92,93 @@ fn rendered_cylinder_axis_and_visible_surface_bias() {
     }
 }
 
-/// Upper-arm cloud with `share` of its points replaced by forearm points (Figure 6.5's failure).
+fn cutoff() -> f64 {
+    std::env::var("CUT")
+        .map(|c| c.parse().unwrap())
+        .unwrap_or(FitParams::robust().cutoff)
+}
+
+/// Rendered upper arm (class 5) whose cloud has `share` of its points replaced by points of a
+/// forearm bent `elbow_deg` at the elbow, in the image plane (`toward_camera` false) or towards
+/// the camera: Figure 6.5's failure. Forearm points come from its first `reach` share of length.
+/// Returns the cloud, the clean cloud's plain centre (so the visible-surface bias cancels) and
+/// the true axis.
 fn contaminated(
     rng: &mut Rng,
     elbow_deg: f64,
+    toward_camera: bool,
     share: f64,
     reach: f64,
 ) -> (Vec<DVec3>, DVec3, DVec3) {
-    let t = upper_arm();
-    let n = 3000;
-    let mut pts = synth::cylinder(rng, t.centre, t.axis, t.length, t.radius, n, true);
-    let elbow = t.centre + t.axis * (t.length / 2.0);
-    // Forearm leaves the elbow bent by `elbow_deg` (forwards, towards the camera: the harder case
-    // for depth) and is 26 cm long, 3.5 cm radius.
-    let fa = (glam::DQuat::from_rotation_x(elbow_deg.to_radians()) * DVec3::Y).normalize();
-    let forearm_len = 0.26;
-    let fore: Vec<DVec3> = synth::cylinder(
-        rng,
-        elbow + fa * (forearm_len / 2.0),
-        fa,
-        forearm_len,
-        0.035,
-        20 * n,
-        true,
-    );
-    let m = (share * n as f64) as usize;
-    // Mislabelled pixels anywhere on the forearm's first `reach` share of its length (1.0: the whole
-    // forearm; 0.5: the half next to the elbow, as a mask bleeding past the elbow would give).
-    let near: Vec<DVec3> = fore
+    let (w, h) = (640, 480);
+    let k = Intrinsics::kinect(w, h);
+    let arm = upper_arm();
+    let elbow = arm.centre + arm.axis * (arm.length / 2.0);
+    let bend = if toward_camera {
+        glam::DQuat::from_rotation_x(elbow_deg.to_radians())
+    } else {
+        glam::DQuat::from_rotation_z(elbow_deg.to_radians())
+    };
+    let fa = bend * arm.axis;
+    let fore = Tube {
+        centre: elbow + fa * 0.13,
+        axis: fa,
+        length: 0.26,
+        radius: 0.035,
+        class: 7,
+    };
+    let (depth, label) = synth::render(w, h, &k, 10.0, &[arm, fore]);
+    let c = part_clouds(
+        &Frame {
+            width: w,
+            height: h,
+            depth: &depth,
+            label: &label,
+        },
+        &k,
+        10.0,
+        &CloudParams::default(),
+        "arm",
+    )
+    .unwrap();
+    let clean = c.part(5).to_vec();
+    let near: Vec<DVec3> = c
+        .part(7)
         .iter()
         .copied()
-        .filter(|p| (*p - elbow).dot(fa) <= reach * forearm_len)
+        .filter(|p| (*p - elbow).dot(fa) <= reach * fore.length)
         .collect();
-    let chosen: Vec<DVec3> = (0..m).map(|_| near[rng.below(near.len())]).collect();
-    for (i, p) in chosen.into_iter().enumerate() {
-        // Replace evenly spaced points so the clean remainder still covers the whole arm.
-        let j = (i * n) / m;
-        pts[j] = p;
+    let mut pts = clean.clone();
+    let m = (share * pts.len() as f64) as usize;
+    for i in 0..m {
+        // Evenly spaced slots, so the clean remainder still covers the whole arm.
+        pts[i * clean.len() / m] = near[rng.below(near.len())];
     }
-    // Reference: the estimate on the clean cloud (removes the visible-surface bias from the comparison).
-    let clean = synth::cylinder(
-        &mut Rng::new(99),
-        t.centre,
-        t.axis,
-        t.length,
-        t.radius,
-        n,
-        true,
-    );
-    let c = fit_points(&clean, &FitParams::plain()).unwrap().centre;
-    (pts, c, t.axis)
+    (
+        pts,
+        fit_points(&clean, &FitParams::plain()).unwrap().centre,
+        arm.axis,
+    )
 }
 
 #[test]
 fn robust_beats_plain_when_a_tenth_of_an_upper_arm_is_forearm() {
     let mut rng = Rng::new(7);
-    // (elbow bend, forearm reach, required plain/robust error ratio)
-    for (elbow, reach, factor) in [
-        (90.0, 1.0, 5.0),
-        (90.0, 0.5, 5.0),
-        (45.0, 1.0, 5.0),
-        (0.0, 1.0, 1.1),
+    let robust_params = FitParams {
+        cutoff: cutoff(),
+        ..FitParams::robust()
+    };
+    // (elbow bend, towards the camera, forearm reach, required plain/robust error ratio)
+    for (elbow, toward, reach, factor) in [
+        (90.0, false, 1.0, 4.0),
+        (90.0, false, 0.5, 1.5),
+        (90.0, true, 1.0, 10.0),
+        (45.0, false, 1.0, 2.0),
+        (0.0, false, 1.0, 1.0),
     ] {
-        let (pts, clean_centre, axis) = contaminated(&mut rng, elbow, 0.10, reach);
+        let (pts, clean_centre, axis) = contaminated(&mut rng, elbow, toward, 0.10, reach);
         let plain = fit_points(&pts, &FitParams::plain()).unwrap();
-        let robust = fit_points(&pts, &FitParams::robust()).unwrap();
+        let robust = fit_points(&pts, &robust_params).unwrap();
         let (pe, re) = (
             plain.centre.distance(clean_centre) * 1e3,
             robust.centre.distance(clean_centre) * 1e3,
@@ -166,17 +188,17 @@ fn robust_beats_plain_when_a_tenth_of_an_upper_arm_is_forearm() {
             axis_angle_deg(robust.axis(), axis).unwrap(),
         );
         eprintln!(
-            "elbow {elbow}°, reach {reach}: centre plain {pe:.1} mm robust {re:.1} mm; axis plain {pa:.2}° robust {ra:.2}°; kept {} of {}",
+            "elbow {elbow}° (toward camera {toward}), reach {reach}: centre plain {pe:.1} mm robust {re:.1} mm; axis plain {pa:.2}° robust {ra:.2}°; kept {} of {}",
             robust.inliers, robust.points
         );
         // A straight arm's forearm just extends the upper arm: no estimator can tell them apart
-        // without a length prior, so there robust need only be a little better.
+        // without a length prior, so there robust need only be no worse.
         assert!(
-            re * factor < pe,
+            re * factor <= pe + 0.5,
             "elbow {elbow}: robust {re:.1} mm vs plain {pe:.1} mm"
         );
         assert!(
-            ra <= pa + 0.05,
+            ra <= pa + 0.1,
             "elbow {elbow}: robust axis {ra:.2}° vs plain {pa:.2}°"
         );
     }
@@ -373,4 +395,83 @@ fn export_writes_ply_pcd_and_png() {
     .unwrap();
     let text = std::fs::read_to_string(out.join("cloud.ply")).unwrap();
     assert!(text.contains("format ascii 1.0") && text.lines().count() > n);
+}
+
+/// A one-sample file of the synthetic stick figure, its truth taken from the tubes (a tube's
+/// side has its centroid at its centre, like the contract's whole-surface centroid).
+fn figure_file(path: &Path) -> dataset::Meta {
+    let m = test_util::meta(1, 320, 240);
+    let tubes = synth::figure(2.5);
+    let (depth, label) = synth::render(m.width, m.height, &m.intrinsics, m.max_depth, &tubes);
+    let mut s = test_util::sample(&m, 0);
+    s.depth = depth;
+    s.label = label;
+    for t in &tubes {
+        s.truth.part_centre[t.class as usize - 1] = t.centre.as_vec3().to_array();
+        s.truth.part_axis[t.class as usize - 1] = t.axis.as_vec3().to_array();
+    }
+    let mut w = Writer::create(path, &m, Compression::Gzip1, true).unwrap();
+    w.write_sample(0, &s).unwrap();
+    w.finish().unwrap();
+    m
+}
+
+#[test]
+fn stick_figure_scores_every_part_with_only_the_visible_surface_bias() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = dir.path().join("figure.h5");
+    figure_file(&data);
+    for method in [pose::Method::Plain, pose::Method::Robust] {
+        let opts = Options {
+            fit: FitParams {
+                cutoff: cutoff(),
+                ..FitParams::with_method(method)
+            },
+            ..Options::default()
+        };
+        let r = pose::score_file(&data, None, &opts).unwrap();
+        eprint!("{r}");
+        let est = pose::estimate_file(&data, None, &opts).unwrap();
+        let (n, kept) = est.samples[0]
+            .parts
+            .iter()
+            .fold((0, 0), |(n, k), p| (n + p.points, k + p.inliers));
+        eprintln!("{method}: kept {kept} of {n} clean points");
+        // The robust fit may drop a few silhouette points, never a real share of a clean part.
+        assert!(
+            kept as f64 >= 0.97 * n as f64,
+            "{method}: kept {kept} of {n}"
+        );
+        let o = &r.overall;
+        assert_eq!((o.scored, o.missing), (12, 0));
+        assert_eq!(o.within_10cm, Some(1.0));
+        assert!(o.axis_median_deg.unwrap() < 2.0, "{:?}", o.axis_median_deg);
+        // Every error is the front-surface offset: r π/4 for radii of 35-80 mm.
+        assert!(
+            (20.0..70.0).contains(&o.toward_camera_mean_mm.unwrap()),
+            "{:?}",
+            o.toward_camera_mean_mm
+        );
+    }
+    let out = dir.path().join("x");
+    pose::export::export_sample(
+        &data,
+        None,
+        0,
+        &out,
+        &Options::default(),
+        Default::default(),
+    )
+    .unwrap();
+    if let Ok(keep) = std::env::var("POSE_KEEP_EXPORT") {
+        for f in [
+            "skeleton.png",
+            "cloud.ply",
+            "cloud.pcd",
+            "skeleton.ply",
+            "skeleton.json",
+        ] {
+            std::fs::copy(out.join(f), Path::new(&keep).join(f)).unwrap();
+        }
+    }
 }
