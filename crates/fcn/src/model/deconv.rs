@@ -4,6 +4,7 @@ use candle_core::Tensor;
 use candle_nn::{Init, VarBuilder};
 
 use crate::error::Result;
+use crate::ops;
 
 /// `weight` [c_in, c_out, k, k], `bias` [c_out]. With `k = 2s` and padding `s/2` the output is
 /// exactly `s` times the input: [n, c_in, h, w] -> [n, c_out, s·h, s·w]. Initialised bilinear.
@@ -30,7 +31,6 @@ impl Deconv {
     }
 
     pub fn forward(&self, x: &Tensor) -> Result<Tensor> {
-        let y = x.conv_transpose2d(&self.weight, self.padding, 0, self.stride, 1)?;
-        Ok(y.broadcast_add(&self.bias.reshape((1, self.bias.dim(0)?, 1, 1))?)?)
+        ops::conv_transpose2d(x, &self.weight, &self.bias, self.padding, self.stride)
     }
 }

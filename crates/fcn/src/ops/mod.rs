@@ -1,23 +1,205 @@
-//! The network's hot operations behind one interface: candle's kernels everywhere, or (on CPU,
-//! when enabled) the faster custom ops of this module.
+//! The network's hot operations behind one interface. On CPU they run this module's CustomOps
+//! (im2col + gemm convolutions, fused max pool: candle 0.11's CPU conv2d and its backward are
+//! several times slower); on CUDA, and whenever [`set_fast_cpu_ops`]`(false)`, candle's own
+//! kernels. The tests below check both paths agree.
+
+pub mod conv;
+pub mod gemm;
+pub mod im2col;
+pub mod pool;
+
+use std::cell::Cell;
 
 use candle_core::{Module, Tensor};
 
 use crate::error::Result;
 
+thread_local! {
+    static FAST_CPU: Cell<bool> = const { Cell::new(true) };
+}
+
+/// Chooses between this module's CPU kernels (default) and candle's, for the calling thread.
+pub fn set_fast_cpu_ops(on: bool) {
+    FAST_CPU.with(|f| f.set(on));
+}
+
+fn fast(x: &Tensor) -> bool {
+    x.device().is_cpu() && x.dtype() == candle_core::DType::F32 && FAST_CPU.with(|f| f.get())
+}
+
+fn add_bias(y: Tensor, b: &Tensor) -> Result<Tensor> {
+    Ok(y.broadcast_add(&b.reshape((1, b.dim(0)?, 1, 1))?)?)
+}
+
 /// 2-D convolution, stride 1, zero padding `padding`, plus a per-channel bias.
 /// `x`: [n, c_in, h, w], `w`: [c_out, c_in, k, k], `b`: [c_out] -> [n, c_out, h', w'].
 pub fn conv2d(x: &Tensor, w: &Tensor, b: &Tensor, padding: usize) -> Result<Tensor> {
-    let y = x.conv2d(w, padding, 1, 1, 1)?;
-    Ok(y.broadcast_add(&b.reshape((1, b.dim(0)?, 1, 1))?)?)
+    let y = if fast(x) {
+        x.contiguous()?.apply_op2(
+            &w.contiguous()?,
+            conv::Conv2d {
+                stride: 1,
+                pad: padding,
+            },
+        )?
+    } else {
+        x.conv2d(w, padding, 1, 1, 1)?
+    };
+    add_bias(y, b)
+}
+
+/// Transposed convolution plus bias. `x`: [n, c_in, h, w], `w`: [c_in, c_out, k, k] ->
+/// [n, c_out, (h-1)·stride - 2·padding + k, ...].
+pub fn conv_transpose2d(
+    x: &Tensor,
+    w: &Tensor,
+    b: &Tensor,
+    padding: usize,
+    stride: usize,
+) -> Result<Tensor> {
+    let y = if fast(x) {
+        x.contiguous()?.apply_op2(
+            &w.contiguous()?,
+            conv::ConvTranspose2d {
+                stride,
+                pad: padding,
+            },
+        )?
+    } else {
+        x.conv_transpose2d(w, padding, 0, stride, 1)?
+    };
+    add_bias(y, b)
 }
 
 /// 2×2 max pooling, stride 2 (odd trailing rows/columns are dropped).
 pub fn max_pool2(x: &Tensor) -> Result<Tensor> {
-    Ok(x.max_pool2d(2)?)
+    if fast(x) {
+        Ok(x.contiguous()?.apply_op1(pool::MaxPool2)?)
+    } else {
+        Ok(x.max_pool2d(2)?)
+    }
 }
 
 /// ReLU.
 pub fn relu(x: &Tensor) -> Result<Tensor> {
     Ok(candle_nn::Activation::Relu.forward(x)?)
+}
+
+#[cfg(test)]
+mod tests {
+    use candle_core::{Device, Var};
+
+    use super::*;
+
+    fn close(a: &Tensor, b: &Tensor, tol: f32) {
+        assert_eq!(a.dims(), b.dims());
+        let (a, b) = (
+            a.flatten_all().unwrap().to_vec1::<f32>().unwrap(),
+            b.flatten_all().unwrap().to_vec1::<f32>().unwrap(),
+        );
+        let scale = b.iter().fold(1e-3f32, |m, v| m.max(v.abs()));
+        for (i, (x, y)) in a.iter().zip(&b).enumerate() {
+            assert!((x - y).abs() <= tol * scale, "element {i}: {x} vs {y}");
+        }
+    }
+
+    /// Runs `f` with fast ops and with candle's, returning (output, grads of inputs) of each.
+    fn both(inputs: &[&Var], f: impl Fn() -> Tensor) -> [(Tensor, Vec<Tensor>); 2] {
+        [true, false].map(|on| {
+            set_fast_cpu_ops(on);
+            let y = f();
+            // A non-uniform upstream gradient.
+            let r = Tensor::arange(0f32, y.elem_count() as f32, &Device::Cpu)
+                .unwrap()
+                .reshape(y.dims())
+                .unwrap();
+            let r = (r * 0.37).unwrap().sin().unwrap();
+            let g = (&y * &r).unwrap().sum_all().unwrap().backward().unwrap();
+            set_fast_cpu_ops(true);
+            (
+                y,
+                inputs
+                    .iter()
+                    .map(|v| g.get(v.as_tensor()).unwrap().clone())
+                    .collect(),
+            )
+        })
+    }
+
+    fn var(shape: &[usize], seed: f32) -> Var {
+        let n: usize = shape.iter().product();
+        let v: Vec<f32> = (0..n)
+            .map(|i| ((i as f32 * 0.731 + seed).sin() * 1.7).fract())
+            .collect();
+        Var::from_tensor(&Tensor::from_vec(v, shape, &Device::Cpu).unwrap()).unwrap()
+    }
+
+    #[test]
+    fn conv2d_matches_candle_forward_and_backward() {
+        for (n, c, o, h, w, k, p) in [
+            (3, 4, 5, 9, 7, 3, 1),
+            (1, 1, 6, 8, 10, 3, 1),
+            (2, 6, 3, 5, 4, 1, 0),
+        ] {
+            let (x, wt, b) = (
+                var(&[n, c, h, w], 0.1),
+                var(&[o, c, k, k], 0.7),
+                var(&[o], 0.3),
+            );
+            let [(ya, ga), (yb, gb)] = both(&[&x, &wt, &b], || conv2d(&x, &wt, &b, p).unwrap());
+            close(&ya, &yb, 1e-5);
+            for (a, b) in ga.iter().zip(&gb) {
+                close(a, b, 1e-4);
+            }
+        }
+    }
+
+    #[test]
+    fn conv_transpose2d_matches_candle_forward_and_backward() {
+        for (n, ci, co, h, w, s) in [
+            (2, 3, 4, 3, 2, 16),
+            (3, 2, 2, 4, 5, 2),
+            (1, 13, 13, 2, 3, 4),
+        ] {
+            let (x, wt, b) = (
+                var(&[n, ci, h, w], 0.2),
+                var(&[ci, co, 2 * s, 2 * s], 0.5),
+                var(&[co], 0.9),
+            );
+            let [(ya, ga), (yb, gb)] = both(&[&x, &wt, &b], || {
+                conv_transpose2d(&x, &wt, &b, s / 2, s).unwrap()
+            });
+            assert_eq!(ya.dims(), &[n, co, s * h, s * w]);
+            close(&ya, &yb, 1e-5);
+            for (a, b) in ga.iter().zip(&gb) {
+                close(a, b, 1e-4);
+            }
+        }
+    }
+
+    #[test]
+    fn max_pool_matches_candle_forward_and_the_true_gradient() {
+        let x = var(&[2, 3, 6, 8], 0.4);
+        let [(ya, ga), (yb, gb)] = both(&[&x], || max_pool2(&x).unwrap());
+        close(&ya, &yb, 0.0);
+        // candle 0.11's max-pool backward scales the gradient by avg_pool(mask) = 1/4 for a
+        // unique maximum (backprop.rs, Op::MaxPool2D); the true gradient is 4× that.
+        close(&ga[0], &(&gb[0] * 4.0).unwrap(), 1e-6);
+        // Direct check: each window's upstream gradient lands on its maximum only.
+        let (xv, g) = (
+            x.flatten_all().unwrap().to_vec1::<f32>().unwrap(),
+            ga[0].flatten_all().unwrap().to_vec1::<f32>().unwrap(),
+        );
+        let y = ya.flatten_all().unwrap().to_vec1::<f32>().unwrap();
+        let r: Vec<f32> = (0..y.len()).map(|i| (i as f32 * 0.37).sin()).collect();
+        for (p, (&yv, &rv)) in y.iter().zip(&r).enumerate() {
+            let (plane, oy, ox) = (p / 12, (p % 12) / 4, p % 4);
+            let at = plane * 48 + 2 * oy * 8 + 2 * ox;
+            let win = [at, at + 1, at + 8, at + 9];
+            let best = win.iter().copied().find(|&i| xv[i] == yv).unwrap();
+            for i in win {
+                assert_eq!(g[i], if i == best { rv } else { 0.0 });
+            }
+        }
+    }
 }

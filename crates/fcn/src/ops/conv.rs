@@ -1,0 +1,403 @@
+//! Convolution and transposed convolution as candle CustomOps: im2col + gemm forward, and both
+//! backward products (input: gemm + col2im, weight: gemm against the recomputed columns).
+//!
+//! Images of a batch run in parallel (one single-threaded gemm each) when there are at least as
+//! many images as threads, else one image at a time with a threaded gemm. Weight gradients are
+//! summed over images in a fixed order, so results do not depend on scheduling.
+
+use candle_core::{bail, CpuStorage, CustomOp2, Layout, Result, Shape, Tensor};
+use rayon::prelude::*;
+
+use super::gemm::{matmul, Mat};
+use super::im2col::{col2im, im2col, Geom};
+
+pub(crate) fn f32s<'a>(s: &'a CpuStorage, l: &Layout) -> Result<&'a [f32]> {
+    let v = match s {
+        CpuStorage::F32(v) => v,
+        _ => bail!("fcn ops: f32 tensors only"),
+    };
+    match l.contiguous_offsets() {
+        Some((a, b)) => Ok(&v[a..b]),
+        None => bail!("fcn ops: contiguous tensors expected"),
+    }
+}
+
+/// Runs `f(image, out_chunk, gemm_threads)` for every image of the batch.
+fn per_image(n: usize, out: &mut [f32], chunk: usize, f: impl Fn(usize, &mut [f32], usize) + Sync) {
+    let threads = rayon::current_num_threads();
+    if n >= threads && n > 1 {
+        out.par_chunks_mut(chunk)
+            .enumerate()
+            .for_each(|(i, o)| f(i, o, 1));
+    } else {
+        for (i, o) in out.chunks_mut(chunk).enumerate() {
+            f(i, o, threads);
+        }
+    }
+}
+
+/// Sum over images of per-image products `f(image, out, threads)` (each overwriting `out`).
+fn sum_over_images(n: usize, len: usize, f: impl Fn(usize, &mut [f32], usize) + Sync) -> Vec<f32> {
+    let mut parts = vec![0f32; n * len];
+    per_image(n, &mut parts, len, f);
+    let mut out = parts[..len].to_vec();
+    for p in parts[len..].chunks(len) {
+        for (o, v) in out.iter_mut().zip(p) {
+            *o += *v;
+        }
+    }
+    out
+}
+
+/// `conv2d(x [n,c,h,w], w [o,c,k,k])` with stride and zero padding, no bias.
+#[derive(Debug, Clone, Copy)]
+pub struct Conv2d {
+    pub stride: usize,
+    pub pad: usize,
+}
+
+impl CustomOp2 for Conv2d {
+    fn name(&self) -> &'static str {
+        "fcn-conv2d"
+    }
+
+    fn cpu_fwd(
+        &self,
+        s1: &CpuStorage,
+        l1: &Layout,
+        s2: &CpuStorage,
+        l2: &Layout,
+    ) -> Result<(CpuStorage, Shape)> {
+        let (n, c, h, w) = l1.shape().dims4()?;
+        let (o, c2, k, _) = l2.shape().dims4()?;
+        if c != c2 {
+            bail!("fcn-conv2d: input has {c} channels, kernel {c2}");
+        }
+        let g = Geom::conv(c, h, w, k, self.stride, self.pad);
+        let (x, wt) = (f32s(s1, l1)?, f32s(s2, l2)?);
+        let mut y = vec![0f32; n * o * g.cols()];
+        per_image(n, &mut y, o * g.cols(), |i, yi, t| {
+            let xi = &x[i * c * h * w..(i + 1) * c * h * w];
+            if k == 1 && self.stride == 1 && self.pad == 0 {
+                matmul(
+                    o,
+                    g.cols(),
+                    c,
+                    yi,
+                    Mat::new(wt, c),
+                    Mat::new(xi, g.cols()),
+                    false,
+                    t,
+                );
+            } else {
+                let mut cols = vec![0f32; g.rows() * g.cols()];
+                im2col(xi, &g, &mut cols);
+                matmul(
+                    o,
+                    g.cols(),
+                    g.rows(),
+                    yi,
+                    Mat::new(wt, g.rows()),
+                    Mat::new(&cols, g.cols()),
+                    false,
+                    t,
+                );
+            }
+        });
+        Ok((CpuStorage::F32(y), Shape::from((n, o, g.oh, g.ow))))
+    }
+
+    fn bwd(
+        &self,
+        x: &Tensor,
+        w: &Tensor,
+        _res: &Tensor,
+        grad: &Tensor,
+    ) -> Result<(Option<Tensor>, Option<Tensor>)> {
+        let grad = grad.contiguous()?;
+        let (_, _, h, wd) = x.dims4()?;
+        let gx = grad.apply_op2_no_bwd(
+            w,
+            &Conv2dBwdInput {
+                op: *self,
+                h,
+                w: wd,
+            },
+        )?;
+        let gw = x.apply_op2_no_bwd(
+            &grad,
+            &Conv2dBwdWeight {
+                op: *self,
+                k: w.dim(2)?,
+            },
+        )?;
+        Ok((Some(gx), Some(gw)))
+    }
+}
+
+/// `(dy [n,o,oh,ow], w [o,c,k,k]) -> dx [n,c,h,w]`.
+struct Conv2dBwdInput {
+    op: Conv2d,
+    h: usize,
+    w: usize,
+}
+
+impl CustomOp2 for Conv2dBwdInput {
+    fn name(&self) -> &'static str {
+        "fcn-conv2d-bwd-input"
+    }
+    fn cpu_fwd(
+        &self,
+        s1: &CpuStorage,
+        l1: &Layout,
+        s2: &CpuStorage,
+        l2: &Layout,
+    ) -> Result<(CpuStorage, Shape)> {
+        let (n, o, _, _) = l1.shape().dims4()?;
+        let (_, c, k, _) = l2.shape().dims4()?;
+        let g = Geom::conv(c, self.h, self.w, k, self.op.stride, self.op.pad);
+        let (dy, wt) = (f32s(s1, l1)?, f32s(s2, l2)?);
+        let px = self.h * self.w;
+        let mut dx = vec![0f32; n * c * px];
+        per_image(n, &mut dx, c * px, |i, dxi, t| {
+            let dyi = &dy[i * o * g.cols()..(i + 1) * o * g.cols()];
+            if k == 1 && self.op.stride == 1 && self.op.pad == 0 {
+                matmul(c, px, o, dxi, Mat::t(wt, c), Mat::new(dyi, px), false, t);
+            } else {
+                let mut cols = vec![0f32; g.rows() * g.cols()];
+                matmul(
+                    g.rows(),
+                    g.cols(),
+                    o,
+                    &mut cols,
+                    Mat::t(wt, g.rows()),
+                    Mat::new(dyi, g.cols()),
+                    false,
+                    t,
+                );
+                col2im(&cols, &g, dxi);
+            }
+        });
+        Ok((CpuStorage::F32(dx), Shape::from((n, c, self.h, self.w))))
+    }
+}
+
+/// `(x [n,c,h,w], dy [n,o,oh,ow]) -> dw [o,c,k,k]`.
+struct Conv2dBwdWeight {
+    op: Conv2d,
+    k: usize,
+}
+
+impl CustomOp2 for Conv2dBwdWeight {
+    fn name(&self) -> &'static str {
+        "fcn-conv2d-bwd-weight"
+    }
+    fn cpu_fwd(
+        &self,
+        s1: &CpuStorage,
+        l1: &Layout,
+        s2: &CpuStorage,
+        l2: &Layout,
+    ) -> Result<(CpuStorage, Shape)> {
+        let (n, c, h, w) = l1.shape().dims4()?;
+        let (_, o, _, _) = l2.shape().dims4()?;
+        let k = self.k;
+        let g = Geom::conv(c, h, w, k, self.op.stride, self.op.pad);
+        let (x, dy) = (f32s(s1, l1)?, f32s(s2, l2)?);
+        let dw = sum_over_images(n, o * g.rows(), |i, dwi, t| {
+            let xi = &x[i * c * h * w..(i + 1) * c * h * w];
+            let dyi = &dy[i * o * g.cols()..(i + 1) * o * g.cols()];
+            if k == 1 && self.op.stride == 1 && self.op.pad == 0 {
+                matmul(
+                    o,
+                    c,
+                    g.cols(),
+                    dwi,
+                    Mat::new(dyi, g.cols()),
+                    Mat::t(xi, g.cols()),
+                    false,
+                    t,
+                );
+            } else {
+                let mut cols = vec![0f32; g.rows() * g.cols()];
+                im2col(xi, &g, &mut cols);
+                matmul(
+                    o,
+                    g.rows(),
+                    g.cols(),
+                    dwi,
+                    Mat::new(dyi, g.cols()),
+                    Mat::t(&cols, g.cols()),
+                    false,
+                    t,
+                );
+            }
+        });
+        Ok((CpuStorage::F32(dw), Shape::from((o, c, k, k))))
+    }
+}
+
+/// `conv_transpose2d(x [n,ci,h,w], w [ci,co,k,k])`: output `(h-1)·stride - 2·pad + k`, no bias.
+#[derive(Debug, Clone, Copy)]
+pub struct ConvTranspose2d {
+    pub stride: usize,
+    pub pad: usize,
+}
+
+impl ConvTranspose2d {
+    /// im2col geometry over the output (the adjoint convolution), for `co` planes.
+    fn geom(&self, co: usize, h: usize, w: usize, k: usize) -> Geom {
+        let (oh, ow) = (
+            (h - 1) * self.stride + k - 2 * self.pad,
+            (w - 1) * self.stride + k - 2 * self.pad,
+        );
+        Geom {
+            c: co,
+            h: oh,
+            w: ow,
+            k,
+            stride: self.stride,
+            pad: self.pad,
+            oh: h,
+            ow: w,
+        }
+    }
+}
+
+impl CustomOp2 for ConvTranspose2d {
+    fn name(&self) -> &'static str {
+        "fcn-conv-transpose2d"
+    }
+
+    fn cpu_fwd(
+        &self,
+        s1: &CpuStorage,
+        l1: &Layout,
+        s2: &CpuStorage,
+        l2: &Layout,
+    ) -> Result<(CpuStorage, Shape)> {
+        let (n, ci, h, w) = l1.shape().dims4()?;
+        let (ci2, co, k, _) = l2.shape().dims4()?;
+        if ci != ci2 {
+            bail!("fcn-conv-transpose2d: input has {ci} channels, kernel {ci2}");
+        }
+        let g = self.geom(co, h, w, k);
+        let (x, wt) = (f32s(s1, l1)?, f32s(s2, l2)?);
+        let opx = g.h * g.w;
+        let mut y = vec![0f32; n * co * opx];
+        per_image(n, &mut y, co * opx, |i, yi, t| {
+            let xi = &x[i * ci * h * w..(i + 1) * ci * h * w];
+            let mut cols = vec![0f32; g.rows() * g.cols()];
+            matmul(
+                g.rows(),
+                g.cols(),
+                ci,
+                &mut cols,
+                Mat::t(wt, g.rows()),
+                Mat::new(xi, g.cols()),
+                false,
+                t,
+            );
+            col2im(&cols, &g, yi);
+        });
+        Ok((CpuStorage::F32(y), Shape::from((n, co, g.h, g.w))))
+    }
+
+    fn bwd(
+        &self,
+        x: &Tensor,
+        w: &Tensor,
+        _res: &Tensor,
+        grad: &Tensor,
+    ) -> Result<(Option<Tensor>, Option<Tensor>)> {
+        let grad = grad.contiguous()?;
+        let gx = grad.apply_op2_no_bwd(w, &DeconvBwdInput { op: *self })?;
+        let gw = x.apply_op2_no_bwd(
+            &grad,
+            &DeconvBwdWeight {
+                op: *self,
+                k: w.dim(2)?,
+            },
+        )?;
+        Ok((Some(gx), Some(gw)))
+    }
+}
+
+/// `(dy [n,co,OH,OW], w [ci,co,k,k]) -> dx [n,ci,h,w]`: a strided convolution of dy.
+struct DeconvBwdInput {
+    op: ConvTranspose2d,
+}
+
+impl CustomOp2 for DeconvBwdInput {
+    fn name(&self) -> &'static str {
+        "fcn-conv-transpose2d-bwd-input"
+    }
+    fn cpu_fwd(
+        &self,
+        s1: &CpuStorage,
+        l1: &Layout,
+        s2: &CpuStorage,
+        l2: &Layout,
+    ) -> Result<(CpuStorage, Shape)> {
+        let (n, co, oh, ow) = l1.shape().dims4()?;
+        let (ci, _, k, _) = l2.shape().dims4()?;
+        let g = Geom::conv(co, oh, ow, k, self.op.stride, self.op.pad);
+        let (dy, wt) = (f32s(s1, l1)?, f32s(s2, l2)?);
+        let mut dx = vec![0f32; n * ci * g.cols()];
+        per_image(n, &mut dx, ci * g.cols(), |i, dxi, t| {
+            let mut cols = vec![0f32; g.rows() * g.cols()];
+            im2col(&dy[i * co * oh * ow..(i + 1) * co * oh * ow], &g, &mut cols);
+            matmul(
+                ci,
+                g.cols(),
+                g.rows(),
+                dxi,
+                Mat::new(wt, g.rows()),
+                Mat::new(&cols, g.cols()),
+                false,
+                t,
+            );
+        });
+        Ok((CpuStorage::F32(dx), Shape::from((n, ci, g.oh, g.ow))))
+    }
+}
+
+/// `(x [n,ci,h,w], dy [n,co,OH,OW]) -> dw [ci,co,k,k]`.
+struct DeconvBwdWeight {
+    op: ConvTranspose2d,
+    k: usize,
+}
+
+impl CustomOp2 for DeconvBwdWeight {
+    fn name(&self) -> &'static str {
+        "fcn-conv-transpose2d-bwd-weight"
+    }
+    fn cpu_fwd(
+        &self,
+        s1: &CpuStorage,
+        l1: &Layout,
+        s2: &CpuStorage,
+        l2: &Layout,
+    ) -> Result<(CpuStorage, Shape)> {
+        let (n, ci, h, w) = l1.shape().dims4()?;
+        let (_, co, oh, ow) = l2.shape().dims4()?;
+        let g = Geom::conv(co, oh, ow, self.k, self.op.stride, self.op.pad);
+        let (x, dy) = (f32s(s1, l1)?, f32s(s2, l2)?);
+        let dw = sum_over_images(n, ci * g.rows(), |i, dwi, t| {
+            let mut cols = vec![0f32; g.rows() * g.cols()];
+            im2col(&dy[i * co * oh * ow..(i + 1) * co * oh * ow], &g, &mut cols);
+            let xi = &x[i * ci * h * w..(i + 1) * ci * h * w];
+            matmul(
+                ci,
+                g.rows(),
+                g.cols(),
+                dwi,
+                Mat::new(xi, g.cols()),
+                Mat::t(&cols, g.cols()),
+                false,
+                t,
+            );
+        });
+        Ok((CpuStorage::F32(dw), Shape::from((ci, co, self.k, self.k))))
+    }
+}

@@ -1,0 +1,86 @@
+//! Fused 2×2 / stride 2 max pooling with its backward (gradient to the first maximum of each
+//! window, as PyTorch), as candle CustomOps.
+
+use candle_core::{CpuStorage, CustomOp1, CustomOp2, Layout, Result, Shape, Tensor};
+use rayon::prelude::*;
+
+use super::conv::f32s;
+
+/// `[n,c,h,w] -> [n,c,h/2,w/2]`.
+#[derive(Debug, Clone, Copy)]
+pub struct MaxPool2;
+
+impl CustomOp1 for MaxPool2 {
+    fn name(&self) -> &'static str {
+        "fcn-max-pool2"
+    }
+    fn cpu_fwd(&self, s: &CpuStorage, l: &Layout) -> Result<(CpuStorage, Shape)> {
+        let (n, c, h, w) = l.shape().dims4()?;
+        let (oh, ow) = (h / 2, w / 2);
+        let x = f32s(s, l)?;
+        let mut y = vec![0f32; n * c * oh * ow];
+        y.par_chunks_mut((oh * ow).max(1))
+            .enumerate()
+            .for_each(|(p, yp)| {
+                let xp = &x[p * h * w..(p + 1) * h * w];
+                for oy in 0..oh {
+                    let (r0, r1) = (&xp[2 * oy * w..], &xp[(2 * oy + 1) * w..]);
+                    for ox in 0..ow {
+                        yp[oy * ow + ox] = r0[2 * ox]
+                            .max(r0[2 * ox + 1])
+                            .max(r1[2 * ox])
+                            .max(r1[2 * ox + 1]);
+                    }
+                }
+            });
+        Ok((CpuStorage::F32(y), Shape::from((n, c, oh, ow))))
+    }
+    fn bwd(&self, arg: &Tensor, _res: &Tensor, grad: &Tensor) -> Result<Option<Tensor>> {
+        Ok(Some(
+            arg.apply_op2_no_bwd(&grad.contiguous()?, &MaxPool2Bwd)?,
+        ))
+    }
+}
+
+/// `(x [n,c,h,w], dy [n,c,h/2,w/2]) -> dx [n,c,h,w]`.
+struct MaxPool2Bwd;
+
+impl CustomOp2 for MaxPool2Bwd {
+    fn name(&self) -> &'static str {
+        "fcn-max-pool2-bwd"
+    }
+    fn cpu_fwd(
+        &self,
+        s1: &CpuStorage,
+        l1: &Layout,
+        s2: &CpuStorage,
+        l2: &Layout,
+    ) -> Result<(CpuStorage, Shape)> {
+        let (n, c, h, w) = l1.shape().dims4()?;
+        let (oh, ow) = (h / 2, w / 2);
+        let (x, dy) = (f32s(s1, l1)?, f32s(s2, l2)?);
+        let mut dx = vec![0f32; n * c * h * w];
+        dx.par_chunks_mut(h * w).enumerate().for_each(|(p, dxp)| {
+            let xp = &x[p * h * w..(p + 1) * h * w];
+            let dyp = &dy[p * oh * ow..(p + 1) * oh * ow];
+            for oy in 0..oh {
+                for ox in 0..ow {
+                    let idx = [
+                        2 * oy * w + 2 * ox,
+                        2 * oy * w + 2 * ox + 1,
+                        (2 * oy + 1) * w + 2 * ox,
+                        (2 * oy + 1) * w + 2 * ox + 1,
+                    ];
+                    let mut best = idx[0];
+                    for &i in &idx[1..] {
+                        if xp[i] > xp[best] {
+                            best = i;
+                        }
+                    }
+                    dxp[best] = dyp[oy * ow + ox];
+                }
+            }
+        });
+        Ok((CpuStorage::F32(dx), Shape::from((n, c, h, w))))
+    }
+}
