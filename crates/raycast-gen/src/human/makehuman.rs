@@ -36,11 +36,17 @@ pub enum ExportError {
 }
 
 fn io(path: &Path) -> impl Fn(std::io::Error) -> ExportError + '_ {
-    move |source| ExportError::Io { path: path.to_path_buf(), source }
+    move |source| ExportError::Io {
+        path: path.to_path_buf(),
+        source,
+    }
 }
 
 fn bad(path: &Path, why: impl Into<String>) -> ExportError {
-    ExportError::Input { path: path.to_path_buf(), why: why.into() }
+    ExportError::Input {
+        path: path.to_path_buf(),
+        why: why.into(),
+    }
 }
 
 /// Decimetres (MakeHuman) to metres (glTF).
@@ -78,8 +84,15 @@ fn read_obj(path: &Path) -> Result<Obj, ExportError> {
             }
             Some("g") => group = it.next().unwrap_or("").to_string(),
             Some("f") if group == "body" => {
-                let idx: Result<Vec<u32>, _> =
-                    it.map(|s| s.split('/').next().unwrap_or("").parse::<u32>().map(|i| i - 1)).collect();
+                let idx: Result<Vec<u32>, _> = it
+                    .map(|s| {
+                        s.split('/')
+                            .next()
+                            .unwrap_or("")
+                            .parse::<u32>()
+                            .map(|i| i - 1)
+                    })
+                    .collect();
                 let idx = idx.map_err(|_| bad(path, format!("line {}: bad face", n + 1)))?;
                 body_faces.push(idx);
             }
@@ -96,15 +109,22 @@ fn read_obj(path: &Path) -> Result<Obj, ExportError> {
 fn read_target(path: &Path, nverts: usize) -> Result<Vec<Vec3>, ExportError> {
     let f = std::fs::File::open(path).map_err(io(path))?;
     let mut text = String::new();
-    flate2::read::GzDecoder::new(f).read_to_string(&mut text).map_err(io(path))?;
+    flate2::read::GzDecoder::new(f)
+        .read_to_string(&mut text)
+        .map_err(io(path))?;
     let mut d = vec![Vec3::ZERO; nverts];
     for line in text.lines() {
         let p: Vec<&str> = line.split_whitespace().collect();
         if p.len() != 4 {
             continue;
         }
-        let i: usize = p[0].parse().map_err(|_| bad(path, format!("bad line '{line}'")))?;
-        let v: Vec<f32> = p[1..].iter().map(|s| s.parse().unwrap_or(f32::NAN)).collect();
+        let i: usize = p[0]
+            .parse()
+            .map_err(|_| bad(path, format!("bad line '{line}'")))?;
+        let v: Vec<f32> = p[1..]
+            .iter()
+            .map(|s| s.parse().unwrap_or(f32::NAN))
+            .collect();
         if i >= nverts || v.iter().any(|x| !x.is_finite()) {
             return Err(bad(path, format!("bad line '{line}'")));
         }
@@ -123,15 +143,26 @@ fn endpoint_vertices(end: &Value, groups: &Value, path: &Path) -> Result<Vec<usi
     match end["strategy"].as_str() {
         Some("CUBE") => {
             let name = end["cube_name"].as_str().unwrap_or("");
-            let ranges = groups[name].as_array().ok_or_else(|| bad(path, format!("unknown joint cube '{name}'")))?;
+            let ranges = groups[name]
+                .as_array()
+                .ok_or_else(|| bad(path, format!("unknown joint cube '{name}'")))?;
             let mut v = Vec::new();
             for r in ranges {
-                let (a, b) = (r[0].as_u64().unwrap_or(0) as usize, r[1].as_u64().unwrap_or(0) as usize);
+                let (a, b) = (
+                    r[0].as_u64().unwrap_or(0) as usize,
+                    r[1].as_u64().unwrap_or(0) as usize,
+                );
                 v.extend(a..=b);
             }
             Ok(v)
         }
-        Some("MEAN") => Ok(end["vertex_indices"].as_array().into_iter().flatten().filter_map(|x| x.as_u64()).map(|x| x as usize).collect()),
+        Some("MEAN") => Ok(end["vertex_indices"]
+            .as_array()
+            .into_iter()
+            .flatten()
+            .filter_map(|x| x.as_u64())
+            .map(|x| x as usize)
+            .collect()),
         Some("VERTEX") => Ok(vec![end["vertex_index"].as_u64().unwrap_or(0) as usize]),
         other => Err(bad(path, format!("unknown joint strategy {other:?}"))),
     }
@@ -154,13 +185,18 @@ pub fn vec_roll_to_mat3(dir: Vec3, roll: f32) -> Mat3 {
         )
     } else {
         // Bone points along -Y: Blender uses a half turn about Z.
-        Mat3::from_cols(Vec3::new(-1.0, 0.0, 0.0), Vec3::new(0.0, -1.0, 0.0), Vec3::new(0.0, 0.0, 1.0))
+        Mat3::from_cols(
+            Vec3::new(-1.0, 0.0, 0.0),
+            Vec3::new(0.0, -1.0, 0.0),
+            Vec3::new(0.0, 0.0, 1.0),
+        )
     };
     Mat3::from_axis_angle(n, roll) * b
 }
 
 /// Blender (Z up, -Y front) to glTF (Y up, +Z front).
-const BLENDER_TO_GLTF: Mat3 = Mat3::from_cols_array(&[1.0, 0.0, 0.0, 0.0, 0.0, -1.0, 0.0, 1.0, 0.0]);
+const BLENDER_TO_GLTF: Mat3 =
+    Mat3::from_cols_array(&[1.0, 0.0, 0.0, 0.0, 0.0, -1.0, 0.0, 1.0, 0.0]);
 
 fn obj_to_blender(v: Vec3) -> Vec3 {
     Vec3::new(v.x, -v.z, v.y)
@@ -189,7 +225,13 @@ pub fn export(mpfb2: &Path, out: &Path) -> Result<ExportSummary, ExportError> {
     let nall = obj.verts.len();
 
     // Body vertices, in order of first use by the body faces' index range (hm08: 0..13380).
-    let nbody = obj.body_faces.iter().flatten().map(|&i| i as usize + 1).max().unwrap_or(0);
+    let nbody = obj
+        .body_faces
+        .iter()
+        .flatten()
+        .map(|&i| i as usize + 1)
+        .max()
+        .unwrap_or(0);
     if obj.body_faces.iter().flatten().any(|&i| i as usize >= nall) {
         return Err(bad(&obj_path, "face index beyond the vertex list"));
     }
@@ -214,7 +256,10 @@ pub fn export(mpfb2: &Path, out: &Path) -> Result<ExportSummary, ExportError> {
             }
             for m in MUSCLES {
                 for w in WEIGHTS {
-                    let t = read_target(&macro_dir.join(format!("universal-{g}-{a}-{m}-{w}.target.gz")), nall)?;
+                    let t = read_target(
+                        &macro_dir.join(format!("universal-{g}-{a}-{m}-{w}.target.gz")),
+                        nall,
+                    )?;
                     let d: Vec<Vec3> = t.iter().zip(&race).map(|(u, r)| *u + *r).collect();
                     targets.push((format!("universal-{g}-{a}-{m}-{w}"), d));
                 }
@@ -226,16 +271,27 @@ pub fn export(mpfb2: &Path, out: &Path) -> Result<ExportSummary, ExportError> {
     for g in GENDERS {
         for a in AGES {
             for h in HEIGHTS {
-                let t = read_target(&macro_dir.join(format!("height/{g}-{a}-averagemuscle-averageweight-{h}.target.gz")), nall)?;
+                let t = read_target(
+                    &macro_dir.join(format!(
+                        "height/{g}-{a}-averagemuscle-averageweight-{h}.target.gz"
+                    )),
+                    nall,
+                )?;
                 targets.push((format!("height-{g}-{a}-{h}"), t));
             }
         }
     }
 
     // Skeleton: bones in the rig file's order, parents resolved by name.
-    let bones = rig.as_object().ok_or_else(|| bad(&rig_path, "not a JSON object"))?;
+    let bones = rig
+        .as_object()
+        .ok_or_else(|| bad(&rig_path, "not a JSON object"))?;
     let names: Vec<String> = bones.keys().cloned().collect();
-    let index_of: BTreeMap<&str, usize> = names.iter().enumerate().map(|(i, n)| (n.as_str(), i)).collect();
+    let index_of: BTreeMap<&str, usize> = names
+        .iter()
+        .enumerate()
+        .map(|(i, n)| (n.as_str(), i))
+        .collect();
     let mut head_idx = Vec::new();
     let mut tail_idx = Vec::new();
     let mut parents = Vec::new();
@@ -248,7 +304,11 @@ pub fn export(mpfb2: &Path, out: &Path) -> Result<ExportSummary, ExportError> {
         parents.push(if p.is_empty() {
             None
         } else {
-            Some(*index_of.get(p).ok_or_else(|| bad(&rig_path, format!("bone '{n}' has unknown parent '{p}'")))?)
+            Some(
+                *index_of.get(p).ok_or_else(|| {
+                    bad(&rig_path, format!("bone '{n}' has unknown parent '{p}'"))
+                })?,
+            )
         });
         rolls.push(b["roll"].as_f64().unwrap_or(0.0) as f32);
     }
@@ -264,19 +324,31 @@ pub fn export(mpfb2: &Path, out: &Path) -> Result<ExportSummary, ExportError> {
         .collect();
     let joint_offsets: Vec<Vec<f32>> = targets
         .iter()
-        .map(|(_, d)| head_idx.iter().flat_map(|i| (mean(d, i) * DM).to_array()).collect())
+        .map(|(_, d)| {
+            head_idx
+                .iter()
+                .flat_map(|i| (mean(d, i) * DM).to_array())
+                .collect()
+        })
         .collect();
 
     // Skin weights: top 4 per body vertex, normalised.
-    let wmap = weights["weights"].as_object().ok_or_else(|| bad(&weights_path, "no 'weights' object"))?;
+    let wmap = weights["weights"]
+        .as_object()
+        .ok_or_else(|| bad(&weights_path, "no 'weights' object"))?;
     let mut per_vertex: Vec<Vec<(usize, f32)>> = vec![Vec::new(); nbody];
     for (bone, list) in wmap {
-        let j = *index_of.get(bone.as_str()).ok_or_else(|| bad(&weights_path, format!("weights for unknown bone '{bone}'")))?;
+        let j = *index_of
+            .get(bone.as_str())
+            .ok_or_else(|| bad(&weights_path, format!("weights for unknown bone '{bone}'")))?;
         for e in list.as_array().into_iter().flatten() {
             let v = e[0].as_u64().unwrap_or(u64::MAX) as usize;
             let w = e[1].as_f64().unwrap_or(f64::NAN) as f32;
             if !w.is_finite() {
-                return Err(bad(&weights_path, format!("non-finite weight for bone '{bone}'")));
+                return Err(bad(
+                    &weights_path,
+                    format!("non-finite weight for bone '{bone}'"),
+                ));
             }
             if v < nbody && w > 0.0 {
                 per_vertex[v].push((j, w));
@@ -290,7 +362,10 @@ pub fn export(mpfb2: &Path, out: &Path) -> Result<ExportSummary, ExportError> {
         list.truncate(4);
         let sum: f32 = list.iter().map(|x| x.1).sum();
         if list.is_empty() || sum <= 0.0 {
-            return Err(bad(&weights_path, format!("body vertex {v} has no skin weight")));
+            return Err(bad(
+                &weights_path,
+                format!("body vertex {v} has no skin weight"),
+            ));
         }
         for k in 0..4 {
             let (j, w) = list.get(k).copied().unwrap_or((0, 0.0));
@@ -329,15 +404,18 @@ pub fn export(mpfb2: &Path, out: &Path) -> Result<ExportSummary, ExportError> {
             glb.vec3(&d, true, Some(34962))
         })
         .collect();
-    let ibm: Vec<f32> = globals.iter().flat_map(|g| {
-        let mut m = g.inverse();
-        // Exact affine last row, as the validator requires.
-        m.x_axis.w = 0.0;
-        m.y_axis.w = 0.0;
-        m.z_axis.w = 0.0;
-        m.w_axis.w = 1.0;
-        m.to_cols_array()
-    }).collect();
+    let ibm: Vec<f32> = globals
+        .iter()
+        .flat_map(|g| {
+            let mut m = g.inverse();
+            // Exact affine last row, as the validator requires.
+            m.x_axis.w = 0.0;
+            m.y_axis.w = 0.0;
+            m.z_axis.w = 0.0;
+            m.w_axis.w = 1.0;
+            m.to_cols_array()
+        })
+        .collect();
     let ibm_acc = glb.mat4(&ibm);
 
     // Nodes: 0 = the skinned mesh (a scene root, as glTF recommends), 1.. = joints.
@@ -349,14 +427,21 @@ pub fn export(mpfb2: &Path, out: &Path) -> Result<ExportSummary, ExportError> {
         };
         let (_, r, t) = local.to_scale_rotation_translation();
         let r = r.normalize();
-        let children: Vec<usize> = (0..names.len()).filter(|&c| parents[c] == Some(j)).map(|c| c + 1).collect();
-        let mut node = json!({"name": names[j], "translation": t.to_array(), "rotation": r.to_array()});
+        let children: Vec<usize> = (0..names.len())
+            .filter(|&c| parents[c] == Some(j))
+            .map(|c| c + 1)
+            .collect();
+        let mut node =
+            json!({"name": names[j], "translation": t.to_array(), "rotation": r.to_array()});
         if !children.is_empty() {
             node["children"] = json!(children);
         }
         nodes.push(node);
     }
-    let roots: Vec<usize> = (0..names.len()).filter(|&j| parents[j].is_none()).map(|j| j + 1).collect();
+    let roots: Vec<usize> = (0..names.len())
+        .filter(|&j| parents[j].is_none())
+        .map(|j| j + 1)
+        .collect();
     let mut scene_nodes = vec![0];
     scene_nodes.extend(&roots);
     let target_names: Vec<&str> = targets.iter().map(|(n, _)| n.as_str()).collect();
@@ -389,7 +474,13 @@ pub fn export(mpfb2: &Path, out: &Path) -> Result<ExportSummary, ExportError> {
         std::fs::create_dir_all(dir).map_err(io(dir))?;
     }
     std::fs::write(out, &bytes).map_err(io(out))?;
-    Ok(ExportSummary { vertices: nbody, triangles: tris.len(), joints: names.len(), targets: targets.len(), bytes: bytes.len() })
+    Ok(ExportSummary {
+        vertices: nbody,
+        triangles: tris.len(),
+        joints: names.len(),
+        targets: targets.len(),
+        bytes: bytes.len(),
+    })
 }
 
 /// Accumulates one binary buffer and its views/accessors.
@@ -420,12 +511,19 @@ impl GlbBuilder {
     }
 
     fn vec3(&mut self, v: &[Vec3], bounds: bool, target: Option<u32>) -> usize {
-        let data: Vec<u8> = v.iter().flat_map(|p| p.to_array()).flat_map(f32::to_le_bytes).collect();
+        let data: Vec<u8> = v
+            .iter()
+            .flat_map(|p| p.to_array())
+            .flat_map(f32::to_le_bytes)
+            .collect();
         let view = self.view(&data, target);
-        let mut acc = json!({"bufferView": view, "componentType": 5126, "count": v.len(), "type": "VEC3"});
+        let mut acc =
+            json!({"bufferView": view, "componentType": 5126, "count": v.len(), "type": "VEC3"});
         if bounds {
             let mn = v.iter().fold(Vec3::splat(f32::INFINITY), |a, b| a.min(*b));
-            let mx = v.iter().fold(Vec3::splat(f32::NEG_INFINITY), |a, b| a.max(*b));
+            let mx = v
+                .iter()
+                .fold(Vec3::splat(f32::NEG_INFINITY), |a, b| a.max(*b));
             acc["min"] = json!(mn.to_array());
             acc["max"] = json!(mx.to_array());
         }
@@ -446,7 +544,9 @@ impl GlbBuilder {
     fn indices(&mut self, v: &[u16]) -> usize {
         let data: Vec<u8> = v.iter().flat_map(|x| x.to_le_bytes()).collect();
         let view = self.view(&data, Some(34963));
-        self.push(json!({"bufferView": view, "componentType": 5123, "count": v.len(), "type": "SCALAR"}))
+        self.push(
+            json!({"bufferView": view, "componentType": 5123, "count": v.len(), "type": "SCALAR"}),
+        )
     }
 
     fn mat4(&mut self, v: &[f32]) -> usize {

@@ -9,7 +9,8 @@ use super::parts::PartTable;
 use crate::error::{Error, Result};
 
 /// The default human: MakeHuman hm08 with the `game_engine` rig, embedded in every binary.
-pub static DEFAULT_HUMAN_GLB: &[u8] = include_bytes!("../../../../assets/humans/makehuman-hm08.glb");
+pub static DEFAULT_HUMAN_GLB: &[u8] =
+    include_bytes!("../../../../assets/humans/makehuman-hm08.glb");
 /// Name shown for the embedded asset in messages.
 pub const DEFAULT_HUMAN_NAME: &str = "assets/humans/makehuman-hm08.glb (embedded)";
 
@@ -45,13 +46,20 @@ pub struct HumanModel {
 }
 
 fn err(source: &str, why: impl Into<String>) -> Error {
-    Error::Human { path: PathBuf::from(source), why: why.into() }
+    Error::Human {
+        path: PathBuf::from(source),
+        why: why.into(),
+    }
 }
 
 impl HumanModel {
     /// The embedded default human with the default part table.
     pub fn default_human() -> Result<Self> {
-        Self::from_slice(DEFAULT_HUMAN_GLB, DEFAULT_HUMAN_NAME, &PartTable::game_engine())
+        Self::from_slice(
+            DEFAULT_HUMAN_GLB,
+            DEFAULT_HUMAN_NAME,
+            &PartTable::game_engine(),
+        )
     }
 
     /// Loads a `.glb`/`.gltf` file.
@@ -63,7 +71,8 @@ impl HumanModel {
         let name = path.display().to_string();
         if path.extension().and_then(|e| e.to_str()) == Some("gltf") {
             // External buffers resolve relative to the file.
-            let (doc, buffers, _) = gltf::import(path).map_err(|e| err(&name, format!("not a readable glTF file: {e}")))?;
+            let (doc, buffers, _) = gltf::import(path)
+                .map_err(|e| err(&name, format!("not a readable glTF file: {e}")))?;
             return Self::from_document(&doc, &buffers, &name, parts);
         }
         Self::from_slice(&bytes, &name, parts)
@@ -71,23 +80,41 @@ impl HumanModel {
 
     /// Loads a glTF held in memory; `source` names it in errors.
     pub fn from_slice(bytes: &[u8], source: &str, parts: &PartTable) -> Result<Self> {
-        let (doc, buffers, _) = gltf::import_slice(bytes).map_err(|e| err(source, format!("not a readable glTF file: {e}")))?;
+        let (doc, buffers, _) = gltf::import_slice(bytes)
+            .map_err(|e| err(source, format!("not a readable glTF file: {e}")))?;
         Self::from_document(&doc, &buffers, source, parts)
     }
 
-    fn from_document(doc: &gltf::Document, buffers: &[gltf::buffer::Data], source: &str, parts: &PartTable) -> Result<Self> {
+    fn from_document(
+        doc: &gltf::Document,
+        buffers: &[gltf::buffer::Data],
+        source: &str,
+        parts: &PartTable,
+    ) -> Result<Self> {
         // The first node that has both a mesh and a skin is the human.
         let node = doc
             .nodes()
             .find(|n| n.mesh().is_some() && n.skin().is_some())
-            .ok_or_else(|| err(source, "no skinned mesh: the file has no node with both a mesh and a skin"))?;
+            .ok_or_else(|| {
+                err(
+                    source,
+                    "no skinned mesh: the file has no node with both a mesh and a skin",
+                )
+            })?;
         let (mesh, skin) = (node.mesh().unwrap(), node.skin().unwrap());
-        let prim = mesh.primitives().next().ok_or_else(|| err(source, "the skinned mesh has no primitive"))?;
+        let prim = mesh
+            .primitives()
+            .next()
+            .ok_or_else(|| err(source, "the skinned mesh has no primitive"))?;
         if prim.mode() != gltf::mesh::Mode::Triangles {
             return Err(err(source, "the skinned mesh is not made of triangles"));
         }
         let reader = prim.reader(|b| buffers.get(b.index()).map(|d| &d.0[..]));
-        let positions: Vec<Vec3> = reader.read_positions().ok_or_else(|| err(source, "mesh has no POSITION"))?.map(Vec3::from).collect();
+        let positions: Vec<Vec3> = reader
+            .read_positions()
+            .ok_or_else(|| err(source, "mesh has no POSITION"))?
+            .map(Vec3::from)
+            .collect();
         let n = positions.len();
         let indices: Vec<u32> = match reader.read_indices() {
             Some(i) => i.into_u32().collect(),
@@ -97,14 +124,28 @@ impl HumanModel {
             return Err(err(source, "triangle indices out of range"));
         }
         let triangles: Vec<[u32; 3]> = indices.chunks(3).map(|c| [c[0], c[1], c[2]]).collect();
-        let joints4: Vec<[u16; 4]> = reader.read_joints(0).ok_or_else(|| err(source, "mesh has no JOINTS_0"))?.into_u16().collect();
-        let weights4: Vec<[f32; 4]> = reader.read_weights(0).ok_or_else(|| err(source, "mesh has no WEIGHTS_0"))?.into_f32().collect();
+        let joints4: Vec<[u16; 4]> = reader
+            .read_joints(0)
+            .ok_or_else(|| err(source, "mesh has no JOINTS_0"))?
+            .into_u16()
+            .collect();
+        let weights4: Vec<[f32; 4]> = reader
+            .read_weights(0)
+            .ok_or_else(|| err(source, "mesh has no WEIGHTS_0"))?
+            .into_f32()
+            .collect();
         if joints4.len() != n || weights4.len() != n {
-            return Err(err(source, "JOINTS_0/WEIGHTS_0 do not match the vertex count"));
+            return Err(err(
+                source,
+                "JOINTS_0/WEIGHTS_0 do not match the vertex count",
+            ));
         }
         for (v, w) in weights4.iter().enumerate() {
             if w.iter().any(|x| !x.is_finite() || *x < 0.0) {
-                return Err(err(source, format!("vertex {v} has a non-finite or negative skin weight {w:?}")));
+                return Err(err(
+                    source,
+                    format!("vertex {v} has a non-finite or negative skin weight {w:?}"),
+                ));
             }
             if w.iter().sum::<f32>() <= 0.0 {
                 return Err(err(source, format!("vertex {v} has no skin weight")));
@@ -113,13 +154,23 @@ impl HumanModel {
 
         // Skeleton.
         let joint_nodes: Vec<usize> = skin.joints().map(|j| j.index()).collect();
-        let joint_names: Vec<String> = skin.joints().map(|j| j.name().map(str::to_string).unwrap_or_else(|| format!("joint{}", j.index()))).collect();
+        let joint_names: Vec<String> = skin
+            .joints()
+            .map(|j| {
+                j.name()
+                    .map(str::to_string)
+                    .unwrap_or_else(|| format!("joint{}", j.index()))
+            })
+            .collect();
         let nj = joint_nodes.len();
         if nj == 0 {
             return Err(err(source, "the skin has no joints"));
         }
         if joints4.iter().flatten().any(|&j| j as usize >= nj) {
-            return Err(err(source, "JOINTS_0 refers to a joint the skin does not have"));
+            return Err(err(
+                source,
+                "JOINTS_0 refers to a joint the skin does not have",
+            ));
         }
         let mut parents = vec![None; nj];
         for (ji, &nid) in joint_nodes.iter().enumerate() {
@@ -129,12 +180,21 @@ impl HumanModel {
                 }
             }
         }
-        let order = topological(&parents).ok_or_else(|| err(source, "the joint hierarchy has a cycle"))?;
-        let bind: Vec<Mat4> = match skin.reader(|b| buffers.get(b.index()).map(|d| &d.0[..])).read_inverse_bind_matrices() {
+        let order =
+            topological(&parents).ok_or_else(|| err(source, "the joint hierarchy has a cycle"))?;
+        let bind: Vec<Mat4> = match skin
+            .reader(|b| buffers.get(b.index()).map(|d| &d.0[..]))
+            .read_inverse_bind_matrices()
+        {
             Some(m) => m.map(|m| Mat4::from_cols_array_2d(&m).inverse()).collect(),
             None => {
                 // No inverse bind matrices: the node hierarchy's rest transforms are the bind pose.
-                let local: Vec<Mat4> = joint_nodes.iter().map(|&i| Mat4::from_cols_array_2d(&doc.nodes().nth(i).unwrap().transform().matrix())).collect();
+                let local: Vec<Mat4> = joint_nodes
+                    .iter()
+                    .map(|&i| {
+                        Mat4::from_cols_array_2d(&doc.nodes().nth(i).unwrap().transform().matrix())
+                    })
+                    .collect();
                 let mut g = vec![Mat4::IDENTITY; nj];
                 for &j in &order {
                     g[j] = parents[j].map(|p| g[p]).unwrap_or(Mat4::IDENTITY) * local[j];
@@ -143,12 +203,26 @@ impl HumanModel {
             }
         };
         if bind.len() != nj || bind.iter().any(|m| !m.is_finite()) {
-            return Err(err(source, "inverse bind matrices missing or not invertible"));
+            return Err(err(
+                source,
+                "inverse bind matrices missing or not invertible",
+            ));
         }
 
         // Morph targets, with names and joint offsets from the extras where present.
-        let extras: serde_json::Value = mesh.extras().as_ref().and_then(|r| serde_json::from_str(r.get()).ok()).unwrap_or_default();
-        let names: Vec<String> = extras["targetNames"].as_array().map(|a| a.iter().map(|s| s.as_str().unwrap_or("").to_string()).collect()).unwrap_or_default();
+        let extras: serde_json::Value = mesh
+            .extras()
+            .as_ref()
+            .and_then(|r| serde_json::from_str(r.get()).ok())
+            .unwrap_or_default();
+        let names: Vec<String> = extras["targetNames"]
+            .as_array()
+            .map(|a| {
+                a.iter()
+                    .map(|s| s.as_str().unwrap_or("").to_string())
+                    .collect()
+            })
+            .unwrap_or_default();
         let offsets = extras["jointOffsets"].as_array();
         let mut targets = Vec::new();
         for (k, (pos, _, _)) in reader.read_morph_targets().enumerate() {
@@ -159,22 +233,59 @@ impl HumanModel {
             if deltas.len() != n || deltas.iter().any(|d| !d.is_finite()) {
                 return Err(err(source, format!("morph target {k} is malformed")));
             }
-            let joint_offsets = offsets.and_then(|o| o.get(k)).and_then(|v| v.as_array()).map(|a| {
-                a.chunks(3).map(|c| Vec3::new(c[0].as_f64().unwrap_or(0.0) as f32, c[1].as_f64().unwrap_or(0.0) as f32, c[2].as_f64().unwrap_or(0.0) as f32)).collect::<Vec<_>>()
-            });
+            let joint_offsets = offsets
+                .and_then(|o| o.get(k))
+                .and_then(|v| v.as_array())
+                .map(|a| {
+                    a.chunks(3)
+                        .map(|c| {
+                            Vec3::new(
+                                c[0].as_f64().unwrap_or(0.0) as f32,
+                                c[1].as_f64().unwrap_or(0.0) as f32,
+                                c[2].as_f64().unwrap_or(0.0) as f32,
+                            )
+                        })
+                        .collect::<Vec<_>>()
+                });
             let joint_offsets = joint_offsets.filter(|o| o.len() == nj);
-            targets.push(MorphTarget { name: names.get(k).cloned().unwrap_or_else(|| format!("target{k}")), deltas, joint_offsets });
+            targets.push(MorphTarget {
+                name: names
+                    .get(k)
+                    .cloned()
+                    .unwrap_or_else(|| format!("target{k}")),
+                deltas,
+                joint_offsets,
+            });
         }
 
-        let vertex_part = parts.vertex_parts(&joint_names, &joints4, &weights4, &positions).map_err(|why| err(source, why))?;
+        let vertex_part = parts
+            .vertex_parts(&joint_names, &joints4, &weights4, &positions)
+            .map_err(|why| err(source, why))?;
         let triangle_part = triangles
             .iter()
             .map(|t| {
                 let [a, b, c] = t.map(|i| vertex_part[i as usize]);
-                if b == c { b } else { a }
+                if b == c {
+                    b
+                } else {
+                    a
+                }
             })
             .collect();
-        Ok(Self { source: source.to_string(), positions, triangles, joints4, weights4, joint_names, parents, order, bind, targets, vertex_part, triangle_part })
+        Ok(Self {
+            source: source.to_string(),
+            positions,
+            triangles,
+            joints4,
+            weights4,
+            joint_names,
+            parents,
+            order,
+            bind,
+            targets,
+            vertex_part,
+            triangle_part,
+        })
     }
 
     pub fn joint_index(&self, name: &str) -> Option<usize> {

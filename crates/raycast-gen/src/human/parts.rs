@@ -51,7 +51,11 @@ fn parse_target(s: &str) -> Option<PartTarget> {
     match s {
         "head" => Some(PartTarget::Head),
         "torso" => Some(PartTarget::Torso),
-        _ => CLASSES.iter().skip(1).find(|c| c.name == s).map(|c| PartTarget::Class(c.id)),
+        _ => CLASSES
+            .iter()
+            .skip(1)
+            .find(|c| c.name == s)
+            .map(|c| PartTarget::Class(c.id)),
     }
 }
 
@@ -60,7 +64,15 @@ impl PartTable {
     /// with the lower leg (Table 3.1); clavicles and the neck count as torso and head.
     pub fn game_engine() -> Self {
         let mut bones = BTreeMap::new();
-        for b in ["Root", "pelvis", "spine_01", "spine_02", "spine_03", "clavicle_l", "clavicle_r"] {
+        for b in [
+            "Root",
+            "pelvis",
+            "spine_01",
+            "spine_02",
+            "spine_03",
+            "clavicle_l",
+            "clavicle_r",
+        ] {
             bones.insert(b.to_string(), PartTarget::Torso);
         }
         for b in ["neck_01", "head"] {
@@ -83,12 +95,18 @@ impl PartTable {
             put(format!("foot_{side}"), 11);
             put(format!("ball_{side}"), 11);
         }
-        Self { bones, midline_x: 0.0 }
+        Self {
+            bones,
+            midline_x: 0.0,
+        }
     }
 
     /// Reads a TOML part table (see the module docs).
     pub fn from_file(path: &Path) -> Result<Self> {
-        let bad = |why: String| Error::Config { path: path.to_path_buf(), why };
+        let bad = |why: String| Error::Config {
+            path: path.to_path_buf(),
+            why,
+        };
         let text = std::fs::read_to_string(path).map_err(|e| bad(e.to_string()))?;
         let f: PartFile = toml::from_str(&text).map_err(|e| bad(e.to_string()))?;
         let mut bones = BTreeMap::new();
@@ -96,12 +114,24 @@ impl PartTable {
             let target = parse_target(&t).ok_or_else(|| bad(format!("bone '{b}': unknown part '{t}' (use head, torso or a class name such as upper_arm_left)")))?;
             bones.insert(b, target);
         }
-        Ok(Self { bones, midline_x: f.midline_x })
+        Ok(Self {
+            bones,
+            midline_x: f.midline_x,
+        })
     }
 
     /// Class id of every vertex. Errors list the weighted bones the table does not know.
-    pub fn vertex_parts(&self, joint_names: &[String], joints4: &[[u16; 4]], weights4: &[[f32; 4]], positions: &[Vec3]) -> std::result::Result<Vec<u8>, String> {
-        let targets: Vec<Option<PartTarget>> = joint_names.iter().map(|n| self.bones.get(n).copied()).collect();
+    pub fn vertex_parts(
+        &self,
+        joint_names: &[String],
+        joints4: &[[u16; 4]],
+        weights4: &[[f32; 4]],
+        positions: &[Vec3],
+    ) -> std::result::Result<Vec<u8>, String> {
+        let targets: Vec<Option<PartTarget>> = joint_names
+            .iter()
+            .map(|n| self.bones.get(n).copied())
+            .collect();
         let mut missing = std::collections::BTreeSet::new();
         let mut out = Vec::with_capacity(positions.len());
         for ((j, w), p) in joints4.iter().zip(weights4).zip(positions) {
@@ -117,8 +147,20 @@ impl PartTable {
                         continue;
                     }
                     Some(PartTarget::Class(c)) => c,
-                    Some(PartTarget::Head) => if left { 1 } else { 2 },
-                    Some(PartTarget::Torso) => if left { 3 } else { 4 },
+                    Some(PartTarget::Head) => {
+                        if left {
+                            1
+                        } else {
+                            2
+                        }
+                    }
+                    Some(PartTarget::Torso) => {
+                        if left {
+                            3
+                        } else {
+                            4
+                        }
+                    }
                 };
                 votes[class as usize] += w[k];
             }
@@ -127,7 +169,10 @@ impl PartTable {
             out.push(best as u8);
         }
         if !missing.is_empty() {
-            return Err(format!("bones absent from the part table: {}", missing.into_iter().collect::<Vec<_>>().join(", ")));
+            return Err(format!(
+                "bones absent from the part table: {}",
+                missing.into_iter().collect::<Vec<_>>().join(", ")
+            ));
         }
         Ok(out)
     }

@@ -1,0 +1,304 @@
+//! Sample i = f(seed, i, set): the whole per-sample pipeline, and the parallel run that streams
+//! samples into a `dataset::Writer`.
+//!
+//! Every sample draws from its own generator seeded by (global seed, i), so a sample's bytes do
+//! not depend on thread count, shard split, order of completion or restarts.
+
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc::sync_channel;
+use std::time::Instant;
+
+use glam::Vec3;
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use rayon::prelude::*;
+
+use crate::error::{Error, Result};
+use crate::human::body::{BodySampler, PosedBody};
+use crate::human::shape::SHAPE_NAMES;
+use crate::human::HumanModel;
+use crate::render::{render, Frame};
+use crate::scene::sets::{CameraDef, SetDef};
+use crate::scene::{compose, Placement};
+use dataset::{Compression, GroundTruth, Kind, Meta, Sample, Writer};
+
+pub const GENERATOR: &str = concat!("raycast-gen ", env!("CARGO_PKG_VERSION"));
+
+/// SplitMix64 of (seed, i): the seed of sample i.
+pub fn sample_seed(global: u64, i: u64) -> u64 {
+    let mut z = global
+        ^ i.wrapping_mul(0x9E37_79B9_7F4A_7C15)
+            .wrapping_add(0xD1B5_4A32_D192_ED03);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}
+
+/// What one sample cost and contained.
+#[derive(Debug, Clone, Default)]
+pub struct SampleStats {
+    pub pose_tries: usize,
+    pub rays: usize,
+    pub clutter: usize,
+    pub occluder_fraction: Option<f32>,
+}
+
+/// Generates samples of one set with one human and camera.
+pub struct Generator<'m> {
+    pub model: &'m HumanModel,
+    pub bodies: BodySampler<'m>,
+    pub set: SetDef,
+    pub seed: u64,
+}
+
+/// One generated sample with its intermediate products, for tests and previews.
+pub struct Generated {
+    pub sample: Sample,
+    pub body: PosedBody,
+    pub placement: Placement,
+    pub frame: Frame,
+    pub stats: SampleStats,
+}
+
+impl<'m> Generator<'m> {
+    pub fn new(model: &'m HumanModel, set: SetDef, seed: u64) -> Result<Self> {
+        set.validate()
+            .map_err(|why| Error::Invalid(format!("set '{}': {why}", set.name)))?;
+        Ok(Self {
+            model,
+            bodies: BodySampler::new(model),
+            set,
+            seed,
+        })
+    }
+
+    pub fn camera(&self) -> &CameraDef {
+        &self.set.camera
+    }
+
+    /// The file metadata for `len` samples of this generator.
+    pub fn meta(&self, len: usize) -> Meta {
+        let c = self.camera();
+        Meta {
+            kind: Kind::Samples,
+            len,
+            width: c.width,
+            height: c.height,
+            intrinsics: c.intrinsics(),
+            max_depth: c.max_depth,
+            joint_names: self.model.joint_names.clone(),
+            shape_names: SHAPE_NAMES.iter().map(|s| s.to_string()).collect(),
+            set_json: self.set.to_json(),
+            generator: GENERATOR.into(),
+            global_seed: self.seed,
+            source: self.model.source.clone(),
+        }
+    }
+
+    /// Sample `i` of the set, with everything that went into it.
+    pub fn generate(&self, i: u64) -> Result<Generated> {
+        let seed = sample_seed(self.seed, i);
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let body = self.bodies.sample(&mut rng, i)?;
+        let cam = *self.camera();
+        let (scene, placement) = compose(self.model, &body, &self.set, &cam, &mut rng);
+        let frame = render(&scene, &cam);
+        let m = placement.camera_from_body;
+        let joints: Vec<[f32; 3]> = body
+            .posed
+            .joint_heads()
+            .iter()
+            .map(|p| m.transform_point3(*p).to_array())
+            .collect();
+        let (part_centre, part_axis) = crate::truth::part_frames(
+            &placement.vertices,
+            &self.model.triangles,
+            &self.model.triangle_part,
+        );
+        let m4 = glam::Mat4::from(m);
+        let camera_from_body: [[f32; 4]; 4] =
+            std::array::from_fn(|r| std::array::from_fn(|c| m4.col(c)[r]));
+        let truth = GroundTruth {
+            joints,
+            part_centre,
+            part_axis,
+            camera_from_body,
+            shape: body.phenotype.to_vec(),
+            pose: body
+                .pose
+                .euler
+                .iter()
+                .map(|e: &Vec3| e.to_array())
+                .collect(),
+            seed,
+            index: i,
+        };
+        let stats = SampleStats {
+            pose_tries: body.tries,
+            rays: frame.rays,
+            clutter: placement.clutter.len(),
+            occluder_fraction: placement.occluder_fraction,
+        };
+        let sample = Sample {
+            depth: frame.depth.clone(),
+            label: frame.label.clone(),
+            truth,
+        };
+        Ok(Generated {
+            sample,
+            body,
+            placement,
+            frame,
+            stats,
+        })
+    }
+}
+
+/// Which part of the set a run writes: shard `index` of `count` (0-based).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Shard {
+    pub index: usize,
+    pub count: usize,
+}
+
+impl Shard {
+    pub const WHOLE: Shard = Shard { index: 0, count: 1 };
+
+    /// The disjoint index range of this shard within `n` samples.
+    pub fn range(&self, n: usize) -> std::ops::Range<usize> {
+        (n * self.index / self.count)..(n * (self.index + 1) / self.count)
+    }
+}
+
+/// How a run writes its file.
+#[derive(Debug, Clone)]
+pub struct RunConfig {
+    pub out: PathBuf,
+    /// Samples in the whole set (all shards).
+    pub n: usize,
+    pub shard: Shard,
+    pub threads: usize,
+    pub force: bool,
+    pub resume: bool,
+    pub compression: Compression,
+}
+
+/// What a run did.
+#[derive(Debug, Clone, Default)]
+pub struct RunSummary {
+    pub written: usize,
+    pub skipped: usize,
+    pub seconds: f64,
+    pub rays: usize,
+    pub pose_tries: usize,
+    pub clutter: usize,
+}
+
+impl RunSummary {
+    pub fn images_per_second(&self) -> f64 {
+        self.written as f64 / self.seconds.max(1e-9)
+    }
+    pub fn pose_rejection_rate(&self) -> f64 {
+        if self.pose_tries == 0 {
+            0.0
+        } else {
+            (self.pose_tries - self.written) as f64 / self.pose_tries as f64
+        }
+    }
+}
+
+/// Generates the run's samples in parallel and streams them into the output file. `progress`
+/// is called after each written sample with (written so far, to write in total). `stop_after`
+/// ends the run early without finishing the file (used to test resume).
+pub fn run(
+    g: &Generator,
+    cfg: &RunConfig,
+    mut progress: impl FnMut(usize, usize),
+    stop_after: Option<usize>,
+) -> Result<RunSummary> {
+    if cfg.n == 0 {
+        return Err(Error::Invalid("--n must be at least 1".into()));
+    }
+    if cfg.shard.count == 0 || cfg.shard.index >= cfg.shard.count {
+        return Err(Error::Invalid(format!(
+            "shard {}/{} does not exist (shards are 0..{})",
+            cfg.shard.index, cfg.shard.count, cfg.shard.count
+        )));
+    }
+    let range = cfg.shard.range(cfg.n);
+    if range.is_empty() {
+        return Err(Error::Invalid(format!(
+            "shard {}/{} of {} samples is empty",
+            cfg.shard.index, cfg.shard.count, cfg.n
+        )));
+    }
+    let meta = g.meta(range.len());
+    let mut writer = if cfg.resume && cfg.out.exists() {
+        Writer::resume(&cfg.out, &meta)?
+    } else {
+        Writer::create(&cfg.out, &meta, cfg.compression, cfg.force)?
+    };
+    let todo: Vec<usize> = (0..range.len()).filter(|&s| !writer.done()[s]).collect();
+    let mut summary = RunSummary {
+        skipped: range.len() - todo.len(),
+        ..Default::default()
+    };
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(cfg.threads.max(1))
+        .build()
+        .map_err(|e| Error::Invalid(e.to_string()))?;
+    let start = Instant::now();
+    let abort = AtomicBool::new(false);
+    let (tx, rx) = sync_channel::<(usize, Result<Generated>)>(cfg.threads.max(1) * 2);
+    let limit = stop_after.unwrap_or(usize::MAX);
+    let result = std::thread::scope(|s| -> Result<()> {
+        let abort = &abort;
+        let todo = &todo;
+        // Owned here so an early return drops it, and blocked producers see a closed channel.
+        let rx = rx;
+        let base = range.start;
+        s.spawn(move || {
+            pool.install(|| {
+                todo.par_iter().for_each_with(tx, |tx, &slot| {
+                    if abort.load(Ordering::Relaxed) {
+                        return;
+                    }
+                    let r = g.generate((base + slot) as u64);
+                    if tx.send((slot, r)).is_err() {
+                        abort.store(true, Ordering::Relaxed);
+                    }
+                })
+            })
+        });
+        for (slot, r) in rx.iter() {
+            let r = match r {
+                Ok(r) => r,
+                Err(e) => {
+                    abort.store(true, Ordering::Relaxed);
+                    return Err(e);
+                }
+            };
+            if let Err(e) = writer.write_sample(slot, &r.sample) {
+                abort.store(true, Ordering::Relaxed);
+                return Err(e.into());
+            }
+            summary.written += 1;
+            summary.rays += r.stats.rays;
+            summary.pose_tries += r.stats.pose_tries;
+            summary.clutter += r.stats.clutter;
+            progress(summary.written, todo.len());
+            if summary.written >= limit {
+                abort.store(true, Ordering::Relaxed);
+                break;
+            }
+        }
+        Ok(())
+    });
+    result?;
+    summary.seconds = start.elapsed().as_secs_f64();
+    if summary.written + summary.skipped == range.len() {
+        writer.finish()?;
+    }
+    Ok(summary)
+}

@@ -1,0 +1,214 @@
+//! Self-intersection check: tight convex proxies per bone, tested pairwise with parry3d.
+//!
+//! The thesis (§3.1.1) rejected a pose when "danger joints" (hands, elbows, feet, knees) came
+//! within a radius of other joints. We test the surface instead: each bone gets the convex hull
+//! of the vertices it dominates, in its own frame, shrunk toward the bone axis so that skin
+//! merely touching skin (a hand on a hip, thighs together) is not counted, while a forearm
+//! through the torso or one thigh through the other is. Proxies of anatomically adjacent
+//! regions are never tested against each other.
+
+use glam::{Affine3A, Vec3};
+use parry3d::math::{Pose3, Rot3, Vector};
+use parry3d::query::intersection_test;
+use parry3d::shape::ConvexPolyhedron;
+
+use super::model::HumanModel;
+use super::shape::Shaped;
+use super::skeleton::Posed;
+
+/// Body regions used for adjacency. Bones map to regions by name.
+const REGIONS: &[(&str, &[&str])] = &[
+    ("head", &["head", "neck_01"]),
+    ("chest", &["spine_03", "clavicle_l", "clavicle_r"]),
+    ("abdomen", &["spine_02", "spine_01"]),
+    ("pelvis", &["pelvis", "Root"]),
+    ("upperarm_l", &["upperarm_l"]),
+    ("upperarm_r", &["upperarm_r"]),
+    ("forearm_l", &["lowerarm_l"]),
+    ("forearm_r", &["lowerarm_r"]),
+    ("hand_l", &["hand_l"]),
+    ("hand_r", &["hand_r"]),
+    ("thigh_l", &["thigh_l"]),
+    ("thigh_r", &["thigh_r"]),
+    ("calf_l", &["calf_l"]),
+    ("calf_r", &["calf_r"]),
+    ("foot_l", &["foot_l", "ball_l"]),
+    ("foot_r", &["foot_r", "ball_r"]),
+];
+
+/// Region pairs that touch by construction (joints between them, or soft tissue that may
+/// press together in a valid pose).
+const ADJACENT: &[(&str, &str)] = &[
+    ("head", "chest"),
+    ("chest", "abdomen"),
+    ("abdomen", "pelvis"),
+    ("chest", "upperarm_l"),
+    ("chest", "upperarm_r"),
+    ("upperarm_l", "forearm_l"),
+    ("upperarm_r", "forearm_r"),
+    ("forearm_l", "hand_l"),
+    ("forearm_r", "hand_r"),
+    ("pelvis", "thigh_l"),
+    ("pelvis", "thigh_r"),
+    ("abdomen", "thigh_l"),
+    ("abdomen", "thigh_r"),
+    ("thigh_l", "calf_l"),
+    ("thigh_r", "calf_r"),
+    ("calf_l", "foot_l"),
+    ("calf_r", "foot_r"),
+];
+
+/// How far proxies are pulled toward their bone axis (1 = the skin itself).
+pub const DEFAULT_SHRINK: f32 = 0.8;
+
+fn finger(name: &str) -> Option<&'static str> {
+    for f in ["thumb", "index", "middle", "ring", "pinky"] {
+        if name.starts_with(f) {
+            return Some(if name.ends_with("_l") {
+                "hand_l"
+            } else {
+                "hand_r"
+            });
+        }
+    }
+    None
+}
+
+/// Which region each joint belongs to (fingers go with their hand, which stays rigid with them
+/// while fingers are at rest).
+fn region_of(name: &str) -> Option<usize> {
+    let r = finger(name).unwrap_or("");
+    REGIONS
+        .iter()
+        .position(|(reg, bones)| *reg == r || bones.contains(&name))
+}
+
+/// Convex proxies of one shaped body, ready to be posed.
+pub struct Proxies {
+    /// (joint whose frame the hull is in, region, hull in that joint's shaped bind frame).
+    hulls: Vec<(usize, usize, ConvexPolyhedron)>,
+    /// Region pairs to test.
+    pairs: Vec<(usize, usize)>,
+}
+
+/// A pair of regions found interpenetrating.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Collision {
+    pub a: &'static str,
+    pub b: &'static str,
+}
+
+fn to_parry(v: Vec3) -> Vector {
+    Vector::new(v.x, v.y, v.z)
+}
+
+fn pose_of(a: &Affine3A) -> Pose3 {
+    let (_, r, t) = a.to_scale_rotation_translation();
+    Pose3::from_parts(to_parry(t), Rot3::from_xyzw(r.x, r.y, r.z, r.w))
+}
+
+impl Proxies {
+    /// Builds the hulls of a shaped body. `shrink` < 1 pulls hull points toward the bone axis.
+    pub fn build(model: &HumanModel, shaped: &Shaped, shrink: f32) -> Self {
+        let nj = model.joint_names.len();
+        let joint_region: Vec<Option<usize>> =
+            model.joint_names.iter().map(|n| region_of(n)).collect();
+        // The frame of a finger's hull is its hand's.
+        let frame_joint: Vec<usize> = (0..nj)
+            .map(|j| match finger(&model.joint_names[j]) {
+                Some(hand) => model.joint_index(hand).unwrap_or(j),
+                None => j,
+            })
+            .collect();
+        let bind: Vec<Affine3A> = (0..nj)
+            .map(|j| {
+                Affine3A::from_translation(shaped.joint_offsets[j])
+                    * Affine3A::from_mat4(model.bind[j])
+            })
+            .collect();
+        let inv: Vec<Affine3A> = bind.iter().map(|b| b.inverse()).collect();
+        let mut points: Vec<Vec<Vector>> = vec![Vec::new(); nj];
+        for (v, (j4, w4)) in model.joints4.iter().zip(&model.weights4).enumerate() {
+            let k = (0..4).fold(0, |b, k| if w4[k] > w4[b] { k } else { b });
+            let j = frame_joint[j4[k] as usize];
+            if joint_region[j].is_none() {
+                continue;
+            }
+            let local = inv[j].transform_point3(shaped.positions[v]);
+            // Along the bone (local Y) points keep their place; across it they move inwards.
+            let shrunk = Vec3::new(local.x * shrink, local.y, local.z * shrink);
+            points[j].push(to_parry(shrunk));
+        }
+        let mut hulls = Vec::new();
+        for (j, pts) in points.iter().enumerate() {
+            if pts.len() >= 4 {
+                if let (Some(r), Some(h)) =
+                    (joint_region[j], ConvexPolyhedron::from_convex_hull(pts))
+                {
+                    hulls.push((j, r, h));
+                }
+            }
+        }
+        let idx = |name: &str| REGIONS.iter().position(|(r, _)| *r == name).unwrap();
+        let adjacent: Vec<(usize, usize)> =
+            ADJACENT.iter().map(|(a, b)| (idx(a), idx(b))).collect();
+        let mut pairs = Vec::new();
+        for a in 0..REGIONS.len() {
+            for b in a + 1..REGIONS.len() {
+                if !adjacent.contains(&(a, b)) && !adjacent.contains(&(b, a)) {
+                    pairs.push((a, b));
+                }
+            }
+        }
+        Self { hulls, pairs }
+    }
+
+    /// The first pair of non-adjacent regions whose posed proxies intersect, if any.
+    pub fn first_collision(&self, posed: &Posed) -> Option<Collision> {
+        let poses: Vec<Pose3> = self
+            .hulls
+            .iter()
+            .map(|(j, _, _)| pose_of(&posed.globals[*j]))
+            .collect();
+        // Broad phase: bounding spheres of the posed hulls.
+        let spheres: Vec<(Vec3, f32)> = self
+            .hulls
+            .iter()
+            .zip(&poses)
+            .map(|((_, _, h), p)| {
+                let pts = h.points();
+                let c = pts.iter().fold(Vector::ZERO, |a, b| a + *b) / pts.len() as f32;
+                let r = pts.iter().map(|q| (*q - c).length()).fold(0.0, f32::max);
+                let w = *p * c;
+                (Vec3::new(w.x, w.y, w.z), r)
+            })
+            .collect();
+        for &(ra, rb) in &self.pairs {
+            for (i, (_, a, ha)) in self.hulls.iter().enumerate() {
+                if *a != ra {
+                    continue;
+                }
+                for (k, (_, b, hb)) in self.hulls.iter().enumerate() {
+                    if *b != rb {
+                        continue;
+                    }
+                    let (ca, rad_a) = spheres[i];
+                    let (cb, rad_b) = spheres[k];
+                    if ca.distance(cb) > rad_a + rad_b {
+                        continue;
+                    }
+                    if intersection_test(&poses[i], ha, &poses[k], hb)
+                        .map(|r| r.intersecting)
+                        .unwrap_or(false)
+                    {
+                        return Some(Collision {
+                            a: REGIONS[ra].0,
+                            b: REGIONS[rb].0,
+                        });
+                    }
+                }
+            }
+        }
+        None
+    }
+}

@@ -1,0 +1,329 @@
+//! The scene of one sample: the posed body placed before the camera, clutter around it
+//! (thesis §3.1.2) and, for set 3, an occluding plate.
+
+pub mod sets;
+pub mod shapes;
+
+use glam::{Affine3A, EulerRot, Mat3, Quat, Vec3, Vec3A};
+use obvhs::triangle::Triangle;
+use parry3d::math::{Pose3, Rot3, Vector};
+use parry3d::query::intersection_test;
+use parry3d::shape::{Ball, ConvexPolyhedron, Cuboid, Shape as ParryShape};
+use rand::Rng;
+
+use crate::human::body::PosedBody;
+use crate::human::HumanModel;
+use crate::render::Scene;
+use sets::{CameraDef, SetDef};
+use shapes::{Kind, Shape};
+
+/// What was placed, for ground truth and statistics.
+#[derive(Debug, Clone)]
+pub struct Placement {
+    /// Body (rest) frame -> camera frame.
+    pub camera_from_body: Affine3A,
+    /// Global rotation drawn (yaw, pitch, roll), degrees.
+    pub rotation_deg: Vec3,
+    pub clutter: Vec<Kind>,
+    /// Fraction of image columns or rows the occluder covers, if any.
+    pub occluder_fraction: Option<f32>,
+    /// Posed body vertices in the camera frame.
+    pub vertices: Vec<Vec3>,
+}
+
+/// Body axes (Y up, +Z front) to camera axes (y down, z forward), for a body facing the camera.
+const FACING_CAMERA: Mat3 = Mat3::from_cols_array(&[1.0, 0.0, 0.0, 0.0, -1.0, 0.0, 0.0, 0.0, -1.0]);
+
+fn uniform(rng: &mut impl Rng, (lo, hi): (f32, f32)) -> f32 {
+    let u: f32 = rng.random();
+    lo + (hi - lo) * u
+}
+
+fn random_rotation(rng: &mut impl Rng) -> Quat {
+    // Shoemake's uniform random rotation.
+    let (u1, u2, u3): (f32, f32, f32) = (rng.random(), rng.random(), rng.random());
+    let tau = std::f32::consts::TAU;
+    let (a, b) = ((1.0 - u1).sqrt(), u1.sqrt());
+    Quat::from_xyzw(
+        a * (tau * u2).sin(),
+        a * (tau * u2).cos(),
+        b * (tau * u3).sin(),
+        b * (tau * u3).cos(),
+    )
+    .normalize()
+}
+
+/// Convex hulls of the posed body per bone region, in the camera frame, for clutter tests.
+struct BodyHulls {
+    hulls: Vec<ConvexPolyhedron>,
+    bounds: (Vec3, Vec3),
+}
+
+impl BodyHulls {
+    fn new(model: &HumanModel, vertices: &[Vec3]) -> Self {
+        // Group by dominant joint; tiny groups (finger tips) join no hull but stay in bounds.
+        let nj = model.joint_names.len();
+        let mut groups: Vec<Vec<Vector>> = vec![Vec::new(); nj];
+        for (v, (j4, w4)) in model.joints4.iter().zip(&model.weights4).enumerate() {
+            let k = (0..4).fold(0, |b, k| if w4[k] > w4[b] { k } else { b });
+            let p = vertices[v];
+            groups[j4[k] as usize].push(Vector::new(p.x, p.y, p.z));
+        }
+        let hulls = groups
+            .iter()
+            .filter(|g| g.len() >= 4)
+            .filter_map(|g| ConvexPolyhedron::from_convex_hull(g))
+            .collect();
+        let lo = vertices
+            .iter()
+            .fold(Vec3::splat(f32::INFINITY), |a, b| a.min(*b));
+        let hi = vertices
+            .iter()
+            .fold(Vec3::splat(f32::NEG_INFINITY), |a, b| a.max(*b));
+        Self {
+            hulls,
+            bounds: (lo, hi),
+        }
+    }
+
+    fn overlaps(&self, shape: &Shape) -> bool {
+        let a = shape.aabb();
+        let (lo, hi) = self.bounds;
+        if Vec3::from(a.min).cmpgt(hi).any() || Vec3::from(a.max).cmplt(lo).any() {
+            return false;
+        }
+        let id = Pose3::IDENTITY;
+        let (pose, parry): (Pose3, Box<dyn ParryShape>) = match shape {
+            Shape::Sphere { centre, radius } => (
+                Pose3::from_translation(Vector::new(centre.x, centre.y, centre.z)),
+                Box::new(Ball::new(*radius)),
+            ),
+            Shape::Cuboid { pose, half } => {
+                let (_, r, t) = pose.to_scale_rotation_translation();
+                (
+                    Pose3::from_parts(
+                        Vector::new(t.x, t.y, t.z),
+                        Rot3::from_xyzw(r.x, r.y, r.z, r.w),
+                    ),
+                    Box::new(Cuboid::new(Vector::new(half.x, half.y, half.z))),
+                )
+            }
+            Shape::Cone { .. } => {
+                let pts: Vec<Vector> = shape
+                    .hull_points(12)
+                    .iter()
+                    .map(|p| Vector::new(p.x, p.y, p.z))
+                    .collect();
+                match ConvexPolyhedron::from_convex_hull(&pts) {
+                    Some(h) => (id, Box::new(h)),
+                    None => return true,
+                }
+            }
+        };
+        self.hulls.iter().any(|h| {
+            intersection_test(&id, h, &pose, parry.as_ref())
+                .map(|r| r.intersecting)
+                .unwrap_or(true)
+        })
+    }
+}
+
+/// Places the body and draws clutter and occluder for one sample.
+pub fn compose(
+    model: &HumanModel,
+    body: &PosedBody,
+    set: &SetDef,
+    cam: &CameraDef,
+    rng: &mut impl Rng,
+) -> (Scene, Placement) {
+    let rot = Vec3::new(
+        uniform(rng, set.yaw_deg),
+        uniform(rng, set.pitch_deg),
+        uniform(rng, set.roll_deg),
+    );
+    let global = Quat::from_euler(
+        EulerRot::YXZ,
+        rot.x.to_radians(),
+        rot.y.to_radians(),
+        rot.z.to_radians(),
+    );
+    let (lo, hi) = body.vertices.iter().fold(
+        (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)),
+        |(l, h), v| (l.min(*v), h.max(*v)),
+    );
+    let centre = (lo + hi) * 0.5;
+    // Rotated body about its centre, camera axes, before translation.
+    let orient = Affine3A::from_mat3(FACING_CAMERA * Mat3::from_quat(global))
+        * Affine3A::from_translation(-centre);
+    let q: Vec<Vec3> = body
+        .vertices
+        .iter()
+        .map(|v| orient.transform_point3(*v))
+        .collect();
+
+    // Distance: drawn, then raised until the whole body fits with a 2 % margin.
+    let (w, h) = (cam.width as f32, cam.height as f32);
+    let (fx, fy, cx, cy) = (cam.fx as f32, cam.fy as f32, cam.cx as f32, cam.cy as f32);
+    let (mx, my) = (0.02 * w, 0.02 * h);
+    let fit = q
+        .iter()
+        .map(|p| {
+            let dx = p.x.max(0.0) * fx / (w - 1.0 - mx - cx) - p.x.min(0.0) * fx / (cx - mx);
+            let dy = p.y.max(0.0) * fy / (h - 1.0 - my - cy) - p.y.min(0.0) * fy / (cy - my);
+            dx.max(dy) - p.z
+        })
+        .fold(0.0f32, f32::max);
+    let min_z = q.iter().map(|p| p.z).fold(f32::INFINITY, f32::min);
+    let d = uniform(rng, set.distance_m).max(fit).max(0.3 - min_z);
+    // Lateral offset within what keeps every vertex in frame.
+    let (mut x_lo, mut x_hi, mut y_lo, mut y_hi) = (
+        f32::NEG_INFINITY,
+        f32::INFINITY,
+        f32::NEG_INFINITY,
+        f32::INFINITY,
+    );
+    for p in &q {
+        let z = d + p.z;
+        x_lo = x_lo.max((mx - cx) * z / fx - p.x);
+        x_hi = x_hi.min((w - 1.0 - mx - cx) * z / fx - p.x);
+        y_lo = y_lo.max((my - cy) * z / fy - p.y);
+        y_hi = y_hi.min((h - 1.0 - my - cy) * z / fy - p.y);
+    }
+    let px = if x_lo < x_hi {
+        uniform(rng, (x_lo, x_hi))
+    } else {
+        0.0
+    };
+    let py = if y_lo < y_hi {
+        uniform(rng, (y_lo, y_hi))
+    } else {
+        0.0
+    };
+    let camera_from_body = Affine3A::from_translation(Vec3::new(px, py, d)) * orient;
+    let vertices: Vec<Vec3> = body
+        .vertices
+        .iter()
+        .map(|v| camera_from_body.transform_point3(*v))
+        .collect();
+
+    let mut scene = Scene {
+        triangles: model
+            .triangles
+            .iter()
+            .map(|t| {
+                let [a, b, c] = t.map(|i| Vec3A::from(vertices[i as usize]));
+                Triangle {
+                    v0: a,
+                    v1: b,
+                    v2: c,
+                }
+            })
+            .collect(),
+        triangle_label: model.triangle_part.clone(),
+        shapes: Vec::new(),
+    };
+
+    // Clutter: drawn anywhere in view at about the body's depth, never overlapping the body.
+    let mut clutter = Vec::new();
+    let count = if set.clutter_count.1 > 0 {
+        rng.random_range(set.clutter_count.0..=set.clutter_count.1)
+    } else {
+        0
+    };
+    if count > 0 {
+        let hulls = BodyHulls::new(model, &vertices);
+        let mut attempts = 0;
+        while clutter.len() < count as usize && attempts < 100 * count as usize {
+            attempts += 1;
+            let kind = [Kind::Cube, Kind::Sphere, Kind::Cone][rng.random_range(0..3)];
+            let z = (d + uniform(rng, set.clutter_depth_spread_m)).clamp(0.8, cam.max_depth - 0.5);
+            let (u, v) = (uniform(rng, (0.0, w)), uniform(rng, (0.0, h)));
+            let c = Vec3::new((u - cx) * z / fx, (v - cy) * z / fy, z);
+            let r = random_rotation(rng);
+            let shape = match kind {
+                Kind::Cube => Shape::cuboid(
+                    c,
+                    r,
+                    Vec3::new(
+                        uniform(rng, set.cube_side_m),
+                        uniform(rng, set.cube_side_m),
+                        uniform(rng, set.cube_side_m),
+                    ) * 0.5,
+                ),
+                Kind::Sphere => Shape::sphere(c, uniform(rng, set.sphere_radius_m)),
+                _ => {
+                    let (r0, r1) = (
+                        uniform(rng, set.cone_radius_m),
+                        uniform(rng, set.cone_radius_m),
+                    );
+                    // A cone needs some width somewhere.
+                    Shape::cone(c, r, r0.max(0.02), r1, uniform(rng, set.cone_length_m))
+                }
+            };
+            let near = Vec3::from(shape.aabb().min).z;
+            if near < 0.3 || hulls.overlaps(&shape) {
+                continue;
+            }
+            scene.shapes.push(shape);
+            clutter.push(kind);
+        }
+    }
+
+    // Occluder: an opaque plate between camera and body covering a fraction of the image from
+    // one side.
+    let mut occluder_fraction = None;
+    if let Some(range) = set.occluder_fraction {
+        let f = uniform(rng, range);
+        let side = rng.random_range(0..4u32);
+        let body_near = vertices.iter().map(|p| p.z).fold(f32::INFINITY, f32::min);
+        let z = uniform(
+            rng,
+            (
+                0.5f32.min(body_near * 0.5),
+                (body_near - 0.3).max(body_near * 0.6),
+            ),
+        );
+        let (n, c, fl) = if side < 2 {
+            (cam.width, cx, fx)
+        } else {
+            (cam.height, cy, fy)
+        };
+        let k = (f * n as f32).round() as usize;
+        // Pixel k's centre is at k; the edge between pixels k-1 and k sits at k - 0.5.
+        let from_low = side % 2 == 0;
+        let edge_px = if from_low {
+            k as f32 - 0.5
+        } else {
+            (n - k) as f32 - 0.5
+        };
+        let edge = (edge_px - c) * z / fl;
+        let big = 100.0 * z;
+        let (a, b) = if from_low { (-big, edge) } else { (edge, big) };
+        let thick = 0.005;
+        let (centre, half) = if side < 2 {
+            (
+                Vec3::new((a + b) * 0.5, 0.0, z + thick),
+                Vec3::new((b - a) * 0.5, big, thick),
+            )
+        } else {
+            (
+                Vec3::new(0.0, (a + b) * 0.5, z + thick),
+                Vec3::new(big, (b - a) * 0.5, thick),
+            )
+        };
+        scene
+            .shapes
+            .push(Shape::cuboid(centre, Quat::IDENTITY, half));
+        occluder_fraction = Some(k as f32 / n as f32);
+    }
+    (
+        scene,
+        Placement {
+            camera_from_body,
+            rotation_deg: rot,
+            clutter,
+            occluder_fraction,
+            vertices,
+        },
+    )
+}

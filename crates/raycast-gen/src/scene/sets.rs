@@ -1,0 +1,249 @@
+//! Data-set definitions: the four presets of thesis §3.3 and custom sets from TOML.
+//!
+//! "Global rotation" (sets 3 and 4) means: any yaw about the body's vertical axis, plus a tilt of
+//! up to ±30° forward/backward (pitch) and ±20° sideways (roll). Rotations are applied about
+//! the body's centre, in the body frame, before it is placed in front of the camera.
+
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::{Error, Result};
+
+/// A closed range [lo, hi].
+pub type Range = (f32, f32);
+
+/// Everything that defines a data set besides the seed and the number of samples.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SetDef {
+    pub name: String,
+    /// Rotation about the body's vertical axis, degrees (0 = facing the camera).
+    #[serde(default)]
+    pub yaw_deg: Range,
+    /// Forward (+) / backward tilt, degrees.
+    #[serde(default)]
+    pub pitch_deg: Range,
+    /// Sideways tilt, degrees.
+    #[serde(default)]
+    pub roll_deg: Range,
+    /// Distance from the camera to the body's centre, metres (raised where needed so the whole
+    /// body stays in frame).
+    pub distance_m: Range,
+    /// Number of clutter objects, inclusive.
+    #[serde(default)]
+    pub clutter_count: (u32, u32),
+    #[serde(default = "default_cube")]
+    pub cube_side_m: Range,
+    #[serde(default = "default_sphere")]
+    pub sphere_radius_m: Range,
+    #[serde(default = "default_cone_len")]
+    pub cone_length_m: Range,
+    #[serde(default = "default_cone_radius")]
+    pub cone_radius_m: Range,
+    /// How far from the body clutter is placed (depth offset from the body centre), metres.
+    #[serde(default = "default_spread")]
+    pub clutter_depth_spread_m: Range,
+    /// Fraction of the image an occluder hides; None for no occluder.
+    #[serde(default)]
+    pub occluder_fraction: Option<Range>,
+    #[serde(default)]
+    pub camera: CameraDef,
+}
+
+fn default_cube() -> Range {
+    (0.1, 0.6)
+}
+fn default_sphere() -> Range {
+    (0.05, 0.35)
+}
+fn default_cone_len() -> Range {
+    (0.15, 0.8)
+}
+fn default_cone_radius() -> Range {
+    (0.0, 0.25)
+}
+fn default_spread() -> Range {
+    (-1.5, 1.5)
+}
+
+/// Pinhole camera; intrinsics scale with the image size when only width/height are changed.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CameraDef {
+    pub width: usize,
+    pub height: usize,
+    pub fx: f64,
+    pub fy: f64,
+    pub cx: f64,
+    pub cy: f64,
+    /// Depth written where nothing is hit, and the cap for anything farther (thesis §3.2).
+    pub max_depth: f32,
+}
+
+impl Default for CameraDef {
+    /// Kinect-like: 640×480, fx = fy = 525, principal point at the image centre.
+    fn default() -> Self {
+        Self {
+            width: 640,
+            height: 480,
+            fx: 525.0,
+            fy: 525.0,
+            cx: 319.5,
+            cy: 239.5,
+            max_depth: 10.0,
+        }
+    }
+}
+
+impl CameraDef {
+    /// The same camera at another resolution (field of view kept).
+    pub fn resized(&self, width: usize, height: usize) -> Self {
+        let i = dataset::Intrinsics {
+            fx: self.fx,
+            fy: self.fy,
+            cx: self.cx,
+            cy: self.cy,
+        }
+        .scaled((self.width, self.height), (width, height));
+        Self {
+            width,
+            height,
+            fx: i.fx,
+            fy: i.fy,
+            cx: i.cx,
+            cy: i.cy,
+            max_depth: self.max_depth,
+        }
+    }
+
+    pub fn intrinsics(&self) -> dataset::Intrinsics {
+        dataset::Intrinsics {
+            fx: self.fx,
+            fy: self.fy,
+            cx: self.cx,
+            cy: self.cy,
+        }
+    }
+}
+
+impl SetDef {
+    /// The presets of thesis §3.3.
+    pub fn preset(n: u32) -> Result<Self> {
+        let base = SetDef {
+            name: format!("set{n}"),
+            yaw_deg: (0.0, 0.0),
+            pitch_deg: (0.0, 0.0),
+            roll_deg: (0.0, 0.0),
+            distance_m: (1.5, 4.5),
+            clutter_count: (0, 0),
+            cube_side_m: default_cube(),
+            sphere_radius_m: default_sphere(),
+            cone_length_m: default_cone_len(),
+            cone_radius_m: default_cone_radius(),
+            clutter_depth_spread_m: default_spread(),
+            occluder_fraction: None,
+            camera: CameraDef::default(),
+        };
+        let free = |s: SetDef| SetDef {
+            yaw_deg: (-180.0, 180.0),
+            pitch_deg: (-30.0, 30.0),
+            roll_deg: (-20.0, 20.0),
+            ..s
+        };
+        match n {
+            // Set 1: facing the sensor, no clutter.
+            1 => Ok(base),
+            // Set 2: a little yaw and a few clutter objects.
+            2 => Ok(SetDef {
+                yaw_deg: (-15.0, 15.0),
+                clutter_count: (3, 5),
+                ..base
+            }),
+            // Set 3: global rotation and one occluder.
+            3 => Ok(free(SetDef {
+                occluder_fraction: Some((0.1, 0.5)),
+                ..base
+            })),
+            // Set 4: global rotation and 10–30 clutter objects.
+            4 => Ok(free(SetDef {
+                clutter_count: (10, 30),
+                ..base
+            })),
+            _ => Err(Error::Invalid(format!(
+                "unknown set {n}: the presets are 1, 2, 3 and 4 (or pass --config my-set.toml)"
+            ))),
+        }
+    }
+
+    /// Reads a custom set from TOML (the same fields as the presets; see the README).
+    pub fn from_file(path: &Path) -> Result<Self> {
+        let bad = |why: String| Error::Config {
+            path: path.to_path_buf(),
+            why,
+        };
+        let text = std::fs::read_to_string(path).map_err(|e| bad(e.to_string()))?;
+        let s: SetDef = toml::from_str(&text).map_err(|e| bad(e.to_string()))?;
+        s.validate().map_err(bad)?;
+        Ok(s)
+    }
+
+    /// Checks ranges are ordered, finite and physically sensible.
+    pub fn validate(&self) -> std::result::Result<(), String> {
+        let ranges = [
+            ("yaw_deg", self.yaw_deg),
+            ("pitch_deg", self.pitch_deg),
+            ("roll_deg", self.roll_deg),
+            ("distance_m", self.distance_m),
+            ("cube_side_m", self.cube_side_m),
+            ("sphere_radius_m", self.sphere_radius_m),
+            ("cone_length_m", self.cone_length_m),
+            ("cone_radius_m", self.cone_radius_m),
+            ("clutter_depth_spread_m", self.clutter_depth_spread_m),
+        ];
+        for (name, (lo, hi)) in ranges {
+            if !lo.is_finite() || !hi.is_finite() || lo > hi {
+                return Err(format!(
+                    "{name}: [{lo}, {hi}] is not an ordered finite range"
+                ));
+            }
+        }
+        if self.distance_m.0 <= 0.3 {
+            return Err("distance_m must start beyond 0.3 m".into());
+        }
+        if self.clutter_count.0 > self.clutter_count.1 {
+            return Err("clutter_count: min above max".into());
+        }
+        if self.cube_side_m.0 <= 0.0
+            || self.sphere_radius_m.0 <= 0.0
+            || self.cone_length_m.0 <= 0.0
+            || self.cone_radius_m.0 < 0.0
+        {
+            return Err("clutter sizes must be positive".into());
+        }
+        if let Some((lo, hi)) = self.occluder_fraction {
+            if !(0.0..=1.0).contains(&lo) || !(0.0..=1.0).contains(&hi) || lo > hi {
+                return Err("occluder_fraction must be an ordered range within [0, 1]".into());
+            }
+        }
+        let c = &self.camera;
+        if c.width == 0
+            || c.height == 0
+            || c.width > 8192
+            || c.height > 8192
+            || c.fx <= 0.0
+            || c.fy <= 0.0
+            || !c.max_depth.is_finite()
+            || c.max_depth <= 0.0
+        {
+            return Err(
+                "camera: width and height in 1..=8192, positive focal lengths and max_depth".into(),
+            );
+        }
+        Ok(())
+    }
+
+    pub fn to_json(&self) -> String {
+        serde_json::to_string(self).expect("plain data")
+    }
+}

@@ -1,0 +1,222 @@
+//! Analytic clutter shapes (sphere, box, cone frustum) and the occluder plate: exact ray
+//! intersection for rendering and parry3d shapes for overlap tests with the body.
+
+use glam::{Affine3A, Quat, Vec3, Vec3A};
+use obvhs::aabb::Aabb;
+use obvhs::ray::Ray;
+
+/// A solid in the camera frame. `to_local` maps camera coordinates into the shape's own frame.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Shape {
+    Sphere {
+        centre: Vec3,
+        radius: f32,
+    },
+    /// An oriented box with half extents `half` in its local frame.
+    Cuboid {
+        pose: Affine3A,
+        half: Vec3,
+    },
+    /// A cone frustum along local +Z from z = 0 (radius `r0`) to z = `length` (radius `r1`).
+    Cone {
+        pose: Affine3A,
+        r0: f32,
+        r1: f32,
+        length: f32,
+    },
+}
+
+/// Which kind of clutter, for set statistics.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Kind {
+    Cube,
+    Sphere,
+    Cone,
+    Occluder,
+}
+
+impl Shape {
+    pub fn sphere(centre: Vec3, radius: f32) -> Self {
+        Shape::Sphere { centre, radius }
+    }
+
+    pub fn cuboid(centre: Vec3, rotation: Quat, half: Vec3) -> Self {
+        Shape::Cuboid {
+            pose: Affine3A::from_rotation_translation(rotation, centre),
+            half,
+        }
+    }
+
+    /// A cone frustum centred on `centre` (its mid-length point), axis `rotation * Z`.
+    pub fn cone(centre: Vec3, rotation: Quat, r0: f32, r1: f32, length: f32) -> Self {
+        let base = centre - rotation * Vec3::Z * (length * 0.5);
+        Shape::Cone {
+            pose: Affine3A::from_rotation_translation(rotation, base),
+            r0,
+            r1,
+            length,
+        }
+    }
+
+    /// Points whose convex hull is the shape (spheres: none, handled apart).
+    pub fn hull_points(&self, ring: usize) -> Vec<Vec3> {
+        match self {
+            Shape::Sphere { .. } => Vec::new(),
+            Shape::Cuboid { pose, half } => (0..8)
+                .map(|i| {
+                    let s = Vec3::new(
+                        if i & 1 == 0 { -1.0 } else { 1.0 },
+                        if i & 2 == 0 { -1.0 } else { 1.0 },
+                        if i & 4 == 0 { -1.0 } else { 1.0 },
+                    );
+                    pose.transform_point3(*half * s)
+                })
+                .collect(),
+            Shape::Cone {
+                pose,
+                r0,
+                r1,
+                length,
+            } => {
+                let mut p = Vec::new();
+                for (z, r) in [(0.0, *r0), (*length, *r1)] {
+                    if r <= 1e-6 {
+                        p.push(pose.transform_point3(Vec3::new(0.0, 0.0, z)));
+                        continue;
+                    }
+                    for k in 0..ring {
+                        let a = k as f32 / ring as f32 * std::f32::consts::TAU;
+                        // Circumscribed polygon, so the hull contains the true cone.
+                        let rr = r / (std::f32::consts::PI / ring as f32).cos();
+                        p.push(pose.transform_point3(Vec3::new(rr * a.cos(), rr * a.sin(), z)));
+                    }
+                }
+                p
+            }
+        }
+    }
+
+    pub fn aabb(&self) -> Aabb {
+        match self {
+            Shape::Sphere { centre, radius } => Aabb::new(
+                Vec3A::from(*centre - *radius),
+                Vec3A::from(*centre + *radius),
+            ),
+            _ => {
+                let pts: Vec<Vec3A> = self.hull_points(16).into_iter().map(Vec3A::from).collect();
+                Aabb::from_points(&pts)
+            }
+        }
+    }
+
+    /// Whether a point lies inside the solid.
+    pub fn contains(&self, p: Vec3) -> bool {
+        match self {
+            Shape::Sphere { centre, radius } => p.distance_squared(*centre) <= radius * radius,
+            Shape::Cuboid { pose, half } => {
+                let l = pose.inverse().transform_point3(p);
+                l.abs().cmple(*half).all()
+            }
+            Shape::Cone {
+                pose,
+                r0,
+                r1,
+                length,
+            } => {
+                let l = pose.inverse().transform_point3(p);
+                if l.z < 0.0 || l.z > *length {
+                    return false;
+                }
+                let r = r0 + (r1 - r0) * l.z / length;
+                l.x * l.x + l.y * l.y <= r * r
+            }
+        }
+    }
+
+    /// Ray parameter of the first hit in (ray.tmin, ray.tmax), or infinity.
+    pub fn intersect(&self, ray: &Ray) -> f32 {
+        let (o, d) = (Vec3::from(ray.origin), Vec3::from(ray.direction));
+        let ok = |t: f32| t > ray.tmin && t < ray.tmax;
+        match self {
+            Shape::Sphere { centre, radius } => {
+                let oc = o - *centre;
+                let a = d.dot(d);
+                let b = oc.dot(d);
+                let c = oc.dot(oc) - radius * radius;
+                let disc = b * b - a * c;
+                if disc < 0.0 {
+                    return f32::INFINITY;
+                }
+                let s = disc.sqrt();
+                for t in [(-b - s) / a, (-b + s) / a] {
+                    if ok(t) {
+                        return t;
+                    }
+                }
+                f32::INFINITY
+            }
+            Shape::Cuboid { pose, half } => {
+                let inv = pose.inverse();
+                let (lo, ld) = (inv.transform_point3(o), inv.transform_vector3(d));
+                let inv_d = ld.recip();
+                let t0 = (-*half - lo) * inv_d;
+                let t1 = (*half - lo) * inv_d;
+                let tn = t0.min(t1).max_element();
+                let tf = t0.max(t1).min_element();
+                if tn > tf {
+                    return f32::INFINITY;
+                }
+                if ok(tn) {
+                    tn
+                } else if ok(tf) {
+                    tf
+                } else {
+                    f32::INFINITY
+                }
+            }
+            Shape::Cone {
+                pose,
+                r0,
+                r1,
+                length,
+            } => {
+                let inv = pose.inverse();
+                let (lo, ld) = (inv.transform_point3(o), inv.transform_vector3(d));
+                let k = (r1 - r0) / length;
+                let mut best = f32::INFINITY;
+                // Lateral surface: x² + y² = (r0 + k z)².
+                let rz = r0 + k * lo.z;
+                let a = ld.x * ld.x + ld.y * ld.y - k * k * ld.z * ld.z;
+                let b = 2.0 * (lo.x * ld.x + lo.y * ld.y - k * ld.z * rz);
+                let c = lo.x * lo.x + lo.y * lo.y - rz * rz;
+                let mut roots = [f32::INFINITY; 2];
+                if a.abs() > 1e-12 {
+                    let disc = b * b - 4.0 * a * c;
+                    if disc >= 0.0 {
+                        let s = disc.sqrt();
+                        roots = [(-b - s) / (2.0 * a), (-b + s) / (2.0 * a)];
+                    }
+                } else if b.abs() > 1e-12 {
+                    roots[0] = -c / b;
+                }
+                for t in roots {
+                    let z = lo.z + t * ld.z;
+                    if ok(t) && t < best && (0.0..=*length).contains(&z) && r0 + k * z >= 0.0 {
+                        best = t;
+                    }
+                }
+                // End caps.
+                for (zc, r) in [(0.0, *r0), (*length, *r1)] {
+                    if ld.z.abs() > 1e-12 {
+                        let t = (zc - lo.z) / ld.z;
+                        let p = lo + ld * t;
+                        if ok(t) && t < best && p.x * p.x + p.y * p.y <= r * r {
+                            best = t;
+                        }
+                    }
+                }
+                best
+            }
+        }
+    }
+}
