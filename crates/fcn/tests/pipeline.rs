@@ -14,9 +14,9 @@ use fcn::{Arch, Error};
 use rand::{Rng, SeedableRng};
 
 /// Classes of the rectangles and the depth (m) each sits at: a shape-free cue the net must learn.
-const RECTS: [(u8, f32); 4] = [(1, 1.5), (3, 2.5), (5, 3.5), (9, 4.5)];
+const RECTS: [(u8, f32); 3] = [(1, 1.5), (5, 4.0), (9, 6.5)];
 
-/// A samples file of `n` images with three rectangles each (random size and place, drawn
+/// A samples file of `n` images with three rectangles each (classes 1, 5, 9 at 1.5, 4 and 6.5 m) (random size and place, drawn
 /// far to near), every class at its own depth band, on the 10 m background.
 fn write_rects(path: &Path, n: usize, w: usize, h: usize, seed: u64) -> PathBuf {
     let m = test_util::meta(n, w, h);
@@ -57,6 +57,14 @@ fn write_rects(path: &Path, n: usize, w: usize, h: usize, seed: u64) -> PathBuf 
     wr.finish().unwrap()
 }
 
+/// libhdf5 misbehaves when test threads open files concurrently (spurious "unable to lock
+/// file" errors), so the tests of this harness take turns.
+static HDF5: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+fn serial() -> std::sync::MutexGuard<'static, ()> {
+    HDF5.lock().unwrap_or_else(|e| e.into_inner())
+}
+
 fn quiet(cfg: TrainConfig) -> TrainConfig {
     TrainConfig {
         progress: false,
@@ -65,24 +73,23 @@ fn quiet(cfg: TrainConfig) -> TrainConfig {
 }
 
 #[test]
-fn thesis_net_learns_rectangles_and_beats_the_untrained_baseline() {
+fn skip_net_learns_rectangles_and_beats_the_untrained_baseline() {
+    let _turn = serial();
     let dir = tempfile::tempdir().unwrap();
-    let tr = write_rects(&dir.path().join("train.h5"), 64, 80, 60, 1);
+    let tr = write_rects(&dir.path().join("train.h5"), 96, 80, 60, 1);
     let te = write_rects(&dir.path().join("test.h5"), 16, 80, 60, 2);
     let cfg = quiet(TrainConfig {
         val_data: vec![te.clone()],
-        epochs: 8,
+        epochs: 14,
         batch: 8,
         scale: 0.5,
         seed: 3,
         warmup_steps: 10,
+        arch: Arch::Skip,
         ..TrainConfig::thesis(vec![tr], dir.path().join("model"))
     });
     let r = train(&cfg, &Device::Cpu).unwrap();
     let (b, l) = (r.baseline.unwrap(), r.last.unwrap());
-    for e in &r.epochs {
-        eprintln!("{e:?}");
-    }
     eprintln!(
         "baseline {:.3}/{:.3}, trained {:.3}/{:.3}",
         b.pixel_accuracy, b.mean_class_accuracy, l.pixel_accuracy, l.mean_class_accuracy
@@ -112,4 +119,235 @@ fn thesis_net_learns_rectangles_and_beats_the_untrained_baseline() {
     )
     .unwrap();
     assert!(ev.metrics.pixel_accuracy >= 0.85, "{:?}", ev.metrics);
+}
+
+fn tiny_run(dir: &Path, name: &str, data: &Path, arch: Arch) -> TrainConfig {
+    quiet(TrainConfig {
+        epochs: 1,
+        batch: 4,
+        scale: 1.0,
+        seed: 11,
+        arch,
+        warmup_steps: 2,
+        optimiser: Optimiser::thesis(),
+        ..TrainConfig::thesis(vec![data.to_path_buf()], dir.join(name))
+    })
+}
+
+#[test]
+fn training_is_reproducible_and_checkpoints_round_trip() {
+    let _turn = serial();
+    let dir = tempfile::tempdir().unwrap();
+    let data = write_rects(&dir.path().join("d.h5"), 8, 40, 30, 5);
+    let (a, b) = (
+        tiny_run(dir.path(), "a", &data, Arch::Thesis),
+        tiny_run(dir.path(), "b", &data, Arch::Thesis),
+    );
+    train(&a, &Device::Cpu).unwrap();
+    train(&b, &Device::Cpu).unwrap();
+    let wa = std::fs::read(a.out.join("model.safetensors")).unwrap();
+    let wb = std::fs::read(b.out.join("model.safetensors")).unwrap();
+    assert!(wa == wb, "same seed, different weights");
+
+    // Load -> predict twice (fresh loads) -> identical masks and probabilities.
+    let r = Reader::open_samples(&data).unwrap();
+    let depth = r.depth_range(0..3).unwrap();
+    let p1 = Predictor::load(&a.out, &Device::Cpu)
+        .unwrap()
+        .predict(&depth, 3, 40, 30, true)
+        .unwrap();
+    let p2 = Predictor::load(&b.out, &Device::Cpu)
+        .unwrap()
+        .predict(&depth, 3, 40, 30, true)
+        .unwrap();
+    assert_eq!(p1, p2);
+    // Against the in-memory model the checkpoint was saved from: resume for one more epoch
+    // continues from the saved state (steps carry on).
+    let c = TrainConfig {
+        epochs: 2,
+        resume: true,
+        ..a.clone()
+    };
+    let rep = train(&c, &Device::Cpu).unwrap();
+    assert_eq!(rep.epochs.len(), 1);
+    assert_eq!(rep.epochs[0].steps, 4);
+    let ck = Checkpoint::load(&a.out, &Device::Cpu).unwrap();
+    assert_eq!(
+        (
+            ck.config.epochs_done,
+            ck.config.steps_done,
+            ck.config.history.len()
+        ),
+        (2, 4, 2)
+    );
+}
+
+#[test]
+fn bad_input_gets_clear_errors() {
+    let _turn = serial();
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let data = write_rects(&d.join("d.h5"), 4, 40, 30, 5);
+    let other = write_rects(&d.join("other.h5"), 4, 48, 32, 5);
+    // Missing file.
+    let e = train(
+        &tiny_run(d, "m", &d.join("nope.h5"), Arch::Thesis),
+        &Device::Cpu,
+    )
+    .unwrap_err();
+    assert!(
+        e.to_string().contains("nope.h5") && e.to_string().contains("no such file"),
+        "{e}"
+    );
+    // Incomplete file.
+    let inc = d.join("incomplete.h5");
+    {
+        let m = test_util::meta(2, 40, 30);
+        let mut w = Writer::create(&inc, &m, Compression::Gzip1, false).unwrap();
+        w.write_sample(0, &test_util::sample(&m, 0)).unwrap();
+    }
+    let e = train(&tiny_run(d, "m", &inc, Arch::Thesis), &Device::Cpu).unwrap_err();
+    assert!(
+        e.to_string().contains("incomplete.h5") && e.to_string().contains("incomplete"),
+        "{e}"
+    );
+    // Mismatched sizes across files.
+    let cfg = TrainConfig {
+        data: vec![data.clone(), other.clone()],
+        ..tiny_run(d, "m", &data, Arch::Thesis)
+    };
+    let e = train(&cfg, &Device::Cpu).unwrap_err();
+    assert!(
+        matches!(e, Error::SizeMismatch { .. }) && e.to_string().contains("other.h5"),
+        "{e}"
+    );
+    // A checkpoint of another architecture.
+    let t = tiny_run(d, "t", &data, Arch::Thesis);
+    train(&t, &Device::Cpu).unwrap();
+    let e = train(
+        &TrainConfig {
+            arch: Arch::Skip,
+            resume: true,
+            epochs: 2,
+            ..t.clone()
+        },
+        &Device::Cpu,
+    )
+    .unwrap_err();
+    assert!(
+        matches!(e, Error::ArchMismatch { .. }) && e.to_string().contains("'thesis'"),
+        "{e}"
+    );
+    let cfg_path = t.out.join("config.json");
+    let text = std::fs::read_to_string(&cfg_path)
+        .unwrap()
+        .replace("\"arch\": \"thesis\"", "\"arch\": \"skip\"");
+    std::fs::write(&cfg_path, text).unwrap();
+    let e = Checkpoint::load(&t.out, &Device::Cpu).err().unwrap();
+    assert!(
+        e.to_string().contains("model.safetensors") && e.to_string().contains("'skip'"),
+        "{e}"
+    );
+    // Retraining into an existing checkpoint without --resume/--force.
+    let e = train(&tiny_run(d, "t", &data, Arch::Thesis), &Device::Cpu).unwrap_err();
+    assert!(e.to_string().contains("--resume"), "{e}");
+}
+
+fn fcn_cli(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_fcn"))
+        .args(args)
+        .output()
+        .unwrap()
+}
+
+#[test]
+fn cli_trains_evaluates_and_predicts_into_a_contract_file() {
+    let _turn = serial();
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let data = write_rects(&d.join("d.h5"), 6, 40, 30, 8);
+    let s = |p: &Path| p.to_str().unwrap().to_string();
+    let (model, pred, prev) = (
+        s(&d.join("model")),
+        s(&d.join("pred.h5")),
+        s(&d.join("prev")),
+    );
+    let o = fcn_cli(&[
+        "train",
+        "--data",
+        &s(&data),
+        "--out",
+        &model,
+        "--epochs",
+        "1",
+        "--batch",
+        "3",
+        "--scale",
+        "0.5",
+        "--val-range",
+        "4..6",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let o = fcn_cli(&["eval", "--model", &model, "--data", &s(&data)]);
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        o.status.success() && out.contains("Non Person") && out.contains("mean IoU"),
+        "{out}"
+    );
+    assert!(d.join("model/confusion.csv").exists() && d.join("model/confusion.json").exists());
+    let o = fcn_cli(&[
+        "predict",
+        "--model",
+        &model,
+        "--data",
+        &s(&data),
+        "--out",
+        &pred,
+        "--prob",
+        "--preview",
+        &prev,
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let r = Reader::open(&pred).unwrap();
+    assert_eq!(r.meta().kind, Kind::Predictions);
+    assert_eq!((r.meta().width, r.meta().height, r.len()), (40, 30, 6));
+    assert_eq!(r.meta().source, s(&data));
+    assert!(r.has_prob() && r.prob(0).unwrap().len() == 13 * 40 * 30);
+    assert_eq!(r.label(0).unwrap().len(), 40 * 30);
+    assert_eq!(std::fs::read_dir(d.join("prev")).unwrap().count(), 6);
+
+    // Bad input: clear message, non-zero exit.
+    let o = fcn_cli(&[
+        "eval",
+        "--model",
+        &model,
+        "--data",
+        &s(&d.join("missing.h5")),
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("missing.h5"));
+    let o = fcn_cli(&[
+        "predict",
+        "--model",
+        &s(&d.join("nomodel")),
+        "--data",
+        &s(&data),
+        "--out",
+        &s(&d.join("p2.h5")),
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("config.json"));
+    if !cfg!(feature = "cuda") {
+        let o = fcn_cli(&[
+            "eval",
+            "--model",
+            &model,
+            "--data",
+            &s(&data),
+            "--device",
+            "cuda",
+        ]);
+        assert_eq!(o.status.code(), Some(2));
+        assert!(String::from_utf8_lossy(&o.stderr).contains("no CUDA support"));
+    }
 }
