@@ -127,6 +127,9 @@ enum Cmd {
         /// Skip the slow 640×480 training case.
         #[arg(long)]
         quick: bool,
+        /// Use candle's own CPU kernels instead of fcn::ops (for comparison).
+        #[arg(long)]
+        candle_ops: bool,
         #[command(flatten)]
         device: DeviceArg,
     },
@@ -268,9 +271,11 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             arch,
             runs,
             quick,
+            candle_ops,
             device,
         } => {
             let dev = fcn::device(device.device)?;
+            fcn::ops::set_fast_cpu_ops(!candle_ops);
             if cfg!(debug_assertions) {
                 eprintln!("warning: a debug build; run `cargo run -p fcn --release -- bench` for real numbers");
             }
