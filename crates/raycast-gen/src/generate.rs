@@ -102,7 +102,14 @@ impl<'m> Generator<'m> {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let body = self.bodies.sample(&mut rng, i)?;
         let cam = *self.camera();
-        let (scene, placement) = compose(self.model, &body, &self.set, &cam, &mut rng);
+        let (scene, placement) = compose(
+            self.model,
+            &self.bodies.hulls,
+            &body,
+            &self.set,
+            &cam,
+            &mut rng,
+        );
         let frame = render(&scene, &cam);
         let m = placement.camera_from_body;
         let joints: Vec<[f32; 3]> = body

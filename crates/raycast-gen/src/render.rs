@@ -47,48 +47,66 @@ impl Boundable for Prim {
     }
 }
 
-/// A built BVH and the primitives in BVH order.
+/// What a BVH leaf slot holds, in BVH order so traversal reads memory in sequence.
+enum Item {
+    Tri(Triangle, u8),
+    Shape(u32),
+}
+
+/// A built BVH over a scene's camera-facing triangles and its shapes.
 pub struct Bvh {
     bvh: CwBvh,
-    /// For BVH primitive slot i: index into triangles (< n_tris) or shapes (>= n_tris).
-    prims: Vec<u32>,
-    n_tris: u32,
+    items: Vec<Item>,
+}
+
+/// Whether a triangle faces the camera at the origin. On a closed surface seen from outside
+/// the first hit is always front-facing, so back faces can be left out of the BVH.
+fn faces_camera(t: &Triangle) -> bool {
+    let n = (t.v1 - t.v0).cross(t.v2 - t.v0);
+    n.dot(t.v0) < 0.0
 }
 
 impl Bvh {
     pub fn build(scene: &Scene) -> Self {
-        let mut aabbs: Vec<Prim> = scene.triangles.iter().map(|t| Prim(t.aabb())).collect();
+        let tris: Vec<usize> = (0..scene.triangles.len())
+            .filter(|&i| faces_camera(&scene.triangles[i]))
+            .collect();
+        let mut aabbs: Vec<Prim> = tris
+            .iter()
+            .map(|&i| Prim(scene.triangles[i].aabb()))
+            .collect();
         aabbs.extend(scene.shapes.iter().map(|s| Prim(s.aabb())));
         let mut build_time = std::time::Duration::ZERO;
         let bvh = build_cwbvh(&aabbs, BvhBuildParams::very_fast_build(), &mut build_time);
-        let prims = bvh.primitive_indices.clone();
-        Self {
-            bvh,
-            prims,
-            n_tris: scene.triangles.len() as u32,
-        }
+        let items = bvh
+            .primitive_indices
+            .iter()
+            .map(|&p| match tris.get(p as usize) {
+                Some(&t) => Item::Tri(scene.triangles[t], scene.triangle_label[t]),
+                None => Item::Shape(p - tris.len() as u32),
+            })
+            .collect();
+        Self { bvh, items }
+    }
+
+    /// Number of primitives in the BVH (camera-facing triangles plus shapes).
+    pub fn len(&self) -> usize {
+        self.items.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.items.is_empty()
     }
 }
 
-/// Pixel rectangle [x0, x1) × [y0, y1) that the scene's geometry can cover.
-fn projected_bounds(scene: &Scene, cam: &CameraDef) -> Option<(usize, usize, usize, usize)> {
-    let mut lo = Vec3::splat(f32::INFINITY);
-    let mut hi = Vec3::splat(f32::NEG_INFINITY);
-    let mut add = |a: &Aabb| {
-        lo = lo.min(Vec3::from(a.min));
-        hi = hi.max(Vec3::from(a.max));
-    };
-    for t in &scene.triangles {
-        add(&t.aabb());
-    }
-    for s in &scene.shapes {
-        add(&s.aabb());
-    }
-    if !lo.is_finite() || hi.z <= 0.0 {
+/// Pixel rectangle [x0, x1) × [y0, y1) that an axis-aligned box can cover.
+fn project_box(a: &Aabb, cam: &CameraDef) -> Option<(usize, usize, usize, usize)> {
+    let (lo, hi) = (Vec3::from(a.min), Vec3::from(a.max));
+    if !lo.is_finite() || !hi.is_finite() || hi.z <= 0.0 {
         return None;
     }
     if lo.z <= 1e-3 {
-        // Geometry reaches the camera plane: its projection is unbounded.
+        // The box reaches the camera plane: its projection is unbounded.
         return Some((0, cam.width, 0, cam.height));
     }
     // The extreme projections of a box in front of the camera occur at its corners.
@@ -123,44 +141,99 @@ fn projected_bounds(scene: &Scene, cam: &CameraDef) -> Option<(usize, usize, usi
     (x0 < x1 && y0 < y1).then_some((x0, x1, y0, y1))
 }
 
+/// Marks the pixels a ray could hit: every pixel centre inside the projected bounding box of
+/// a camera-facing triangle, and inside the projected bounds of each shape. Only these pixels
+/// get a ray; the rest are background without touching the BVH.
+fn coverage(scene: &Scene, cam: &CameraDef) -> Vec<bool> {
+    let (w, h) = (cam.width, cam.height);
+    let mut mask = vec![false; w * h];
+    let (fx, fy, cx, cy) = (cam.fx as f32, cam.fy as f32, cam.cx as f32, cam.cy as f32);
+    let mut fill = |x0: usize, x1: usize, y0: usize, y1: usize| {
+        for y in y0..y1 {
+            mask[y * w + x0..y * w + x1].fill(true);
+        }
+    };
+    for t in &scene.triangles {
+        if !faces_camera(t) {
+            continue;
+        }
+        let zs = [t.v0.z, t.v1.z, t.v2.z];
+        if zs.iter().any(|&z| z <= 1e-3) {
+            if let Some(r) = project_box(&t.aabb(), cam) {
+                fill(r.0, r.1, r.2, r.3);
+            }
+            continue;
+        }
+        let (mut u0, mut u1, mut v0, mut v1) = (
+            f32::INFINITY,
+            f32::NEG_INFINITY,
+            f32::INFINITY,
+            f32::NEG_INFINITY,
+        );
+        for p in [t.v0, t.v1, t.v2] {
+            let (u, v) = (fx * p.x / p.z + cx, fy * p.y / p.z + cy);
+            u0 = u0.min(u);
+            u1 = u1.max(u);
+            v0 = v0.min(v);
+            v1 = v1.max(v);
+        }
+        // Pixel centres sit at integer coordinates; a small margin covers rounding.
+        let e = 0.01;
+        let x0 = (u0 - e).ceil().max(0.0) as usize;
+        let x1 = ((u1 + e).floor() + 1.0).clamp(0.0, w as f32) as usize;
+        let y0 = (v0 - e).ceil().max(0.0) as usize;
+        let y1 = ((v1 + e).floor() + 1.0).clamp(0.0, h as f32) as usize;
+        if x0 < x1 && y0 < y1 {
+            fill(x0, x1, y0, y1);
+        }
+    }
+    for s in &scene.shapes {
+        if let Some(r) = project_box(&s.aabb(), cam) {
+            fill(r.0, r.1, r.2, r.3);
+        }
+    }
+    mask
+}
+
 /// Casts one ray per pixel centre. Depth is z (not ray length): rays have direction
 /// ((u - cx)/fx, (v - cy)/fy, 1), so the hit parameter t is the depth itself.
 pub fn render(scene: &Scene, cam: &CameraDef) -> Frame {
     let (w, h) = (cam.width, cam.height);
     let mut depth = vec![cam.max_depth; w * h];
     let mut label = vec![0u8; w * h];
-    let Some((x0, x1, y0, y1)) = projected_bounds(scene, cam) else {
+    let mask = coverage(scene, cam);
+    let rays = mask.iter().filter(|&&m| m).count();
+    if rays == 0 {
         return Frame {
             width: w,
             height: h,
             depth,
             label,
-            rays: 0,
+            rays,
         };
-    };
+    }
     let bvh = Bvh::build(scene);
     let (fx, fy, cx, cy) = (cam.fx as f32, cam.fy as f32, cam.cx as f32, cam.cy as f32);
-    for y in y0..y1 {
+    for y in 0..h {
         let dy = (y as f32 - cy) / fy;
-        for x in x0..x1 {
+        for x in 0..w {
+            if !mask[y * w + x] {
+                continue;
+            }
             let dir = Vec3A::new((x as f32 - cx) / fx, dy, 1.0);
             let ray = Ray::new(Vec3A::ZERO, dir, 0.0, cam.max_depth);
             let mut hit = RayHit::none();
-            let found = bvh.bvh.ray_traverse(ray, &mut hit, |r, slot| {
-                let p = bvh.prims[slot];
-                if p < bvh.n_tris {
-                    scene.triangles[p as usize].intersect(r)
-                } else {
-                    scene.shapes[(p - bvh.n_tris) as usize].intersect(r)
-                }
-            });
+            let found = bvh
+                .bvh
+                .ray_traverse(ray, &mut hit, |r, slot| match &bvh.items[slot] {
+                    Item::Tri(t, _) => t.intersect(r),
+                    Item::Shape(k) => scene.shapes[*k as usize].intersect(r),
+                });
             if found {
-                let p = bvh.prims[hit.primitive_id as usize];
                 depth[y * w + x] = hit.t.min(cam.max_depth);
-                label[y * w + x] = if p < bvh.n_tris {
-                    scene.triangle_label[p as usize]
-                } else {
-                    0
+                label[y * w + x] = match &bvh.items[hit.primitive_id as usize] {
+                    Item::Tri(_, l) => *l,
+                    Item::Shape(_) => 0,
                 };
             }
         }
@@ -170,6 +243,6 @@ pub fn render(scene: &Scene, cam: &CameraDef) -> Frame {
         height: h,
         depth,
         label,
-        rays: (x1 - x0) * (y1 - y0),
+        rays,
     }
 }

@@ -341,7 +341,8 @@ fn body(n: usize, seed: u64, pose: &str, out: &Path, human: &HumanArgs) -> Resul
             }
         };
         tries += b.tries;
-        let (scene, _) = raycast_gen::scene::compose(&model, &b, &set, &set.camera, &mut rng);
+        let (scene, _) =
+            raycast_gen::scene::compose(&model, &sampler.hulls, &b, &set, &set.camera, &mut rng);
         let f = raycast_gen::render::render(&scene, &set.camera);
         let img = raycast_gen::preview::side_by_side(
             &raycast_gen::preview::label_image(&f.label, f.width, f.height),

@@ -4,7 +4,7 @@
 use glam::Vec3;
 use rand::Rng;
 
-use super::collide::{Collision, Proxies, DEFAULT_SHRINK};
+use super::collide::{Collision, HullCandidates, Proxies, DEFAULT_SHRINK};
 use super::limits::Limits;
 use super::model::HumanModel;
 use super::shape::{self, Phenotype, Shaped, AGE_CHILD};
@@ -28,6 +28,8 @@ pub struct BodySampler<'m> {
     pub limits: Limits,
     pub shrink: f32,
     pub max_tries: usize,
+    /// Hull vertex candidates of the model, shared with the clutter test.
+    pub hulls: HullCandidates,
     top: Vec<usize>,
     bottom: Vec<usize>,
 }
@@ -57,6 +59,7 @@ impl<'m> BodySampler<'m> {
             limits: Limits::game_engine(model),
             shrink: DEFAULT_SHRINK,
             max_tries: 200,
+            hulls: HullCandidates::new(model),
             top,
             bottom,
         }
@@ -115,7 +118,7 @@ impl<'m> BodySampler<'m> {
     pub fn sample(&self, rng: &mut impl Rng, index: u64) -> Result<PosedBody> {
         let phenotype = self.sample_phenotype(rng);
         let shaped = shape::apply(self.model, &phenotype.target_weights(self.model));
-        let proxies = Proxies::build(self.model, &shaped, self.shrink);
+        let proxies = Proxies::build(self.model, &shaped, self.shrink, &self.hulls);
         for tries in 1..=self.max_tries {
             let pose = self.limits.sample(rng);
             let posed = forward(self.model, &shaped, &pose);
@@ -138,7 +141,7 @@ impl<'m> BodySampler<'m> {
 
     /// Checks a given pose on a given shape; `Err` names the colliding regions.
     pub fn check(&self, shaped: &Shaped, pose: &Pose) -> std::result::Result<Posed, Collision> {
-        let proxies = Proxies::build(self.model, shaped, self.shrink);
+        let proxies = Proxies::build(self.model, shaped, self.shrink, &self.hulls);
         let posed = forward(self.model, shaped, pose);
         match proxies.first_collision(&posed) {
             Some(c) => Err(c),

@@ -83,6 +83,74 @@ fn region_of(name: &str) -> Option<usize> {
         .position(|(reg, bones)| *reg == r || bones.contains(&name))
 }
 
+/// Which vertices can lie on each hull, found once per model on the bind pose: rebuilding a
+/// hull from these few vertices per sample costs a fraction of hulling every vertex.
+#[derive(Debug, Clone)]
+pub struct HullCandidates {
+    /// Per joint: hull vertices of the vertices that joint dominates.
+    pub per_joint: Vec<Vec<u32>>,
+    /// Proxy groups: (joint whose frame the hull is in, its region, candidate vertices).
+    proxy_groups: Vec<(usize, usize, Vec<u32>)>,
+}
+
+/// Indices (into `positions`) of the convex hull vertices of the points `idx`.
+fn hull_vertices(positions: &[Vec3], idx: &[u32]) -> Vec<u32> {
+    if idx.len() < 4 {
+        return idx.to_vec();
+    }
+    let pts: Vec<Vector> = idx
+        .iter()
+        .map(|&i| to_parry(positions[i as usize]))
+        .collect();
+    let (hull, _) = parry3d::transformation::convex_hull(&pts);
+    let key = |v: &Vector| (v.x.to_bits(), v.y.to_bits(), v.z.to_bits());
+    let on_hull: std::collections::HashSet<_> = hull.iter().map(key).collect();
+    idx.iter()
+        .zip(&pts)
+        .filter(|(_, p)| on_hull.contains(&key(p)))
+        .map(|(&i, _)| i)
+        .collect()
+}
+
+fn dominant(w4: &[f32; 4]) -> usize {
+    (0..4).fold(0, |b, k| if w4[k] > w4[b] { k } else { b })
+}
+
+impl HullCandidates {
+    pub fn new(model: &HumanModel) -> Self {
+        let nj = model.joint_names.len();
+        let mut by_joint: Vec<Vec<u32>> = vec![Vec::new(); nj];
+        for (v, (j4, w4)) in model.joints4.iter().zip(&model.weights4).enumerate() {
+            by_joint[j4[dominant(w4)] as usize].push(v as u32);
+        }
+        let per_joint = by_joint
+            .iter()
+            .map(|idx| hull_vertices(&model.positions, idx))
+            .collect();
+        // Proxies: fingers join their hand's hull, in the hand's frame.
+        let mut groups: Vec<Vec<u32>> = vec![Vec::new(); nj];
+        for (j, idx) in by_joint.iter().enumerate() {
+            let frame = finger(&model.joint_names[j])
+                .and_then(|h| model.joint_index(h))
+                .unwrap_or(j);
+            groups[frame].extend(idx);
+        }
+        let proxy_groups = groups
+            .into_iter()
+            .enumerate()
+            .filter_map(|(j, idx)| {
+                region_of(&model.joint_names[j])
+                    .map(|r| (j, r, hull_vertices(&model.positions, &idx)))
+            })
+            .filter(|(_, _, idx)| idx.len() >= 4)
+            .collect();
+        Self {
+            per_joint,
+            proxy_groups,
+        }
+    }
+}
+
 /// Convex proxies of one shaped body, ready to be posed.
 pub struct Proxies {
     /// (joint whose frame the hull is in, region, hull in that joint's shaped bind frame).
@@ -109,44 +177,22 @@ fn pose_of(a: &Affine3A) -> Pose3 {
 
 impl Proxies {
     /// Builds the hulls of a shaped body. `shrink` < 1 pulls hull points toward the bone axis.
-    pub fn build(model: &HumanModel, shaped: &Shaped, shrink: f32) -> Self {
-        let nj = model.joint_names.len();
-        let joint_region: Vec<Option<usize>> =
-            model.joint_names.iter().map(|n| region_of(n)).collect();
-        // The frame of a finger's hull is its hand's.
-        let frame_joint: Vec<usize> = (0..nj)
-            .map(|j| match finger(&model.joint_names[j]) {
-                Some(hand) => model.joint_index(hand).unwrap_or(j),
-                None => j,
-            })
-            .collect();
-        let bind: Vec<Affine3A> = (0..nj)
-            .map(|j| {
-                Affine3A::from_translation(shaped.joint_offsets[j])
-                    * Affine3A::from_mat4(model.bind[j])
-            })
-            .collect();
-        let inv: Vec<Affine3A> = bind.iter().map(|b| b.inverse()).collect();
-        let mut points: Vec<Vec<Vector>> = vec![Vec::new(); nj];
-        for (v, (j4, w4)) in model.joints4.iter().zip(&model.weights4).enumerate() {
-            let k = (0..4).fold(0, |b, k| if w4[k] > w4[b] { k } else { b });
-            let j = frame_joint[j4[k] as usize];
-            if joint_region[j].is_none() {
-                continue;
-            }
-            let local = inv[j].transform_point3(shaped.positions[v]);
-            // Along the bone (local Y) points keep their place; across it they move inwards.
-            let shrunk = Vec3::new(local.x * shrink, local.y, local.z * shrink);
-            points[j].push(to_parry(shrunk));
-        }
+    pub fn build(model: &HumanModel, shaped: &Shaped, shrink: f32, cands: &HullCandidates) -> Self {
         let mut hulls = Vec::new();
-        for (j, pts) in points.iter().enumerate() {
-            if pts.len() >= 4 {
-                if let (Some(r), Some(h)) =
-                    (joint_region[j], ConvexPolyhedron::from_convex_hull(pts))
-                {
-                    hulls.push((j, r, h));
-                }
+        for (j, region, idx) in &cands.proxy_groups {
+            let bind = Affine3A::from_translation(shaped.joint_offsets[*j])
+                * Affine3A::from_mat4(model.bind[*j]);
+            let inv = bind.inverse();
+            let pts: Vec<Vector> = idx
+                .iter()
+                .map(|&v| {
+                    let l = inv.transform_point3(shaped.positions[v as usize]);
+                    // Along the bone (local Y) points keep their place; across it they move in.
+                    to_parry(Vec3::new(l.x * shrink, l.y, l.z * shrink))
+                })
+                .collect();
+            if let Some(h) = ConvexPolyhedron::from_convex_hull(&pts) {
+                hulls.push((*j, *region, h));
             }
         }
         let idx = |name: &str| REGIONS.iter().position(|(r, _)| *r == name).unwrap();

@@ -12,6 +12,7 @@ use parry3d::shape::{Ball, ConvexPolyhedron, Cuboid, Shape as ParryShape};
 use rand::Rng;
 
 use crate::human::body::PosedBody;
+use crate::human::collide::HullCandidates;
 use crate::human::HumanModel;
 use crate::render::Scene;
 use sets::{CameraDef, SetDef};
@@ -53,26 +54,31 @@ fn random_rotation(rng: &mut impl Rng) -> Quat {
     .normalize()
 }
 
-/// Convex hulls of the posed body per bone region, in the camera frame, for clutter tests.
-struct BodyHulls {
-    hulls: Vec<ConvexPolyhedron>,
+/// Convex hulls of the posed body per bone, in the camera frame, for clutter tests. Hulls are
+/// built lazily, only for bones whose bounds a candidate object reaches.
+struct BodyHulls<'a> {
+    cands: &'a HullCandidates,
+    vertices: &'a [Vec3],
+    boxes: Vec<(Vec3, Vec3)>,
+    hulls: Vec<std::cell::OnceCell<Option<ConvexPolyhedron>>>,
     bounds: (Vec3, Vec3),
 }
 
-impl BodyHulls {
-    fn new(model: &HumanModel, vertices: &[Vec3]) -> Self {
-        // Group by dominant joint; tiny groups (finger tips) join no hull but stay in bounds.
-        let nj = model.joint_names.len();
-        let mut groups: Vec<Vec<Vector>> = vec![Vec::new(); nj];
-        for (v, (j4, w4)) in model.joints4.iter().zip(&model.weights4).enumerate() {
-            let k = (0..4).fold(0, |b, k| if w4[k] > w4[b] { k } else { b });
-            let p = vertices[v];
-            groups[j4[k] as usize].push(Vector::new(p.x, p.y, p.z));
-        }
-        let hulls = groups
+fn overlap(a: (Vec3, Vec3), b: (Vec3, Vec3)) -> bool {
+    !(a.0.cmpgt(b.1).any() || a.1.cmplt(b.0).any())
+}
+
+impl<'a> BodyHulls<'a> {
+    fn new(cands: &'a HullCandidates, vertices: &'a [Vec3]) -> Self {
+        let boxes: Vec<(Vec3, Vec3)> = cands
+            .per_joint
             .iter()
-            .filter(|g| g.len() >= 4)
-            .filter_map(|g| ConvexPolyhedron::from_convex_hull(g))
+            .map(|idx| {
+                idx.iter().map(|&v| vertices[v as usize]).fold(
+                    (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)),
+                    |(l, h), p| (l.min(p), h.max(p)),
+                )
+            })
             .collect();
         let lo = vertices
             .iter()
@@ -80,16 +86,39 @@ impl BodyHulls {
         let hi = vertices
             .iter()
             .fold(Vec3::splat(f32::NEG_INFINITY), |a, b| a.max(*b));
+        let hulls = (0..boxes.len())
+            .map(|_| std::cell::OnceCell::new())
+            .collect();
         Self {
+            cands,
+            vertices,
+            boxes,
             hulls,
             bounds: (lo, hi),
         }
     }
 
+    fn hull(&self, j: usize) -> Option<&ConvexPolyhedron> {
+        self.hulls[j]
+            .get_or_init(|| {
+                let idx = &self.cands.per_joint[j];
+                if idx.len() < 4 {
+                    return None;
+                }
+                let pts: Vec<Vector> = idx
+                    .iter()
+                    .map(|&v| self.vertices[v as usize])
+                    .map(|p| Vector::new(p.x, p.y, p.z))
+                    .collect();
+                ConvexPolyhedron::from_convex_hull(&pts)
+            })
+            .as_ref()
+    }
+
     fn overlaps(&self, shape: &Shape) -> bool {
         let a = shape.aabb();
-        let (lo, hi) = self.bounds;
-        if Vec3::from(a.min).cmpgt(hi).any() || Vec3::from(a.max).cmplt(lo).any() {
+        let sb = (Vec3::from(a.min), Vec3::from(a.max));
+        if !overlap(sb, self.bounds) {
             return false;
         }
         let id = Pose3::IDENTITY;
@@ -120,17 +149,21 @@ impl BodyHulls {
                 }
             }
         };
-        self.hulls.iter().any(|h| {
-            intersection_test(&id, h, &pose, parry.as_ref())
-                .map(|r| r.intersecting)
-                .unwrap_or(true)
-        })
+        (0..self.boxes.len())
+            .filter(|&j| overlap(sb, self.boxes[j]))
+            .any(|j| match self.hull(j) {
+                Some(h) => intersection_test(&id, h, &pose, parry.as_ref())
+                    .map(|r| r.intersecting)
+                    .unwrap_or(true),
+                None => false,
+            })
     }
 }
 
 /// Places the body and draws clutter and occluder for one sample.
 pub fn compose(
     model: &HumanModel,
+    hull_candidates: &HullCandidates,
     body: &PosedBody,
     set: &SetDef,
     cam: &CameraDef,
@@ -231,7 +264,7 @@ pub fn compose(
         0
     };
     if count > 0 {
-        let hulls = BodyHulls::new(model, &vertices);
+        let hulls = BodyHulls::new(hull_candidates, &vertices);
         let mut attempts = 0;
         while clutter.len() < count as usize && attempts < 100 * count as usize {
             attempts += 1;

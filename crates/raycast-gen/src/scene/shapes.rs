@@ -27,7 +27,7 @@ pub enum Shape {
 }
 
 /// Which kind of clutter, for set statistics.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum Kind {
     Cube,
     Sphere,
