@@ -117,7 +117,7 @@ pub fn step(
     let dev = model.device();
     let x = batch.input_tensor(dev)?;
     let (t, norm) = batch.target_tensor(weights, dev)?;
-    let loss = nll(&model.log_probs(&x)?, &t, norm)?;
+    let loss = crate::ops::softmax_nll(&model.forward(&x)?, &t, norm)?;
     let grads = loss.backward()?;
     opt.step(&grads)?;
     Ok(loss.to_scalar::<f32>()?)

@@ -32,6 +32,6 @@ impl Conv {
 
     /// Convolution followed by ReLU.
     pub fn forward_relu(&self, x: &Tensor) -> Result<Tensor> {
-        ops::relu(&self.forward(x)?)
+        ops::conv2d_relu(x, &self.weight, &self.bias, self.padding)
     }
 }

@@ -39,13 +39,51 @@ pub fn matmul(
     accumulate: bool,
     threads: usize,
 ) {
-    assert!(dst.len() >= m * n);
+    matmul_rs(m, n, k, dst, n, a, b, accumulate, threads)
+}
+
+/// [`matmul`] into a destination with row stride `dst_rs` (>= n).
+#[allow(clippy::too_many_arguments)]
+pub fn matmul_rs(
+    m: usize,
+    n: usize,
+    k: usize,
+    dst: &mut [f32],
+    dst_rs: usize,
+    a: Mat,
+    b: Mat,
+    accumulate: bool,
+    threads: usize,
+) {
+    assert!(dst_rs >= n);
+    assert!(m == 0 || n == 0 || dst.len() >= (m - 1) * dst_rs + n);
+    // SAFETY: the destination was bounds-checked above.
+    unsafe { matmul_ptr(m, n, k, dst.as_mut_ptr(), dst_rs, a, b, accumulate, threads) }
+}
+
+/// [`matmul_rs`] into a raw destination.
+///
+/// # Safety
+/// `dst` must be valid for reads and writes of the `m` rows of `n` floats at stride `dst_rs`,
+/// and nothing else may access those elements meanwhile.
+#[allow(clippy::too_many_arguments)]
+pub unsafe fn matmul_ptr(
+    m: usize,
+    n: usize,
+    k: usize,
+    dst: *mut f32,
+    dst_rs: usize,
+    a: Mat,
+    b: Mat,
+    accumulate: bool,
+    threads: usize,
+) {
     let par = if threads > 1 {
         gemm::Parallelism::Rayon(threads)
     } else {
         gemm::Parallelism::None
     };
-    // SAFETY: the asserts below and above keep every access inside the slices.
+    // The asserts below keep every read inside the slices.
     assert!(
         m == 0
             || n == 0
@@ -58,27 +96,25 @@ pub fn matmul(
             || k == 0
             || (b.data.len() as isize) > ((k - 1) as isize * b.rs + (n - 1) as isize * b.cs)
     );
-    unsafe {
-        gemm::gemm(
-            m,
-            n,
-            k,
-            dst.as_mut_ptr(),
-            1,
-            n as isize,
-            accumulate,
-            a.data.as_ptr(),
-            a.cs,
-            a.rs,
-            b.data.as_ptr(),
-            b.cs,
-            b.rs,
-            1.0,
-            1.0,
-            false,
-            false,
-            false,
-            par,
-        );
-    }
+    gemm::gemm(
+        m,
+        n,
+        k,
+        dst,
+        1,
+        dst_rs as isize,
+        accumulate,
+        a.data.as_ptr(),
+        a.cs,
+        a.rs,
+        b.data.as_ptr(),
+        b.cs,
+        b.rs,
+        1.0,
+        1.0,
+        false,
+        false,
+        false,
+        par,
+    );
 }

@@ -54,7 +54,12 @@ impl Geom {
 
 /// `x` `[c,h,w]` -> `cols` `[c·k·k, oh·ow]` (overwritten).
 pub fn im2col(x: &[f32], g: &Geom, cols: &mut [f32]) {
-    let n = g.cols();
+    im2col_rows(x, g, 0, g.oh, cols)
+}
+
+/// [`im2col`] for output rows `oy0..oy1` only: `cols` `[c·k·k, (oy1-oy0)·ow]` (overwritten).
+pub fn im2col_rows(x: &[f32], g: &Geom, oy0: usize, oy1: usize, cols: &mut [f32]) {
+    let n = (oy1 - oy0) * g.ow;
     for ci in 0..g.c {
         let plane = &x[ci * g.h * g.w..(ci + 1) * g.h * g.w];
         for ky in 0..g.k {
@@ -62,8 +67,8 @@ pub fn im2col(x: &[f32], g: &Geom, cols: &mut [f32]) {
             for kx in 0..g.k {
                 let (xlo, xhi) = g.valid(kx, g.w, g.ow);
                 let row = &mut cols[((ci * g.k + ky) * g.k + kx) * n..][..n];
-                for oy in 0..g.oh {
-                    let dst = &mut row[oy * g.ow..(oy + 1) * g.ow];
+                for oy in oy0..oy1 {
+                    let dst = &mut row[(oy - oy0) * g.ow..(oy - oy0 + 1) * g.ow];
                     if oy < ylo || oy >= yhi || xlo >= xhi {
                         dst.fill(0.0);
                         continue;

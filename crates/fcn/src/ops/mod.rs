@@ -4,6 +4,7 @@
 //! kernels. The tests below check both paths agree.
 
 pub mod conv;
+pub mod fused;
 pub mod gemm;
 pub mod im2col;
 pub mod pool;
@@ -34,18 +35,42 @@ fn add_bias(y: Tensor, b: &Tensor) -> Result<Tensor> {
 /// 2-D convolution, stride 1, zero padding `padding`, plus a per-channel bias.
 /// `x`: [n, c_in, h, w], `w`: [c_out, c_in, k, k], `b`: [c_out] -> [n, c_out, h', w'].
 pub fn conv2d(x: &Tensor, w: &Tensor, b: &Tensor, padding: usize) -> Result<Tensor> {
-    let y = if fast(x) {
-        x.contiguous()?.apply_op2(
+    conv2d_act(x, w, b, padding, false)
+}
+
+/// `relu(conv2d(x, w, b, padding))`, fused on CPU.
+pub fn conv2d_relu(x: &Tensor, w: &Tensor, b: &Tensor, padding: usize) -> Result<Tensor> {
+    conv2d_act(x, w, b, padding, true)
+}
+
+fn conv2d_act(x: &Tensor, w: &Tensor, b: &Tensor, padding: usize, relu: bool) -> Result<Tensor> {
+    if fast(x) {
+        Ok(x.contiguous()?.apply_op3(
             &w.contiguous()?,
-            conv::Conv2d {
-                stride: 1,
-                pad: padding,
-            },
-        )?
+            &b.contiguous()?,
+            fused::ConvBiasAct { pad: padding, relu },
+        )?)
     } else {
-        x.conv2d(w, padding, 1, 1, 1)?
-    };
-    add_bias(y, b)
+        let y = add_bias(x.conv2d(w, padding, 1, 1, 1)?, b)?;
+        if relu {
+            self::relu(&y)
+        } else {
+            Ok(y)
+        }
+    }
+}
+
+/// Weighted NLL of `log_softmax(logits, 1)` against `target` (one-hot × class weight, same
+/// shape [n, C, h, w]) divided by `norm`: a scalar. Fused, with an analytic backward, on CPU.
+pub fn softmax_nll(logits: &Tensor, target: &Tensor, norm: f32) -> Result<Tensor> {
+    if fast(logits) {
+        Ok(logits
+            .contiguous()?
+            .apply_op2(&target.contiguous()?, fused::SoftmaxNll { norm })?)
+    } else {
+        let lp = candle_nn::ops::log_softmax(logits, 1)?;
+        Ok(((lp * target)?.sum_all()? * (-1.0 / norm as f64))?)
+    }
 }
 
 /// Transposed convolution plus bias. `x`: [n, c_in, h, w], `w`: [c_in, c_out, k, k] ->
@@ -152,6 +177,73 @@ mod tests {
                 close(a, b, 1e-4);
             }
         }
+    }
+
+    #[test]
+    fn fused_conv_relu_matches_candle_forward_and_backward() {
+        // Includes one input channel, 1×1 kernels, several row bands and a wide band.
+        for (n, c, o, h, w, k, p) in [
+            (2, 3, 4, 9, 7, 3, 1),
+            (1, 1, 8, 20, 12, 3, 1),
+            (1, 64, 5, 30, 40, 3, 1),
+            (3, 6, 3, 5, 4, 1, 0),
+            (1, 2, 3, 6, 5, 3, 0),
+        ] {
+            let (x, wt, b) = (
+                var(&[n, c, h, w], 0.1),
+                var(&[o, c, k, k], 0.7),
+                var(&[o], 0.3),
+            );
+            let [(ya, ga), (yb, gb)] =
+                both(&[&x, &wt, &b], || conv2d_relu(&x, &wt, &b, p).unwrap());
+            close(&ya, &yb, 1e-5);
+            for (a, b) in ga.iter().zip(&gb) {
+                close(a, b, 1e-4);
+            }
+        }
+    }
+
+    #[test]
+    fn fused_conv_skips_the_gradient_of_a_plain_input() {
+        let x = var(&[1, 1, 6, 5], 0.1).as_tensor().detach();
+        let (wt, b) = (var(&[4, 1, 3, 3], 0.7), var(&[4], 0.3));
+        let [(ya, ga), (yb, gb)] = both(&[&wt, &b], || conv2d_relu(&x, &wt, &b, 1).unwrap());
+        close(&ya, &yb, 1e-5);
+        for (a, b) in ga.iter().zip(&gb) {
+            close(a, b, 1e-4);
+        }
+    }
+
+    #[test]
+    fn softmax_nll_matches_candle_forward_and_backward() {
+        let z = var(&[3, 13, 5, 7], 0.6);
+        let z = Var::from_tensor(&(z.as_tensor() * 4.0).unwrap()).unwrap();
+        // Weighted one-hot targets, one pixel unlabelled (all zero).
+        let (n, c, hw) = (3, 13, 35);
+        let mut t = vec![0f32; n * c * hw];
+        let mut norm = 0f32;
+        for i in 0..n {
+            for p in 0..hw {
+                if i == 1 && p == 4 {
+                    continue;
+                }
+                let cl = (i * 7 + p * 3) % c;
+                let wv = 0.5 + (cl as f32) * 0.1;
+                t[(i * c + cl) * hw + p] = wv;
+                norm += wv;
+            }
+        }
+        let t = Tensor::from_vec(t, (n, c, 5, 7), &Device::Cpu).unwrap();
+        let [(la, ga), (lb, gb)] = [true, false].map(|on| {
+            set_fast_cpu_ops(on);
+            let l = softmax_nll(z.as_tensor(), &t, norm).unwrap();
+            let g = (&l * 1.7).unwrap().backward().unwrap();
+            set_fast_cpu_ops(true);
+            (l, g.get(z.as_tensor()).unwrap().clone())
+        });
+        assert_eq!(la.dims(), lb.dims());
+        close(&la, &lb, 1e-5);
+        close(&ga, &gb, 1e-5);
     }
 
     #[test]

@@ -1,0 +1,498 @@
+//! Stride-1 convolution with fused bias and optional ReLU, tiled so the im2col buffer stays in
+//! cache, and a fused log-softmax + weighted NLL loss, as candle CustomOps.
+//!
+//! The convolution runs over (image, band of output rows) tasks on rayon, each with a
+//! thread-local column buffer of at most [`TILE_FLOATS`] and a single-threaded gemm whose
+//! epilogue (bias, ReLU) runs while the band is hot. Its input gradient is the forward kernel
+//! applied to the masked output gradient with the flipped, transposed kernel; the weight and bias
+//! gradients are summed over bands in a fixed order (one partial per thread-sized chunk).
+
+use std::cell::RefCell;
+
+use candle_core::{bail, CpuStorage, CustomOp2, CustomOp3, Layout, Result, Shape, Tensor};
+use rayon::prelude::*;
+
+use super::conv::f32s;
+use super::gemm::{matmul_ptr, matmul_rs, Mat};
+use super::im2col::{im2col_rows, Geom};
+
+/// Target size of one band's column buffer, in floats (640 KiB: well inside a 2 MiB L2).
+const TILE_FLOATS: usize = 160 * 1024;
+
+thread_local! {
+    static COLS: RefCell<Vec<f32>> = const { RefCell::new(Vec::new()) };
+}
+
+fn with_cols<R>(len: usize, f: impl FnOnce(&mut [f32]) -> R) -> R {
+    COLS.with(|c| {
+        let mut c = c.borrow_mut();
+        if c.len() < len {
+            c.resize(len, 0.0);
+        }
+        f(&mut c[..len])
+    })
+}
+
+#[derive(Clone, Copy)]
+struct SyncPtr(*mut f32);
+// SAFETY: used only to write disjoint regions from different tasks.
+unsafe impl Send for SyncPtr {}
+unsafe impl Sync for SyncPtr {}
+
+/// Output rows per band for `rows` column-matrix rows per output pixel.
+fn band_rows(rows: usize, ow: usize, oh: usize, n: usize) -> usize {
+    let mut tr = (TILE_FLOATS / (rows * ow).max(1)).max(256usize.div_ceil(ow.max(1)));
+    // Enough tasks for every thread (a batch of 1 still uses both cores).
+    let want = (2 * rayon::current_num_threads()).div_ceil(n.max(1));
+    tr = tr.min(oh.div_ceil(want).max(1));
+    tr.clamp(1, oh.max(1))
+}
+
+/// Stride-1 convolution `x [n,c,h,w] * wt [o,c,k,k]` with zero padding `pad`, plus `bias`, then
+/// ReLU when `relu`. Returns `(y [n,o,oh,ow], oh, ow)`.
+#[allow(clippy::too_many_arguments)]
+pub fn conv_fwd(
+    x: &[f32],
+    (n, c, h, w): (usize, usize, usize, usize),
+    wt: &[f32],
+    o: usize,
+    k: usize,
+    pad: usize,
+    bias: Option<&[f32]>,
+    relu: bool,
+) -> (Vec<f32>, usize, usize) {
+    let g = Geom::conv(c, h, w, k, 1, pad);
+    let p = g.cols();
+    let mut y = vec![0f32; n * o * p];
+    let direct = k == 1 && pad == 0;
+    let tr = band_rows(if direct { c } else { g.rows() }, g.ow, g.oh, n);
+    let bands = g.oh.div_ceil(tr);
+    let yp = SyncPtr(y.as_mut_ptr());
+    (0..n * bands).into_par_iter().for_each(|t| {
+        let yp = yp;
+        let (i, b) = (t / bands, t % bands);
+        let (oy0, oy1) = (b * tr, ((b + 1) * tr).min(g.oh));
+        let (c0, np) = (oy0 * g.ow, (oy1 - oy0) * g.ow);
+        let xi = &x[i * c * h * w..(i + 1) * c * h * w];
+        // SAFETY: band t alone writes columns c0..c0+np of image i's o output rows.
+        let dst = unsafe { yp.0.add(i * o * p + c0) };
+        let gemm = |b: Mat, kk: usize| unsafe {
+            matmul_ptr(o, np, kk, dst, p, Mat::new(wt, kk), b, false, 1);
+        };
+        if direct {
+            gemm(
+                Mat {
+                    data: &xi[c0..],
+                    rs: p as isize,
+                    cs: 1,
+                },
+                c,
+            );
+        } else {
+            with_cols(g.rows() * np, |cols| {
+                im2col_rows(xi, &g, oy0, oy1, cols);
+                gemm(Mat::new(cols, np), g.rows());
+            });
+        }
+        if bias.is_some() || relu {
+            for oc in 0..o {
+                // SAFETY: as above, one row segment of this band.
+                let row = unsafe { std::slice::from_raw_parts_mut(dst.add(oc * p), np) };
+                let bv = bias.map_or(0.0, |b| b[oc]);
+                if relu {
+                    row.iter_mut().for_each(|v| *v = (*v + bv).max(0.0));
+                } else {
+                    row.iter_mut().for_each(|v| *v += bv);
+                }
+            }
+        }
+    });
+    (y, g.oh, g.ow)
+}
+
+/// Weight and bias gradients of [`conv_fwd`] for output gradient `dy [n,o,oh,ow]` (already
+/// masked by the ReLU): `[o, c·k·k + 1]`, the last column the bias gradient.
+fn conv_bwd_weight(
+    x: &[f32],
+    (n, c, h, w): (usize, usize, usize, usize),
+    dy: &[f32],
+    o: usize,
+    k: usize,
+    pad: usize,
+) -> Vec<f32> {
+    let g = Geom::conv(c, h, w, k, 1, pad);
+    let (p, r) = (g.cols(), g.rows());
+    let direct = k == 1 && pad == 0;
+    let tr = band_rows(r, g.ow, g.oh, n);
+    let bands = g.oh.div_ceil(tr);
+    let tasks = n * bands;
+    let chunks = rayon::current_num_threads().clamp(1, tasks.max(1));
+    let parts: Vec<(Vec<f32>, Vec<f64>)> = (0..chunks)
+        .into_par_iter()
+        .map(|ch| {
+            let mut dw = vec![0f32; o * r];
+            let mut db = vec![0f64; o];
+            for t in ch * tasks / chunks..(ch + 1) * tasks / chunks {
+                let (i, b) = (t / bands, t % bands);
+                let (oy0, oy1) = (b * tr, ((b + 1) * tr).min(g.oh));
+                let (c0, np) = (oy0 * g.ow, (oy1 - oy0) * g.ow);
+                let xi = &x[i * c * h * w..(i + 1) * c * h * w];
+                let dyi = &dy[i * o * p..(i + 1) * o * p];
+                let a = Mat {
+                    data: &dyi[c0..],
+                    rs: p as isize,
+                    cs: 1,
+                };
+                if direct {
+                    let bm = Mat {
+                        data: &xi[c0..],
+                        rs: 1,
+                        cs: p as isize,
+                    };
+                    matmul_rs(o, r, np, &mut dw, r, a, bm, true, 1);
+                } else {
+                    with_cols(r * np, |cols| {
+                        im2col_rows(xi, &g, oy0, oy1, cols);
+                        matmul_rs(o, r, np, &mut dw, r, a, Mat::t(cols, np), true, 1);
+                    });
+                }
+                for (oc, d) in db.iter_mut().enumerate() {
+                    *d += dyi[oc * p + c0..oc * p + c0 + np]
+                        .iter()
+                        .map(|&v| v as f64)
+                        .sum::<f64>();
+                }
+            }
+            (dw, db)
+        })
+        .collect();
+    let mut out = vec![0f32; o * (r + 1)];
+    for oc in 0..o {
+        let row = &mut out[oc * (r + 1)..(oc + 1) * (r + 1)];
+        let mut db = 0f64;
+        for (dw, dbs) in &parts {
+            for (d, s) in row[..r].iter_mut().zip(&dw[oc * r..(oc + 1) * r]) {
+                *d += *s;
+            }
+            db += dbs[oc];
+        }
+        row[r] = db as f32;
+    }
+    out
+}
+
+/// `relu(conv2d(x, w, pad) + b)` (or without the ReLU), stride 1.
+#[derive(Debug, Clone, Copy)]
+pub struct ConvBiasAct {
+    pub pad: usize,
+    pub relu: bool,
+}
+
+impl CustomOp3 for ConvBiasAct {
+    fn name(&self) -> &'static str {
+        "fcn-conv-bias-act"
+    }
+
+    fn cpu_fwd(
+        &self,
+        s1: &CpuStorage,
+        l1: &Layout,
+        s2: &CpuStorage,
+        l2: &Layout,
+        s3: &CpuStorage,
+        l3: &Layout,
+    ) -> Result<(CpuStorage, Shape)> {
+        let (n, c, h, w) = l1.shape().dims4()?;
+        let (o, c2, k, k2) = l2.shape().dims4()?;
+        if c != c2 || k != k2 || l3.shape().dims1()? != o {
+            bail!("fcn-conv-bias-act: input {c} channels, kernel {c2}×{k}×{k2}, {o} outputs");
+        }
+        if h + 2 * self.pad < k || w + 2 * self.pad < k {
+            bail!("fcn-conv-bias-act: {h}×{w} input smaller than the {k}×{k} kernel");
+        }
+        let (x, wt, b) = (f32s(s1, l1)?, f32s(s2, l2)?, f32s(s3, l3)?);
+        let (y, oh, ow) = conv_fwd(x, (n, c, h, w), wt, o, k, self.pad, Some(b), self.relu);
+        Ok((CpuStorage::F32(y), Shape::from((n, o, oh, ow))))
+    }
+
+    fn bwd(
+        &self,
+        x: &Tensor,
+        w: &Tensor,
+        _b: &Tensor,
+        res: &Tensor,
+        grad: &Tensor,
+    ) -> Result<(Option<Tensor>, Option<Tensor>, Option<Tensor>)> {
+        let grad = grad.contiguous()?;
+        let g = if self.relu {
+            grad.apply_op2_no_bwd(res, &ReluMask)?
+        } else {
+            grad
+        };
+        let (o, c, k, _) = w.dims4()?;
+        let gx = if x.track_op() {
+            Some(g.apply_op2_no_bwd(
+                w,
+                &ConvBwdInput {
+                    pad: self.pad,
+                    h: x.dim(2)?,
+                    w: x.dim(3)?,
+                },
+            )?)
+        } else {
+            None
+        };
+        let gwb = x.apply_op2_no_bwd(&g, &ConvBwdWeightBias { k, pad: self.pad })?;
+        let r = c * k * k;
+        let gw = gwb.narrow(1, 0, r)?.reshape((o, c, k, k))?;
+        let gb = gwb.narrow(1, r, 1)?.reshape(o)?;
+        Ok((gx, Some(gw), Some(gb)))
+    }
+}
+
+/// `(grad, y) -> grad · (y > 0)`.
+struct ReluMask;
+
+impl CustomOp2 for ReluMask {
+    fn name(&self) -> &'static str {
+        "fcn-relu-mask"
+    }
+    fn cpu_fwd(
+        &self,
+        s1: &CpuStorage,
+        l1: &Layout,
+        s2: &CpuStorage,
+        l2: &Layout,
+    ) -> Result<(CpuStorage, Shape)> {
+        let (g, y) = (f32s(s1, l1)?, f32s(s2, l2)?);
+        if g.len() != y.len() {
+            bail!("fcn-relu-mask: sizes differ");
+        }
+        let mut out = vec![0f32; g.len()];
+        out.par_chunks_mut(1 << 14)
+            .zip(g.par_chunks(1 << 14).zip(y.par_chunks(1 << 14)))
+            .for_each(|(o, (g, y))| {
+                for ((o, &g), &y) in o.iter_mut().zip(g).zip(y) {
+                    *o = if y > 0.0 { g } else { 0.0 };
+                }
+            });
+        Ok((CpuStorage::F32(out), l1.shape().clone()))
+    }
+}
+
+/// `(dy [n,o,oh,ow], w [o,c,k,k]) -> dx [n,c,h,w]`: the forward kernel with the flipped,
+/// transposed kernel and padding `k-1-pad`.
+struct ConvBwdInput {
+    pad: usize,
+    h: usize,
+    w: usize,
+}
+
+impl CustomOp2 for ConvBwdInput {
+    fn name(&self) -> &'static str {
+        "fcn-conv-bias-act-bwd-input"
+    }
+    fn cpu_fwd(
+        &self,
+        s1: &CpuStorage,
+        l1: &Layout,
+        s2: &CpuStorage,
+        l2: &Layout,
+    ) -> Result<(CpuStorage, Shape)> {
+        let (n, o, oh, ow) = l1.shape().dims4()?;
+        let (_, c, k, _) = l2.shape().dims4()?;
+        let (dy, wt) = (f32s(s1, l1)?, f32s(s2, l2)?);
+        let mut wf = vec![0f32; wt.len()];
+        for oc in 0..o {
+            for ci in 0..c {
+                for ky in 0..k {
+                    for kx in 0..k {
+                        wf[((ci * o + oc) * k + ky) * k + kx] =
+                            wt[((oc * c + ci) * k + k - 1 - ky) * k + k - 1 - kx];
+                    }
+                }
+            }
+        }
+        let (dx, h, w) = conv_fwd(dy, (n, o, oh, ow), &wf, c, k, k - 1 - self.pad, None, false);
+        if (h, w) != (self.h, self.w) {
+            bail!(
+                "fcn-conv-bias-act-bwd-input: {h}×{w}, expected {}×{}",
+                self.h,
+                self.w
+            );
+        }
+        Ok((CpuStorage::F32(dx), Shape::from((n, c, h, w))))
+    }
+}
+
+/// `(x [n,c,h,w], dy [n,o,oh,ow]) -> [o, c·k·k + 1]` (weight gradient, bias gradient last).
+struct ConvBwdWeightBias {
+    k: usize,
+    pad: usize,
+}
+
+impl CustomOp2 for ConvBwdWeightBias {
+    fn name(&self) -> &'static str {
+        "fcn-conv-bias-act-bwd-weight"
+    }
+    fn cpu_fwd(
+        &self,
+        s1: &CpuStorage,
+        l1: &Layout,
+        s2: &CpuStorage,
+        l2: &Layout,
+    ) -> Result<(CpuStorage, Shape)> {
+        let (n, c, h, w) = l1.shape().dims4()?;
+        let (_, o, _, _) = l2.shape().dims4()?;
+        let (x, dy) = (f32s(s1, l1)?, f32s(s2, l2)?);
+        let out = conv_bwd_weight(x, (n, c, h, w), dy, o, self.k, self.pad);
+        Ok((
+            CpuStorage::F32(out),
+            Shape::from((o, c * self.k * self.k + 1)),
+        ))
+    }
+}
+
+/// `-(1/norm) Σ target · log_softmax(logits, dim 1)` for `logits`, `target` `[n,C,h,w]`.
+#[derive(Debug, Clone, Copy)]
+pub struct SoftmaxNll {
+    pub norm: f32,
+}
+
+/// Per pixel `p` of a `[C, hw]` plane pair: calls `f(p, max, log Σ exp(z - max))`.
+#[inline]
+fn per_pixel_lse(z: &[f32], classes: usize, hw: usize, mut f: impl FnMut(usize, f32, f32)) {
+    // Column blocks keep the C rows of a block in L1.
+    const B: usize = 256;
+    let mut m = [0f32; B];
+    let mut s = [0f32; B];
+    for p0 in (0..hw).step_by(B) {
+        let nb = B.min(hw - p0);
+        m[..nb].copy_from_slice(&z[p0..p0 + nb]);
+        for c in 1..classes {
+            for (m, &v) in m[..nb].iter_mut().zip(&z[c * hw + p0..]) {
+                *m = m.max(v);
+            }
+        }
+        s[..nb].fill(0.0);
+        for c in 0..classes {
+            for ((s, &m), &v) in s[..nb].iter_mut().zip(&m[..nb]).zip(&z[c * hw + p0..]) {
+                *s += (v - m).exp();
+            }
+        }
+        for j in 0..nb {
+            f(p0 + j, m[j], s[j].ln());
+        }
+    }
+}
+
+impl SoftmaxNll {
+    fn planes(l1: &Layout, l2: &Layout) -> Result<(usize, usize, usize)> {
+        let (n, c, h, w) = l1.shape().dims4()?;
+        if l2.shape().dims() != l1.shape().dims() {
+            bail!(
+                "fcn-softmax-nll: logits {:?}, target {:?}",
+                l1.shape(),
+                l2.shape()
+            );
+        }
+        Ok((n, c, h * w))
+    }
+}
+
+impl CustomOp2 for SoftmaxNll {
+    fn name(&self) -> &'static str {
+        "fcn-softmax-nll"
+    }
+    fn cpu_fwd(
+        &self,
+        s1: &CpuStorage,
+        l1: &Layout,
+        s2: &CpuStorage,
+        l2: &Layout,
+    ) -> Result<(CpuStorage, Shape)> {
+        let (n, classes, hw) = Self::planes(l1, l2)?;
+        let (z, t) = (f32s(s1, l1)?, f32s(s2, l2)?);
+        let total: f64 = (0..n)
+            .into_par_iter()
+            .map(|i| {
+                let (zi, ti) = (
+                    &z[i * classes * hw..(i + 1) * classes * hw],
+                    &t[i * classes * hw..(i + 1) * classes * hw],
+                );
+                let mut acc = 0f64;
+                per_pixel_lse(zi, classes, hw, |p, m, lse| {
+                    let mut a = 0f32;
+                    for c in 0..classes {
+                        let tv = ti[c * hw + p];
+                        if tv != 0.0 {
+                            a += tv * (zi[c * hw + p] - m - lse);
+                        }
+                    }
+                    acc += a as f64;
+                });
+                acc
+            })
+            .collect::<Vec<f64>>()
+            .iter()
+            .sum();
+        let loss = (-total / self.norm as f64) as f32;
+        Ok((CpuStorage::F32(vec![loss]), Shape::from(())))
+    }
+
+    fn bwd(
+        &self,
+        z: &Tensor,
+        t: &Tensor,
+        _res: &Tensor,
+        grad: &Tensor,
+    ) -> Result<(Option<Tensor>, Option<Tensor>)> {
+        let g = grad.flatten_all()?.to_vec1::<f32>()?[0];
+        let gz = z.apply_op2_no_bwd(
+            t,
+            &SoftmaxNllBwd {
+                scale: -g / self.norm,
+            },
+        )?;
+        Ok((Some(gz), None))
+    }
+}
+
+/// `(logits, target) -> scale · (target - softmax(logits) · Σ_c target)`.
+struct SoftmaxNllBwd {
+    scale: f32,
+}
+
+impl CustomOp2 for SoftmaxNllBwd {
+    fn name(&self) -> &'static str {
+        "fcn-softmax-nll-bwd"
+    }
+    fn cpu_fwd(
+        &self,
+        s1: &CpuStorage,
+        l1: &Layout,
+        s2: &CpuStorage,
+        l2: &Layout,
+    ) -> Result<(CpuStorage, Shape)> {
+        let (n, classes, hw) = SoftmaxNll::planes(l1, l2)?;
+        let (z, t) = (f32s(s1, l1)?, f32s(s2, l2)?);
+        let mut out = vec![0f32; z.len()];
+        out.par_chunks_mut(classes * hw)
+            .enumerate()
+            .for_each(|(i, oi)| {
+                let (zi, ti) = (
+                    &z[i * classes * hw..(i + 1) * classes * hw],
+                    &t[i * classes * hw..(i + 1) * classes * hw],
+                );
+                per_pixel_lse(zi, classes, hw, |p, m, lse| {
+                    let tsum: f32 = (0..classes).map(|c| ti[c * hw + p]).sum();
+                    for c in 0..classes {
+                        let q = c * hw + p;
+                        oi[q] = self.scale * (ti[q] - (zi[q] - m - lse).exp() * tsum);
+                    }
+                });
+            });
+        let _ = n;
+        Ok((CpuStorage::F32(out), l1.shape().clone()))
+    }
+}
