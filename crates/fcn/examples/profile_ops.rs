@@ -32,14 +32,14 @@ fn main() {
             Var::from_tensor(&Tensor::zeros(co, candle_core::DType::F32, &dev).unwrap()).unwrap();
         let gmac = (b * hh * ww * ci * co * 9) as f64 / 1e9;
         let f = time(|| {
-            fcn::ops::conv2d(&x, &k, &bias, 1).unwrap();
+            fcn::ops::conv2d_relu(&x, &k, &bias, 1).unwrap();
         });
         let fb = time(|| {
-            let y = fcn::ops::conv2d(&x, &k, &bias, 1).unwrap();
+            let y = fcn::ops::conv2d_relu(&x, &k, &bias, 1).unwrap();
             y.sum_all().unwrap().backward().unwrap();
         });
         println!(
-            "conv {ci}->{co} {ww}x{hh}: fwd {f:.1} ms ({:.1} GMAC/s), fwd+bwd {fb:.1} ms",
+            "conv+relu {ci}->{co} {ww}x{hh}: fwd {f:.1} ms ({:.1} GMAC/s), fwd+bwd {fb:.1} ms",
             gmac / f * 1e3
         );
     }
@@ -59,11 +59,12 @@ fn main() {
     let x = Var::from_tensor(&Tensor::randn(0f32, 1.0, (b, 13, h / 16, w / 16), &dev).unwrap())
         .unwrap();
     let k = Var::from_tensor(&Tensor::randn(0f32, 0.1, (13, 13, 32, 32), &dev).unwrap()).unwrap();
+    let kb = Tensor::zeros(13, candle_core::DType::F32, &dev).unwrap();
     let f = time(|| {
-        x.conv_transpose2d(&k, 8, 0, 16, 1).unwrap();
+        fcn::ops::conv_transpose2d(&x, &k, &kb, 8, 16).unwrap();
     });
     let fb = time(|| {
-        x.conv_transpose2d(&k, 8, 0, 16, 1)
+        fcn::ops::conv_transpose2d(&x, &k, &kb, 8, 16)
             .unwrap()
             .sum_all()
             .unwrap()
@@ -72,13 +73,12 @@ fn main() {
     });
     println!("deconv 13->13 k32 s16: fwd {f:.1} ms, fwd+bwd {fb:.1} ms");
     let x = Var::from_tensor(&Tensor::randn(0f32, 1.0, (b, 13, h, w), &dev).unwrap()).unwrap();
+    let t = Tensor::rand(0f32, 1.0, (b, 13, h, w), &dev).unwrap();
     let fb = time(|| {
-        candle_nn::ops::log_softmax(&x, 1)
-            .unwrap()
-            .sum_all()
+        fcn::ops::softmax_nll(&x, &t, 1.0)
             .unwrap()
             .backward()
             .unwrap();
     });
-    println!("log_softmax fwd+bwd {fb:.1} ms");
+    println!("softmax_nll fwd+bwd {fb:.1} ms");
 }
