@@ -110,6 +110,28 @@ pub fn relu(x: &Tensor) -> Result<Tensor> {
     Ok(candle_nn::Activation::Relu.forward(x)?)
 }
 
+/// Makes glibc's malloc keep freed blocks of up to 32 MiB in its heap instead of returning them
+/// to the kernel: the network allocates and frees tens of MiB per layer, and fresh pages cost a
+/// page fault and a kernel clear each (about a quarter of a CPU training step otherwise).
+/// Call once at program start; a no-op outside glibc.
+pub fn tune_allocator() {
+    #[cfg(all(target_os = "linux", target_env = "gnu"))]
+    {
+        extern "C" {
+            fn mallopt(param: std::ffi::c_int, value: std::ffi::c_int) -> std::ffi::c_int;
+        }
+        const M_TRIM_THRESHOLD: std::ffi::c_int = -1;
+        const M_TOP_PAD: std::ffi::c_int = -2;
+        const M_MMAP_THRESHOLD: std::ffi::c_int = -3;
+        // SAFETY: mallopt only changes allocator tunables; 32 MiB is glibc's mmap-threshold cap.
+        unsafe {
+            mallopt(M_MMAP_THRESHOLD, 32 << 20);
+            mallopt(M_TRIM_THRESHOLD, 1 << 30);
+            mallopt(M_TOP_PAD, 64 << 20);
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use candle_core::{Device, Var};
