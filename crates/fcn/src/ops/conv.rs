@@ -5,7 +5,9 @@
 //! many images as threads, else one image at a time with a threaded gemm. Weight gradients are
 //! summed over images in a fixed order, so results do not depend on scheduling.
 
-use candle_core::{bail, CpuStorage, CustomOp2, Layout, Result, Shape, Tensor};
+use candle_core::{
+    bail, CpuStorage, CustomOp1, CustomOp2, CustomOp3, Layout, Result, Shape, Tensor,
+};
 use rayon::prelude::*;
 
 use super::gemm::{matmul, Mat};
@@ -264,9 +266,13 @@ impl ConvTranspose2d {
     }
 }
 
-impl CustomOp2 for ConvTranspose2d {
+/// [`ConvTranspose2d`] plus a per-channel bias `b [co]`, added in the same pass.
+#[derive(Debug, Clone, Copy)]
+pub struct ConvTranspose2dBias(pub ConvTranspose2d);
+
+impl CustomOp3 for ConvTranspose2dBias {
     fn name(&self) -> &'static str {
-        "fcn-conv-transpose2d"
+        "fcn-conv-transpose2d-bias"
     }
 
     fn cpu_fwd(
@@ -275,6 +281,65 @@ impl CustomOp2 for ConvTranspose2d {
         l1: &Layout,
         s2: &CpuStorage,
         l2: &Layout,
+        s3: &CpuStorage,
+        l3: &Layout,
+    ) -> Result<(CpuStorage, Shape)> {
+        let b = f32s(s3, l3)?;
+        let (_, co, _, _) = l2.shape().dims4()?;
+        if b.len() != co {
+            bail!(
+                "fcn-conv-transpose2d-bias: {} biases for {co} outputs",
+                b.len()
+            );
+        }
+        self.0.fwd(s1, l1, s2, l2, Some(b))
+    }
+
+    fn bwd(
+        &self,
+        x: &Tensor,
+        w: &Tensor,
+        _b: &Tensor,
+        res: &Tensor,
+        grad: &Tensor,
+    ) -> Result<(Option<Tensor>, Option<Tensor>, Option<Tensor>)> {
+        let (gx, gw) = self.0.bwd(x, w, res, grad)?;
+        let gb = grad.contiguous()?.apply_op1_no_bwd(&ChannelSum)?;
+        Ok((gx, gw, Some(gb)))
+    }
+}
+
+/// `[n,c,h,w] -> [c]`: the sum over images and pixels of each channel.
+struct ChannelSum;
+
+impl CustomOp1 for ChannelSum {
+    fn name(&self) -> &'static str {
+        "fcn-channel-sum"
+    }
+    fn cpu_fwd(&self, s: &CpuStorage, l: &Layout) -> Result<(CpuStorage, Shape)> {
+        let (n, c, h, w) = l.shape().dims4()?;
+        let x = f32s(s, l)?;
+        let px = h * w;
+        let sums: Vec<f64> = (0..n * c)
+            .into_par_iter()
+            .map(|p| x[p * px..(p + 1) * px].iter().map(|&v| v as f64).sum())
+            .collect();
+        let mut out = vec![0f32; c];
+        for (ch, o) in out.iter_mut().enumerate() {
+            *o = (0..n).map(|i| sums[i * c + ch]).sum::<f64>() as f32;
+        }
+        Ok((CpuStorage::F32(out), Shape::from(c)))
+    }
+}
+
+impl ConvTranspose2d {
+    fn fwd(
+        &self,
+        s1: &CpuStorage,
+        l1: &Layout,
+        s2: &CpuStorage,
+        l2: &Layout,
+        bias: Option<&[f32]>,
     ) -> Result<(CpuStorage, Shape)> {
         let (n, ci, h, w) = l1.shape().dims4()?;
         let (ci2, co, k, _) = l2.shape().dims4()?;
@@ -299,8 +364,29 @@ impl CustomOp2 for ConvTranspose2d {
                 t,
             );
             col2im(&cols, &g, yi);
+            if let Some(b) = bias {
+                for (plane, &bv) in yi.chunks_mut(opx).zip(b) {
+                    plane.iter_mut().for_each(|v| *v += bv);
+                }
+            }
         });
         Ok((CpuStorage::F32(y), Shape::from((n, co, g.h, g.w))))
+    }
+}
+
+impl CustomOp2 for ConvTranspose2d {
+    fn name(&self) -> &'static str {
+        "fcn-conv-transpose2d"
+    }
+
+    fn cpu_fwd(
+        &self,
+        s1: &CpuStorage,
+        l1: &Layout,
+        s2: &CpuStorage,
+        l2: &Layout,
+    ) -> Result<(CpuStorage, Shape)> {
+        self.fwd(s1, l1, s2, l2, None)
     }
 
     fn bwd(

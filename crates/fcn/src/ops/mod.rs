@@ -82,18 +82,18 @@ pub fn conv_transpose2d(
     padding: usize,
     stride: usize,
 ) -> Result<Tensor> {
-    let y = if fast(x) {
-        x.contiguous()?.apply_op2(
+    if fast(x) {
+        Ok(x.contiguous()?.apply_op3(
             &w.contiguous()?,
-            conv::ConvTranspose2d {
+            &b.contiguous()?,
+            conv::ConvTranspose2dBias(conv::ConvTranspose2d {
                 stride,
                 pad: padding,
-            },
-        )?
+            }),
+        )?)
     } else {
-        x.conv_transpose2d(w, padding, 0, stride, 1)?
-    };
-    add_bias(y, b)
+        add_bias(x.conv_transpose2d(w, padding, 0, stride, 1)?, b)
+    }
 }
 
 /// 2×2 max pooling, stride 2 (odd trailing rows/columns are dropped).
