@@ -18,7 +18,7 @@ use crate::error::{Error, Result};
 use crate::human::body::{BodySampler, PosedBody};
 use crate::human::shape::SHAPE_NAMES;
 use crate::human::HumanModel;
-use crate::render::{render, Frame};
+use crate::render::render;
 use crate::scene::sets::{CameraDef, SetDef};
 use crate::scene::{compose, Placement};
 use dataset::{Compression, GroundTruth, Kind, Meta, Sample, Writer};
@@ -57,7 +57,6 @@ pub struct Generated {
     pub sample: Sample,
     pub body: PosedBody,
     pub placement: Placement,
-    pub frame: Frame,
     pub stats: SampleStats,
 }
 
@@ -148,15 +147,14 @@ impl<'m> Generator<'m> {
             occluder_fraction: placement.occluder_fraction,
         };
         let sample = Sample {
-            depth: frame.depth.clone(),
-            label: frame.label.clone(),
+            depth: frame.depth,
+            label: frame.label,
             truth,
         };
         Ok(Generated {
             sample,
             body,
             placement,
-            frame,
             stats,
         })
     }

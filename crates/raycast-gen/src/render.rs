@@ -1,14 +1,16 @@
-//! Ray casting a scene into depth and labels: one compressed-wide BVH (obvhs CWBVH, built with
+//! Ray casting a scene into depth and labels: one binary BVH (obvhs Bvh2, built with
 //! PLOC: Meister & Bittner 2018, <https://meistdan.github.io/publications/ploc/paper.pdf>) over
 //! the body's triangles and the analytic clutter shapes, one ray per pixel centre.
 //!
-//! Rays are only traced inside the image rectangle the scene's geometry projects to; every
-//! other pixel is background without touching the BVH.
+//! Rays are only traced where some triangle's or shape's projected bounds cover the pixel
+//! centre; every other pixel is background without touching the BVH. Back-facing triangles are
+//! left out: on a closed surface seen from outside the first hit always faces the camera.
 
 use glam::{Vec3, Vec3A};
 use obvhs::aabb::Aabb;
-use obvhs::cwbvh::builder::build_cwbvh;
-use obvhs::cwbvh::CwBvh;
+use obvhs::bvh2::leaf_collapser::collapse;
+use obvhs::bvh2::Bvh2;
+use obvhs::ploc::PlocBuilder;
 use obvhs::ray::{Ray, RayHit};
 use obvhs::triangle::Triangle;
 use obvhs::{Boundable, BvhBuildParams};
@@ -55,7 +57,7 @@ enum Item {
 
 /// A built BVH over a scene's camera-facing triangles and its shapes.
 pub struct Bvh {
-    bvh: CwBvh,
+    bvh: Bvh2,
     items: Vec<Item>,
 }
 
@@ -76,8 +78,19 @@ impl Bvh {
             .map(|&i| Prim(scene.triangles[i].aabb()))
             .collect();
         aabbs.extend(scene.shapes.iter().map(|s| Prim(s.aabb())));
-        let mut build_time = std::time::Duration::ZERO;
-        let bvh = build_cwbvh(&aabbs, BvhBuildParams::very_fast_build(), &mut build_time);
+        // PLOC with the smallest search radius and no reinsertion pass: the scene lives for one
+        // frame of ~10^4–10^5 rays, so build time matters more than the last bit of quality.
+        let p = BvhBuildParams::very_fast_build();
+        let mut bvh = PlocBuilder::with_capacity(aabbs.len()).build(
+            p.ploc_search_distance,
+            &aabbs,
+            (0..aabbs.len() as u32).collect(),
+            p.sort_precision,
+            p.search_depth_threshold,
+        );
+        // Up to 4 primitives per leaf: a shallower tree for the few rays a frame traces (a CWBVH
+        // conversion costs more per frame than its faster traversal saves here).
+        collapse(&mut bvh, 4, 1.0);
         let items = bvh
             .primitive_indices
             .iter()
@@ -141,10 +154,10 @@ fn project_box(a: &Aabb, cam: &CameraDef) -> Option<(usize, usize, usize, usize)
     (x0 < x1 && y0 < y1).then_some((x0, x1, y0, y1))
 }
 
-/// Marks the pixels a ray could hit: every pixel centre inside the projected bounding box of
-/// a camera-facing triangle, and inside the projected bounds of each shape. Only these pixels
-/// get a ray; the rest are background without touching the BVH.
-fn coverage(scene: &Scene, cam: &CameraDef) -> Vec<bool> {
+/// Marks the pixels a ray could hit: every pixel centre inside the projected bounding box of a
+/// camera-facing triangle or of a shape. Only these pixels get a ray; the rest are background
+/// without touching the BVH.
+pub fn coverage(scene: &Scene, cam: &CameraDef) -> Vec<bool> {
     let (w, h) = (cam.width, cam.height);
     let mut mask = vec![false; w * h];
     let (fx, fy, cx, cy) = (cam.fx as f32, cam.fy as f32, cam.cx as f32, cam.cy as f32);
@@ -195,46 +208,25 @@ fn coverage(scene: &Scene, cam: &CameraDef) -> Vec<bool> {
     mask
 }
 
-/// Casts one ray per pixel centre. Depth is z (not ray length): rays have direction
-/// ((u - cx)/fx, (v - cy)/fy, 1), so the hit parameter t is the depth itself.
-pub fn render(scene: &Scene, cam: &CameraDef) -> Frame {
+/// The per-pixel loop over covered pixels: `trace` gives the nearest hit of a ray.
+fn cast(scene: &Scene, cam: &CameraDef, mut trace: impl FnMut(&Ray) -> Option<(f32, u8)>) -> Frame {
     let (w, h) = (cam.width, cam.height);
     let mut depth = vec![cam.max_depth; w * h];
     let mut label = vec![0u8; w * h];
     let mask = coverage(scene, cam);
-    let rays = mask.iter().filter(|&&m| m).count();
-    if rays == 0 {
-        return Frame {
-            width: w,
-            height: h,
-            depth,
-            label,
-            rays,
-        };
-    }
-    let bvh = Bvh::build(scene);
     let (fx, fy, cx, cy) = (cam.fx as f32, cam.fy as f32, cam.cx as f32, cam.cy as f32);
+    let mut rays = 0;
     for y in 0..h {
         let dy = (y as f32 - cy) / fy;
         for x in 0..w {
             if !mask[y * w + x] {
                 continue;
             }
+            rays += 1;
             let dir = Vec3A::new((x as f32 - cx) / fx, dy, 1.0);
-            let ray = Ray::new(Vec3A::ZERO, dir, 0.0, cam.max_depth);
-            let mut hit = RayHit::none();
-            let found = bvh
-                .bvh
-                .ray_traverse(ray, &mut hit, |r, slot| match &bvh.items[slot] {
-                    Item::Tri(t, _) => t.intersect(r),
-                    Item::Shape(k) => scene.shapes[*k as usize].intersect(r),
-                });
-            if found {
-                depth[y * w + x] = hit.t.min(cam.max_depth);
-                label[y * w + x] = match &bvh.items[hit.primitive_id as usize] {
-                    Item::Tri(_, l) => *l,
-                    Item::Shape(_) => 0,
-                };
+            if let Some((t, l)) = trace(&Ray::new(Vec3A::ZERO, dir, 0.0, cam.max_depth)) {
+                depth[y * w + x] = t.min(cam.max_depth);
+                label[y * w + x] = l;
             }
         }
     }
@@ -245,4 +237,27 @@ pub fn render(scene: &Scene, cam: &CameraDef) -> Frame {
         label,
         rays,
     }
+}
+
+/// Casts one ray per pixel centre through a BVH built for this scene. Depth is z (not ray
+/// length): rays have direction ((u - cx)/fx, (v - cy)/fy, 1), so the hit parameter t is the
+/// depth itself.
+pub fn render(scene: &Scene, cam: &CameraDef) -> Frame {
+    let bvh = Bvh::build(scene);
+    cast(scene, cam, |ray| {
+        let mut hit = RayHit::none();
+        let found = bvh
+            .bvh
+            .ray_traverse(*ray, &mut hit, |r, slot| match &bvh.items[slot] {
+                Item::Tri(t, _) => t.intersect(r),
+                Item::Shape(k) => scene.shapes[*k as usize].intersect(r),
+            });
+        found.then(|| {
+            let l = match &bvh.items[hit.primitive_id as usize] {
+                Item::Tri(_, l) => *l,
+                Item::Shape(_) => 0,
+            };
+            (hit.t, l)
+        })
+    })
 }

@@ -127,7 +127,7 @@ impl<'a> BodyHulls<'a> {
                 Pose3::from_translation(Vector::new(centre.x, centre.y, centre.z)),
                 Box::new(Ball::new(*radius)),
             ),
-            Shape::Cuboid { pose, half } => {
+            Shape::Cuboid { pose, half, .. } => {
                 let (_, r, t) = pose.to_scale_rotation_translation();
                 (
                     Pose3::from_parts(

@@ -15,11 +15,14 @@ pub enum Shape {
     /// An oriented box with half extents `half` in its local frame.
     Cuboid {
         pose: Affine3A,
+        /// `pose` inverted once, since every ray needs it.
+        to_local: Affine3A,
         half: Vec3,
     },
     /// A cone frustum along local +Z from z = 0 (radius `r0`) to z = `length` (radius `r1`).
     Cone {
         pose: Affine3A,
+        to_local: Affine3A,
         r0: f32,
         r1: f32,
         length: f32,
@@ -41,8 +44,10 @@ impl Shape {
     }
 
     pub fn cuboid(centre: Vec3, rotation: Quat, half: Vec3) -> Self {
+        let pose = Affine3A::from_rotation_translation(rotation, centre);
         Shape::Cuboid {
-            pose: Affine3A::from_rotation_translation(rotation, centre),
+            pose,
+            to_local: pose.inverse(),
             half,
         }
     }
@@ -50,8 +55,10 @@ impl Shape {
     /// A cone frustum centred on `centre` (its mid-length point), axis `rotation * Z`.
     pub fn cone(centre: Vec3, rotation: Quat, r0: f32, r1: f32, length: f32) -> Self {
         let base = centre - rotation * Vec3::Z * (length * 0.5);
+        let pose = Affine3A::from_rotation_translation(rotation, base);
         Shape::Cone {
-            pose: Affine3A::from_rotation_translation(rotation, base),
+            pose,
+            to_local: pose.inverse(),
             r0,
             r1,
             length,
@@ -62,7 +69,7 @@ impl Shape {
     pub fn hull_points(&self, ring: usize) -> Vec<Vec3> {
         match self {
             Shape::Sphere { .. } => Vec::new(),
-            Shape::Cuboid { pose, half } => (0..8)
+            Shape::Cuboid { pose, half, .. } => (0..8)
                 .map(|i| {
                     let s = Vec3::new(
                         if i & 1 == 0 { -1.0 } else { 1.0 },
@@ -77,6 +84,7 @@ impl Shape {
                 r0,
                 r1,
                 length,
+                ..
             } => {
                 let mut p = Vec::new();
                 for (z, r) in [(0.0, *r0), (*length, *r1)] {
@@ -113,17 +121,18 @@ impl Shape {
     pub fn contains(&self, p: Vec3) -> bool {
         match self {
             Shape::Sphere { centre, radius } => p.distance_squared(*centre) <= radius * radius,
-            Shape::Cuboid { pose, half } => {
-                let l = pose.inverse().transform_point3(p);
+            Shape::Cuboid { to_local, half, .. } => {
+                let l = to_local.transform_point3(p);
                 l.abs().cmple(*half).all()
             }
             Shape::Cone {
-                pose,
+                to_local,
                 r0,
                 r1,
                 length,
+                ..
             } => {
-                let l = pose.inverse().transform_point3(p);
+                let l = to_local.transform_point3(p);
                 if l.z < 0.0 || l.z > *length {
                     return false;
                 }
@@ -155,8 +164,11 @@ impl Shape {
                 }
                 f32::INFINITY
             }
-            Shape::Cuboid { pose, half } => {
-                let inv = pose.inverse();
+            Shape::Cuboid {
+                to_local: inv,
+                half,
+                ..
+            } => {
                 let (lo, ld) = (inv.transform_point3(o), inv.transform_vector3(d));
                 let inv_d = ld.recip();
                 let t0 = (-*half - lo) * inv_d;
@@ -175,12 +187,12 @@ impl Shape {
                 }
             }
             Shape::Cone {
-                pose,
+                to_local: inv,
                 r0,
                 r1,
                 length,
+                ..
             } => {
-                let inv = pose.inverse();
                 let (lo, ld) = (inv.transform_point3(o), inv.transform_vector3(d));
                 let k = (r1 - r0) / length;
                 let mut best = f32::INFINITY;
