@@ -80,12 +80,15 @@ fn skip_net_learns_rectangles_and_beats_the_untrained_baseline() {
     let te = write_rects(&dir.path().join("test.h5"), 16, 80, 60, 2);
     let cfg = quiet(TrainConfig {
         val_data: vec![te.clone()],
-        epochs: 14,
+        epochs: 8,
         batch: 8,
-        scale: 0.5,
+        scale: 1.0,
         seed: 3,
         warmup_steps: 10,
         arch: Arch::Skip,
+        // Full resolution and AdamW: at scale 0.5 with the thesis' SGD the net ends at 0.89-0.90
+        // pixel accuracy, too close to the bar to survive a change of summation order.
+        optimiser: Optimiser::adamw(),
         ..TrainConfig::thesis(vec![tr], dir.path().join("model"))
     });
     let r = train(&cfg, &Device::Cpu).unwrap();
