@@ -112,29 +112,26 @@ impl Bvh {
     }
 }
 
-/// Pixel rectangle [x0, x1) × [y0, y1) that an axis-aligned box can cover.
-fn project_box(a: &Aabb, cam: &CameraDef) -> Option<(usize, usize, usize, usize)> {
-    let (lo, hi) = (Vec3::from(a.min), Vec3::from(a.max));
-    if !lo.is_finite() || !hi.is_finite() || hi.z <= 0.0 {
-        return None;
+/// Pixel rectangle a shape can cover: from its hull points where they all lie in front of the
+/// camera (much tighter than its world box for a rotated cube or cone), else from its box.
+fn project_shape(s: &Shape, cam: &CameraDef) -> Option<(usize, usize, usize, usize)> {
+    let pts = s.hull_points(16);
+    if pts.is_empty() || pts.iter().any(|p| p.z <= 1e-3) {
+        return project_box(&s.aabb(), cam);
     }
-    if lo.z <= 1e-3 {
-        // The box reaches the camera plane: its projection is unbounded.
-        return Some((0, cam.width, 0, cam.height));
-    }
-    // The extreme projections of a box in front of the camera occur at its corners.
+    project_points(&pts, cam)
+}
+
+/// Pixel rectangle [x0, x1) × [y0, y1) whose pixel centres may see any point of the convex hull
+/// of `pts` (all in front of the camera), with a one-pixel margin.
+fn project_points(pts: &[Vec3], cam: &CameraDef) -> Option<(usize, usize, usize, usize)> {
     let (mut u0, mut u1, mut v0, mut v1) = (
         f64::INFINITY,
         f64::NEG_INFINITY,
         f64::INFINITY,
         f64::NEG_INFINITY,
     );
-    for i in 0..8 {
-        let p = Vec3::new(
-            if i & 1 == 0 { lo.x } else { hi.x },
-            if i & 2 == 0 { lo.y } else { hi.y },
-            if i & 4 == 0 { lo.z } else { hi.z },
-        );
+    for p in pts {
         let u = cam.fx * p.x as f64 / p.z as f64 + cam.cx;
         let v = cam.fy * p.y as f64 / p.z as f64 + cam.cy;
         u0 = u0.min(u);
@@ -152,6 +149,29 @@ fn project_box(a: &Aabb, cam: &CameraDef) -> Option<(usize, usize, usize, usize)
         clamp(v1.ceil() + 2.0, cam.height),
     );
     (x0 < x1 && y0 < y1).then_some((x0, x1, y0, y1))
+}
+
+/// Pixel rectangle that an axis-aligned box can cover.
+fn project_box(a: &Aabb, cam: &CameraDef) -> Option<(usize, usize, usize, usize)> {
+    let (lo, hi) = (Vec3::from(a.min), Vec3::from(a.max));
+    if !lo.is_finite() || !hi.is_finite() || hi.z <= 0.0 {
+        return None;
+    }
+    if lo.z <= 1e-3 {
+        // The box reaches the camera plane: its projection is unbounded.
+        return Some((0, cam.width, 0, cam.height));
+    }
+    // The extreme projections of a box in front of the camera occur at its corners.
+    let corners: Vec<Vec3> = (0..8)
+        .map(|i| {
+            Vec3::new(
+                if i & 1 == 0 { lo.x } else { hi.x },
+                if i & 2 == 0 { lo.y } else { hi.y },
+                if i & 4 == 0 { lo.z } else { hi.z },
+            )
+        })
+        .collect();
+    project_points(&corners, cam)
 }
 
 /// Marks the pixels a ray could hit: every pixel centre inside the projected bounding box of a
@@ -201,7 +221,7 @@ pub fn coverage(scene: &Scene, cam: &CameraDef) -> Vec<bool> {
         }
     }
     for s in &scene.shapes {
-        if let Some(r) = project_box(&s.aabb(), cam) {
+        if let Some(r) = project_shape(s, cam) {
             fill(r.0, r.1, r.2, r.3);
         }
     }
