@@ -38,7 +38,7 @@ pub use error::{Error, Result};
 pub use merge::merge;
 pub use meta::{Compression, Intrinsics, Kind, Meta, FORMAT};
 pub use reader::Reader;
-pub use writer::{GroundTruth, Sample, Writer};
+pub use writer::{pack, GroundTruth, Packed, Sample, Writer};
 
 /// Dataset and attribute names, defined once.
 pub mod names {

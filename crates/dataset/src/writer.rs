@@ -41,12 +41,66 @@ pub struct Sample {
     pub truth: GroundTruth,
 }
 
+/// A sample whose image chunks are already filtered (byte shuffle + deflate 1, or raw) exactly
+/// as the file's filter pipeline would, so the costly compression can run on worker threads
+/// while one thread does the (serial) HDF5 writes. Made by [`pack`].
+#[derive(Debug, Clone)]
+pub struct Packed {
+    depth: Vec<u8>,
+    label: Vec<u8>,
+    pixels: usize,
+    compression: Compression,
+    pub truth: GroundTruth,
+}
+
+/// HDF5's shuffle filter: byte k of every element, for k = 0..size.
+fn shuffle(bytes: &[u8], size: usize) -> Vec<u8> {
+    let n = bytes.len() / size;
+    let mut out = vec![0u8; bytes.len()];
+    for (i, e) in bytes.chunks_exact(size).enumerate() {
+        for (k, &b) in e.iter().enumerate() {
+            out[k * n + i] = b;
+        }
+    }
+    out
+}
+
+fn deflate1(bytes: &[u8]) -> Vec<u8> {
+    use std::io::Write;
+    let mut e = flate2::write::ZlibEncoder::new(
+        Vec::with_capacity(bytes.len() / 4 + 64),
+        flate2::Compression::new(1),
+    );
+    e.write_all(bytes).expect("writing to a Vec");
+    e.finish().expect("writing to a Vec")
+}
+
+/// Filters a sample's chunks for a file written with `compression`. `None` for LZF, whose
+/// chunks only HDF5 itself compresses here.
+pub fn pack(sample: &Sample, compression: Compression) -> Option<Packed> {
+    let depth: Vec<u8> = sample.depth.iter().flat_map(|d| d.to_le_bytes()).collect();
+    let (depth, label) = match compression {
+        Compression::None => (depth, sample.label.clone()),
+        // Shuffle of 1-byte elements is the identity.
+        Compression::Gzip1 => (deflate1(&shuffle(&depth, 4)), deflate1(&sample.label)),
+        Compression::Lzf => return None,
+    };
+    Some(Packed {
+        depth,
+        label,
+        pixels: sample.depth.len(),
+        compression,
+        truth: sample.truth.clone(),
+    })
+}
+
 /// Writes one file of the contract. Call [`Writer::finish`] to mark it complete; a writer
 /// dropped before that leaves a file every reader refuses (and `--resume` can continue).
 pub struct Writer {
     file: hdf5::File,
     path: PathBuf,
     meta: Meta,
+    compression: Compression,
     done: Vec<bool>,
     last_flush: Instant,
 }
@@ -97,6 +151,7 @@ impl Writer {
             file,
             path: path.to_path_buf(),
             meta: meta.clone(),
+            compression,
             done: vec![false; meta.len],
             last_flush: Instant::now(),
         })
@@ -123,10 +178,23 @@ impl Writer {
             .at(path)?
             .write_scalar(&0u8)
             .at(path)?;
+        // The file's own filters say how its chunks are compressed.
+        let filters = file.dataset(LABEL).at(path)?.filters();
+        let compression = if filters
+            .iter()
+            .any(|f| matches!(f, hdf5::filters::Filter::Deflate(_)))
+        {
+            Compression::Gzip1
+        } else if filters.is_empty() {
+            Compression::None
+        } else {
+            Compression::Lzf
+        };
         Ok(Self {
             file,
             path: path.to_path_buf(),
             meta: meta.clone(),
+            compression,
             done: done.iter().map(|&d| d == 1).collect(),
             last_flush: Instant::now(),
         })
@@ -237,6 +305,11 @@ impl Writer {
         &self.meta
     }
 
+    /// The image filter this file was created with.
+    pub fn compression(&self) -> Compression {
+        self.compression
+    }
+
     pub fn path(&self) -> &Path {
         &self.path
     }
@@ -267,8 +340,75 @@ impl Writer {
         Ok(())
     }
 
+    /// Writes a [`pack`]ed sample: its chunks go to the file as they are.
+    pub fn write_packed(&mut self, slot: usize, p: &Packed) -> Result<()> {
+        let path = self.path.clone();
+        if p.compression != self.compression {
+            return Err(Error::Format {
+                path,
+                why: format!(
+                    "sample packed for {:?}, the file uses {:?}",
+                    p.compression, self.compression
+                ),
+            });
+        }
+        self.check_sample(slot, p.pixels, &p.truth)?;
+        for (name, bytes) in [(DEPTH, &p.depth), (LABEL, &p.label)] {
+            let ds = self.file.dataset(name).at(&path)?;
+            let offset: [u64; 3] = [slot as u64, 0, 0];
+            // SAFETY: the dataset is open and chunked one image per chunk; `bytes` is one
+            // whole chunk filtered by the dataset's own pipeline (filter mask 0 = all applied).
+            let rc = hdf5::sync::sync(|| unsafe {
+                hdf5_sys::h5d::H5Dwrite_chunk(
+                    ds.id(),
+                    hdf5_sys::h5p::H5P_DEFAULT,
+                    0,
+                    offset.as_ptr(),
+                    bytes.len(),
+                    bytes.as_ptr().cast(),
+                )
+            });
+            if rc < 0 {
+                return Err(Error::Dataset {
+                    path,
+                    dataset: name.into(),
+                    why: format!("direct chunk write of sample {slot} failed"),
+                });
+            }
+        }
+        self.write_truth(slot, &p.truth)
+    }
+
     /// Writes sample `slot` (0-based position in this file).
     pub fn write_sample(&mut self, slot: usize, sample: &Sample) -> Result<()> {
+        self.check_slot(slot, sample.label.len(), LABEL)?;
+        match pack(sample, self.compression) {
+            Some(packed) => self.write_packed(slot, &packed),
+            None => {
+                self.check_sample(slot, sample.depth.len(), &sample.truth)?;
+                let (h, w, p) = (self.meta.height, self.meta.width, self.path.clone());
+                let f = &self.file;
+                f.dataset(DEPTH)
+                    .at(&p)?
+                    .write_slice(
+                        ArrayView2::from_shape((h, w), &sample.depth).unwrap(),
+                        s![slot, .., ..],
+                    )
+                    .at(&p)?;
+                f.dataset(LABEL)
+                    .at(&p)?
+                    .write_slice(
+                        ArrayView2::from_shape((h, w), &sample.label).unwrap(),
+                        s![slot, .., ..],
+                    )
+                    .at(&p)?;
+                self.write_truth(slot, &sample.truth)
+            }
+        }
+    }
+
+    /// Refuses a sample that does not fit this file: wrong kind, size or skeleton.
+    fn check_sample(&self, slot: usize, pixels: usize, t: &GroundTruth) -> Result<()> {
         let p = self.path.clone();
         if self.meta.kind != Kind::Samples {
             return Err(Error::Format {
@@ -276,10 +416,7 @@ impl Writer {
                 why: "a predictions file holds no samples".into(),
             });
         }
-        self.check_slot(slot, sample.depth.len(), DEPTH)?;
-        self.check_slot(slot, sample.label.len(), LABEL)?;
-        let t = &sample.truth;
-        let j = self.meta.joint_names.len().max(1);
+        self.check_slot(slot, pixels, DEPTH)?;
         if t.joints.len() != self.meta.joint_names.len()
             || t.pose.len() != self.meta.joint_names.len()
         {
@@ -304,23 +441,13 @@ impl Writer {
                 ),
             });
         }
-        let (h, w) = (self.meta.height, self.meta.width);
+        Ok(())
+    }
+
+    fn write_truth(&mut self, slot: usize, t: &GroundTruth) -> Result<()> {
+        let p = self.path.clone();
+        let j = self.meta.joint_names.len().max(1);
         let f = &self.file;
-        let image3 = |name: &str| f.dataset(name);
-        image3(DEPTH)
-            .at(&p)?
-            .write_slice(
-                ArrayView2::from_shape((h, w), &sample.depth).unwrap(),
-                s![slot, .., ..],
-            )
-            .at(&p)?;
-        image3(LABEL)
-            .at(&p)?
-            .write_slice(
-                ArrayView2::from_shape((h, w), &sample.label).unwrap(),
-                s![slot, .., ..],
-            )
-            .at(&p)?;
         let flat = |v: &[[f32; 3]]| v.iter().flatten().copied().collect::<Vec<f32>>();
         let mut joints = flat(&t.joints);
         let mut pose = flat(&t.pose);

@@ -189,6 +189,12 @@ pub struct RunConfig {
     pub compression: Compression,
 }
 
+/// A sample on its way to the writer.
+enum Ready {
+    Packed(dataset::Packed),
+    Raw(Sample),
+}
+
 /// What a run did.
 #[derive(Debug, Clone, Default)]
 pub struct RunSummary {
@@ -255,7 +261,8 @@ pub fn run(
         .map_err(|e| Error::Invalid(e.to_string()))?;
     let start = Instant::now();
     let abort = AtomicBool::new(false);
-    let (tx, rx) = sync_channel::<(usize, Result<Generated>)>(cfg.threads.max(1) * 2);
+    let (tx, rx) = sync_channel::<(usize, Result<(Ready, SampleStats)>)>(cfg.threads.max(1) * 2);
+    let compression = writer.compression();
     let limit = stop_after.unwrap_or(usize::MAX);
     let result = std::thread::scope(|s| -> Result<()> {
         let abort = &abort;
@@ -269,7 +276,14 @@ pub fn run(
                     if abort.load(Ordering::Relaxed) {
                         return;
                     }
-                    let r = g.generate((base + slot) as u64);
+                    // Compression runs here, in parallel; the writer only stores chunks.
+                    let r = g.generate((base + slot) as u64).map(|x| {
+                        let ready = match dataset::pack(&x.sample, compression) {
+                            Some(p) => Ready::Packed(p),
+                            None => Ready::Raw(x.sample),
+                        };
+                        (ready, x.stats)
+                    });
                     if tx.send((slot, r)).is_err() {
                         abort.store(true, Ordering::Relaxed);
                     }
@@ -284,14 +298,19 @@ pub fn run(
                     return Err(e);
                 }
             };
-            if let Err(e) = writer.write_sample(slot, &r.sample) {
+            let (ready, stats) = r;
+            let written = match &ready {
+                Ready::Packed(p) => writer.write_packed(slot, p),
+                Ready::Raw(s) => writer.write_sample(slot, s),
+            };
+            if let Err(e) = written {
                 abort.store(true, Ordering::Relaxed);
                 return Err(e.into());
             }
             summary.written += 1;
-            summary.rays += r.stats.rays;
-            summary.pose_tries += r.stats.pose_tries;
-            summary.clutter += r.stats.clutter;
+            summary.rays += stats.rays;
+            summary.pose_tries += stats.pose_tries;
+            summary.clutter += stats.clutter;
             progress(summary.written, todo.len());
             if summary.written >= limit {
                 abort.store(true, Ordering::Relaxed);

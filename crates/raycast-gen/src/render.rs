@@ -228,12 +228,31 @@ pub fn coverage(scene: &Scene, cam: &CameraDef) -> Vec<bool> {
     mask
 }
 
-/// The per-pixel loop over covered pixels: `trace` gives the nearest hit of a ray.
-fn cast(scene: &Scene, cam: &CameraDef, mut trace: impl FnMut(&Ray) -> Option<(f32, u8)>) -> Frame {
+/// Which pixels get a ray.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Pixels {
+    /// Only pixels some geometry's projected bounds cover (the default; same image).
+    Covered,
+    /// Every pixel, as a general renderer would (the benchmark's baseline).
+    All,
+}
+
+/// Casts one ray per pixel centre through a BVH built for this scene. Depth is z (not ray
+/// length): rays have direction ((u - cx)/fx, (v - cy)/fy, 1), so the hit parameter t is the
+/// depth itself.
+pub fn render(scene: &Scene, cam: &CameraDef) -> Frame {
+    trace(scene, cam, &Bvh::build(scene), Pixels::Covered)
+}
+
+/// Traces `pixels` of a frame through an already built `bvh` of `scene`.
+pub fn trace(scene: &Scene, cam: &CameraDef, bvh: &Bvh, pixels: Pixels) -> Frame {
     let (w, h) = (cam.width, cam.height);
     let mut depth = vec![cam.max_depth; w * h];
     let mut label = vec![0u8; w * h];
-    let mask = coverage(scene, cam);
+    let mask = match pixels {
+        Pixels::Covered => coverage(scene, cam),
+        Pixels::All => vec![true; w * h],
+    };
     let (fx, fy, cx, cy) = (cam.fx as f32, cam.fy as f32, cam.cx as f32, cam.cy as f32);
     let mut rays = 0;
     for y in 0..h {
@@ -243,10 +262,25 @@ fn cast(scene: &Scene, cam: &CameraDef, mut trace: impl FnMut(&Ray) -> Option<(f
                 continue;
             }
             rays += 1;
-            let dir = Vec3A::new((x as f32 - cx) / fx, dy, 1.0);
-            if let Some((t, l)) = trace(&Ray::new(Vec3A::ZERO, dir, 0.0, cam.max_depth)) {
-                depth[y * w + x] = t.min(cam.max_depth);
-                label[y * w + x] = l;
+            let ray = Ray::new(
+                Vec3A::ZERO,
+                Vec3A::new((x as f32 - cx) / fx, dy, 1.0),
+                0.0,
+                cam.max_depth,
+            );
+            let mut hit = RayHit::none();
+            let found = bvh
+                .bvh
+                .ray_traverse(ray, &mut hit, |r, slot| match &bvh.items[slot] {
+                    Item::Tri(t, _) => t.intersect(r),
+                    Item::Shape(k) => scene.shapes[*k as usize].intersect(r),
+                });
+            if found {
+                depth[y * w + x] = hit.t.min(cam.max_depth);
+                label[y * w + x] = match &bvh.items[hit.primitive_id as usize] {
+                    Item::Tri(_, l) => *l,
+                    Item::Shape(_) => 0,
+                };
             }
         }
     }
@@ -257,27 +291,4 @@ fn cast(scene: &Scene, cam: &CameraDef, mut trace: impl FnMut(&Ray) -> Option<(f
         label,
         rays,
     }
-}
-
-/// Casts one ray per pixel centre through a BVH built for this scene. Depth is z (not ray
-/// length): rays have direction ((u - cx)/fx, (v - cy)/fy, 1), so the hit parameter t is the
-/// depth itself.
-pub fn render(scene: &Scene, cam: &CameraDef) -> Frame {
-    let bvh = Bvh::build(scene);
-    cast(scene, cam, |ray| {
-        let mut hit = RayHit::none();
-        let found = bvh
-            .bvh
-            .ray_traverse(*ray, &mut hit, |r, slot| match &bvh.items[slot] {
-                Item::Tri(t, _) => t.intersect(r),
-                Item::Shape(k) => scene.shapes[*k as usize].intersect(r),
-            });
-        found.then(|| {
-            let l = match &bvh.items[hit.primitive_id as usize] {
-                Item::Tri(_, l) => *l,
-                Item::Shape(_) => 0,
-            };
-            (hit.t, l)
-        })
-    })
 }

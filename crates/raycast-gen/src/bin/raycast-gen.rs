@@ -418,6 +418,7 @@ fn bench(
     let mut s = SetDef::preset(set)?;
     s.camera = s.camera.resized(width, height);
     let g = Generator::new(&model, s, 1)?;
+    stage_breakdown(&g, compression)?;
     let dir = tempfile_dir()?;
     let (mut ips, mut mrays, mut ms) = (Vec::new(), Vec::new(), Vec::new());
     for r in 0..repeat {
@@ -448,6 +449,98 @@ fn bench(
         median(&mut ips),
         median(&mut mrays),
         median(&mut ms)
+    );
+    Ok(())
+}
+
+/// Where one sample's time goes, single-threaded (medians over 60 samples), and the same frames
+/// traced at every pixel as a general renderer would, for the ratio.
+fn stage_breakdown(g: &Generator, compression: Compression) -> Result<()> {
+    use rand::SeedableRng;
+    use raycast_gen::render::{trace, Bvh, Pixels};
+    let cam = *g.camera();
+    let k = 60;
+    let mut t = vec![Vec::new(); 7];
+    let mut samples = Vec::new();
+    for i in 0..k {
+        let mut rng =
+            rand_chacha::ChaCha8Rng::seed_from_u64(raycast_gen::generate::sample_seed(9, i));
+        let t0 = Instant::now();
+        let body = g.bodies.sample(&mut rng, i)?;
+        let t1 = Instant::now();
+        let (scene, placement) =
+            raycast_gen::scene::compose(g.model, &g.bodies.hulls, &body, &g.set, &cam, &mut rng);
+        let t2 = Instant::now();
+        let bvh = Bvh::build(&scene);
+        let t3 = Instant::now();
+        let frame = trace(&scene, &cam, &bvh, Pixels::Covered);
+        let t4 = Instant::now();
+        let full = trace(&scene, &cam, &bvh, Pixels::All);
+        let t5 = Instant::now();
+        let _ = raycast_gen::truth::part_frames(
+            &placement.vertices,
+            &g.model.triangles,
+            &g.model.triangle_part,
+        );
+        let t6 = Instant::now();
+        if full.depth != frame.depth || full.label != frame.label {
+            bail!("sample {i}: tracing every pixel gave another image than tracing covered pixels");
+        }
+        for (v, (a, b)) in
+            t.iter_mut()
+                .zip([(t0, t1), (t1, t2), (t2, t3), (t3, t4), (t4, t5), (t5, t6)])
+        {
+            v.push(1e3 * (b - a).as_secs_f64());
+        }
+        t[6].push(frame.rays as f64);
+        samples.push(g.generate(i)?.sample);
+    }
+    // HDF5 write with compression, alone.
+    let dir = tempfile_dir()?;
+    let out = dir.join("write.h5");
+    let mut w = dataset::Writer::create(&out, &g.meta(k as usize), compression, true)?;
+    let mut wt = Vec::new();
+    for (slot, s) in samples.iter().enumerate() {
+        let t0 = Instant::now();
+        w.write_sample(slot, s)?;
+        wt.push(1e3 * t0.elapsed().as_secs_f64());
+    }
+    w.finish()?;
+    let _ = std::fs::remove_file(&out);
+    let m: Vec<f64> = t.iter_mut().map(|v| median(v)).collect();
+    let wm = median(&mut wt);
+    println!("per sample, 1 thread, median of {k}:");
+    println!(
+        "  body (shape, pose draws, self-intersection, skin) {:6.2} ms",
+        m[0]
+    );
+    println!(
+        "  scene (placement, clutter, occluder)             {:6.2} ms",
+        m[1]
+    );
+    println!(
+        "  BVH build                                        {:6.2} ms",
+        m[2]
+    );
+    println!(
+        "  trace covered pixels ({:.0} rays)              {:6.2} ms",
+        m[6], m[3]
+    );
+    println!(
+        "  ground truth (part centres and axes)             {:6.2} ms",
+        m[5]
+    );
+    println!(
+        "  HDF5 write ({compression:?}, writer thread)               {:6.2} ms",
+        wm
+    );
+    let px = (cam.width * cam.height) as f64;
+    println!(
+        "  baseline: tracing every pixel ({px:.0} rays, same image) {:6.2} ms = {:.1}× the covered-pixel trace; build + full trace {:.2} ms per frame ({:.1} Mrays/s)",
+        m[4],
+        m[4] / m[3],
+        m[2] + m[4],
+        px / (m[2] + m[4]) / 1e3
     );
     Ok(())
 }
