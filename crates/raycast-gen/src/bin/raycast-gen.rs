@@ -531,7 +531,7 @@ fn stage_breakdown(g: &Generator, compression: Compression) -> Result<()> {
         m[5]
     );
     println!(
-        "  HDF5 write ({compression:?}, writer thread)               {:6.2} ms",
+        "  HDF5 write ({compression:?}: shuffle, deflate, store)      {:6.2} ms (compression runs on the workers in a run)",
         wm
     );
     let px = (cam.width * cam.height) as f64;
