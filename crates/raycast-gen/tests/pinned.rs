@@ -1,0 +1,65 @@
+//! The presets' bytes are a promise: the same (seed, i, set) gives the same sample forever.
+//! These digests were taken from files written before the durability, room and sensor work;
+//! a change here means set 1–4 data changed and is a bug unless the change is intended and said.
+
+use raycast_gen::generate::{run, Generator, RunConfig, Shard};
+use raycast_gen::human::HumanModel;
+use raycast_gen::scene::sets::SetDef;
+use sha2::{Digest, Sha256};
+
+use dataset::{Compression, Reader};
+
+/// SHA-256 over every dataset's values in a fixed order (depth, label, then ground truth).
+fn content_digest(path: &std::path::Path) -> String {
+    let r = Reader::open_samples(path).unwrap();
+    let mut h = Sha256::new();
+    for i in 0..r.len() {
+        for d in r.depth(i).unwrap() {
+            h.update(d.to_le_bytes());
+        }
+        h.update(r.label(i).unwrap());
+        let t = r.truth(i).unwrap();
+        let f = |h: &mut Sha256, v: &[f32]| v.iter().for_each(|x| h.update(x.to_le_bytes()));
+        f(&mut h, &t.joints.concat());
+        f(&mut h, &t.part_centre.concat());
+        f(&mut h, &t.part_axis.concat());
+        f(&mut h, &t.camera_from_body.concat());
+        f(&mut h, &t.shape);
+        f(&mut h, &t.pose.concat());
+        h.update(t.seed.to_le_bytes());
+        h.update(t.index.to_le_bytes());
+    }
+    h.finalize().iter().map(|b| format!("{b:02x}")).collect()
+}
+
+fn digest_of(set: u32) -> String {
+    let model = HumanModel::default_human().unwrap();
+    let mut s = SetDef::preset(set).unwrap();
+    s.camera = s.camera.resized(96, 72);
+    let g = Generator::new(&model, s, 5).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join(format!("set{set}.h5"));
+    let cfg = RunConfig {
+        out: out.clone(),
+        n: 6,
+        shard: Shard::WHOLE,
+        threads: 2,
+        force: false,
+        resume: false,
+        compression: Compression::Gzip1,
+    };
+    run(&g, &cfg, |_, _| {}, None).unwrap();
+    content_digest(&out)
+}
+
+#[test]
+fn presets_keep_their_bytes() {
+    let got: Vec<String> = (1..=4).map(digest_of).collect();
+    let pinned = [
+        "b24ba999eb9ea8300a5c9745457404bce5962ec21262072afbcacfeefbc0d343",
+        "cd5a36b86f6e25b4a73ea3f0377c624bb8619439078b56d3472c19bd9bf0f8ef",
+        "27cb74d487a3108dc99bebcf892eb5a0561f4a42aaf927e751a09336dd719e01",
+        "7c536455ead65d9bca32d59cabd735a93fc021cb423667c9ff97a10d1f3f93a5",
+    ];
+    assert_eq!(got, pinned, "set 1–4 samples changed");
+}
