@@ -23,8 +23,10 @@ fn generate(model: &HumanModel, out: &Path, n: usize, seed: u64) {
         force: true,
         resume: false,
         compression: Compression::Gzip1,
+        durability: Default::default(),
+        stop: None,
     };
-    let s = run(&g, &cfg, |_, _| {}, None).unwrap();
+    let s = run(&g, &cfg, |_| {}, None).unwrap();
     assert_eq!(s.written, n);
 }
 

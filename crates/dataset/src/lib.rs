@@ -16,7 +16,8 @@
 //! | `pose`             | f32     | [N,J,3]    | per-bone XYZ Euler angles in radians                 |
 //! | `seed`             | u64     | [N]        | the seed sample i was generated from                 |
 //! | `index`            | u64     | [N]        | the sample's global index in its set                 |
-//! | `done`             | u8      | [N]        | 1 once sample i is fully written (for `--resume`)     |
+//! | `digest`           | u64     | [N]        | XXH3-64 of sample i's depth (f32 LE) + label bytes    |
+//! | `done`             | u8      | [N]        | 1 once sample i is durably written (for `--resume`)  |
 //!
 //! Prediction files (`kind = "predictions"`) hold `label`, `index` and `done` only, plus optional
 //! `prob` u8 [N,13,H,W] (probability × 255).
@@ -31,6 +32,7 @@ mod merge;
 mod meta;
 mod reader;
 pub mod test_util;
+mod verify;
 mod writer;
 
 pub use classes::{ClassInfo, BACKGROUND, CLASSES, NUM_CLASSES, NUM_PARTS};
@@ -38,7 +40,8 @@ pub use error::{Error, Result};
 pub use merge::merge;
 pub use meta::{Compression, Intrinsics, Kind, Meta, FORMAT};
 pub use reader::Reader;
-pub use writer::{pack, GroundTruth, Packed, Sample, Writer};
+pub use verify::{digest, verify, BadSample, VerifyReport};
+pub use writer::{pack, Durability, GroundTruth, Packed, Sample, Writer};
 
 /// Dataset and attribute names, defined once.
 pub mod names {
@@ -54,6 +57,7 @@ pub mod names {
     pub const SEED: &str = "seed";
     pub const INDEX: &str = "index";
     pub const DONE: &str = "done";
+    pub const DIGEST: &str = "digest";
 
     pub const A_FORMAT: &str = "format";
     pub const A_KIND: &str = "kind";
@@ -130,6 +134,69 @@ mod tests {
             Reader::open(&p).unwrap().label(3).unwrap(),
             test_util::sample(&m, 3).label
         );
+    }
+
+    #[test]
+    fn verify_finds_zeroed_and_truncated_samples_and_resume_rewrites_them() {
+        use test_util::{damage, Damage};
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("v.h5");
+        let m = test_util::write_file(&p, 5, 16, 12).unwrap();
+        let clean = verify(&p).unwrap();
+        assert!(clean.is_ok() && clean.complete && clean.has_digests && clean.done == 5);
+        damage(&p, 1, Damage::Zeroed).unwrap();
+        damage(&p, 3, Damage::Truncated).unwrap();
+        let r = verify(&p).unwrap();
+        let bad: Vec<usize> = r.bad.iter().map(|b| b.slot).collect();
+        assert_eq!(bad, vec![1, 3], "{r:?}");
+        assert!(r.bad[0].why.contains("digest"), "{}", r.bad[0].why);
+        assert!(r.bad[1].why.contains("cannot be read"), "{}", r.bad[1].why);
+        // Resume clears the damaged samples' marks; writing them again gives a clean file.
+        let mut w = Writer::resume(&p, &m).unwrap();
+        assert_eq!(w.repaired(), &[1, 3]);
+        assert_eq!(w.done(), &[true, false, true, false, true]);
+        for i in [1, 3] {
+            w.write_sample(i, &test_util::sample(&m, i)).unwrap();
+        }
+        w.finish().unwrap();
+        assert!(verify(&p).unwrap().is_ok());
+        let r = Reader::open(&p).unwrap();
+        assert_eq!(r.depth(1).unwrap(), test_util::sample(&m, 1).depth);
+    }
+
+    #[test]
+    fn merge_refuses_a_damaged_shard() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("s.h5");
+        test_util::write_file(&p, 3, 16, 12).unwrap();
+        test_util::damage(&p, 2, test_util::Damage::Zeroed).unwrap();
+        let out = dir.path().join("m.h5");
+        let e = merge(&[&p], &out, Compression::Gzip1, false, |_, _| {})
+            .err()
+            .unwrap();
+        assert!(e.to_string().contains("digest"), "{e}");
+        assert!(Reader::open(&out).is_err(), "no complete-looking output");
+    }
+
+    #[test]
+    fn a_complete_file_with_missing_images_is_refused() {
+        // What a kill used to leave: every mark and flag set, some image chunks never stored.
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("holes.h5");
+        let m = test_util::meta(3, 8, 6);
+        {
+            let mut w = Writer::create(&p, &m, Compression::Gzip1, false).unwrap();
+            w.write_sample(0, &test_util::sample(&m, 0)).unwrap();
+        }
+        let f = hdf5::File::open_rw(&p).unwrap();
+        f.dataset(names::DONE).unwrap().write_raw(&[1u8, 1, 1]).unwrap();
+        f.attr(names::A_COMPLETE).unwrap().write_scalar(&1u8).unwrap();
+        drop(f);
+        let e = Reader::open(&p).err().unwrap();
+        assert!(e.to_string().contains("only 1 of 3 images"), "{e}");
+        let r = verify(&p).unwrap();
+        assert_eq!(r.bad.iter().map(|b| b.slot).collect::<Vec<_>>(), vec![1, 2]);
+        assert!(r.bad[0].why.contains("no depth or label chunk"), "{}", r.bad[0].why);
     }
 
     #[test]

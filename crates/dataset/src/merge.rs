@@ -60,6 +60,7 @@ pub fn merge(
     let mut slot = 0;
     let mut seen = std::collections::BTreeSet::new();
     for r in &readers {
+        let digests = r.digests()?;
         for i in 0..r.len() {
             let truth = r.truth(i)?;
             if !seen.insert(truth.index) {
@@ -73,6 +74,19 @@ pub fn merge(
                 label: r.label(i)?,
                 truth,
             };
+            // A damaged shard must not become a merged file that looks whole.
+            if let Some(d) = &digests {
+                if crate::digest(Some(&sample.depth), &sample.label) != d[i] {
+                    return Err(Error::Dataset {
+                        path: r.path().into(),
+                        dataset: crate::names::DEPTH.into(),
+                        why: format!(
+                            "sample {} does not match its digest; run `raycast-gen verify` on it and regenerate with --resume",
+                            sample.truth.index
+                        ),
+                    });
+                }
+            }
             w.write_sample(slot, &sample)?;
             slot += 1;
             progress(slot, total);

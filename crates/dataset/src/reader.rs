@@ -50,7 +50,7 @@ fn get<T: hdf5::H5Type>(file: &hdf5::File, path: &Path, name: &str) -> Result<T>
         })
 }
 
-fn open_file(path: &Path) -> Result<hdf5::File> {
+pub(crate) fn open_file(path: &Path) -> Result<hdf5::File> {
     if !path.exists() {
         return Err(Error::Missing { path: path.into() });
     }
@@ -68,7 +68,7 @@ pub(crate) fn read_meta(path: &Path) -> Result<Meta> {
     meta_of(&file, path)
 }
 
-fn meta_of(file: &hdf5::File, path: &Path) -> Result<Meta> {
+pub(crate) fn meta_of(file: &hdf5::File, path: &Path) -> Result<Meta> {
     let format = get_str(file, path, A_FORMAT)?;
     if format != FORMAT {
         return Err(Error::Format {
@@ -149,6 +149,31 @@ impl Reader {
                 done: done.iter().filter(|&&d| d == 1).count(),
                 total: meta.len,
             });
+        }
+        // Cheap check that a complete file holds every image: a file cut short or written by a
+        // killed older version can say complete while chunks are missing (they read as zeros).
+        let images: &[&str] = match meta.kind {
+            Kind::Samples => &[DEPTH, LABEL],
+            Kind::Predictions => &[LABEL],
+        };
+        for &name in images {
+            let ds = file.dataset(name).map_err(|_| Error::Dataset {
+                path: path.into(),
+                dataset: name.into(),
+                why: "missing".into(),
+            })?;
+            if let Some(n) = crate::verify::stored_chunks(&ds) {
+                if n != meta.len as u64 {
+                    return Err(Error::Dataset {
+                        path: path.into(),
+                        dataset: name.into(),
+                        why: format!(
+                            "only {n} of {} images are stored although the file says it is complete; `raycast-gen verify` lists the bad samples",
+                            meta.len
+                        ),
+                    });
+                }
+            }
         }
         if meta.kind == Kind::Samples {
             for name in [
@@ -247,6 +272,14 @@ impl Reader {
 
     pub fn label(&self, i: usize) -> Result<Vec<u8>> {
         self.label_range(i..i + 1)
+    }
+
+    /// Per-sample digests (see [`crate::digest`]); `None` for files written before they existed.
+    pub fn digests(&self) -> Result<Option<Vec<u64>>> {
+        match self.file.dataset(DIGEST) {
+            Ok(d) => Ok(Some(d.read_raw().at(&self.path)?)),
+            Err(_) => Ok(None),
+        }
     }
 
     /// Global set indices of all samples.

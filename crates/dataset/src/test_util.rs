@@ -2,7 +2,9 @@
 
 use std::path::Path;
 
-use crate::{Compression, GroundTruth, Intrinsics, Kind, Meta, Result, Sample, Writer, NUM_PARTS};
+use crate::{
+    Compression, GroundTruth, Intrinsics, Kind, Meta, Reader, Result, Sample, Writer, NUM_PARTS,
+};
 
 /// Metadata of a small synthetic samples file.
 pub fn meta(len: usize, width: usize, height: usize) -> Meta {
@@ -65,4 +67,87 @@ pub fn write_file(path: &Path, len: usize, width: usize, height: usize) -> Resul
     }
     w.finish()?;
     Ok(m)
+}
+
+/// Ways a test damages one stored image, as a crash, a disk or a hand edit might.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Damage {
+    /// The depth image's values replaced by zeros (a valid chunk with the wrong content).
+    Zeroed,
+    /// The depth chunk's stored bytes cut to half their length (it no longer decodes).
+    Truncated,
+}
+
+/// Damages the depth image of `slot` in `path` in place. For tests of verify and resume.
+pub fn damage(path: &Path, slot: usize, how: Damage) -> Result<()> {
+    use crate::error::Context;
+    let file = hdf5::File::open_rw(path).at(path)?;
+    let ds = file.dataset(crate::names::DEPTH).at(path)?;
+    let shape = ds.shape();
+    match how {
+        Damage::Zeroed => {
+            let zeros = ndarray::Array3::<f32>::zeros((1, shape[1], shape[2]));
+            ds.write_slice(&zeros, ndarray::s![slot..slot + 1, .., ..])
+                .at(path)?;
+        }
+        Damage::Truncated => {
+            let offset: [u64; 3] = [slot as u64, 0, 0];
+            let (mut mask, mut addr, mut size) = (0u32, 0, 0);
+            let mut buf;
+            // SAFETY: valid dataset id and out pointers; `buf` is sized from the chunk's own
+            // stored size before it is read, and the shorter write passes its true length.
+            unsafe {
+                hdf5::sync::sync(|| {
+                    hdf5_sys::h5d::H5Dget_chunk_info_by_coord(
+                        ds.id(),
+                        offset.as_ptr(),
+                        &mut mask,
+                        &mut addr,
+                        &mut size,
+                    )
+                });
+                buf = vec![0u8; size as usize];
+                hdf5::sync::sync(|| {
+                    hdf5_sys::h5d::H5Dread_chunk(
+                        ds.id(),
+                        hdf5_sys::h5p::H5P_DEFAULT,
+                        offset.as_ptr(),
+                        &mut mask,
+                        buf.as_mut_ptr().cast(),
+                    )
+                });
+                buf.truncate(buf.len() / 2);
+                hdf5::sync::sync(|| {
+                    hdf5_sys::h5d::H5Dwrite_chunk(
+                        ds.id(),
+                        hdf5_sys::h5p::H5P_DEFAULT,
+                        mask,
+                        offset.as_ptr(),
+                        buf.len(),
+                        buf.as_ptr().cast(),
+                    )
+                });
+            }
+        }
+    }
+    file.flush().at(path)?;
+    Ok(())
+}
+
+/// Panics unless two complete sample files hold the same metadata and the same values in every
+/// dataset (digests included).
+pub fn assert_same_samples(a: &Path, b: &Path) {
+    let (ra, rb) = (
+        Reader::open_samples(a).unwrap(),
+        Reader::open_samples(b).unwrap(),
+    );
+    assert_eq!(ra.meta(), rb.meta(), "{} vs {}", a.display(), b.display());
+    let n = ra.len();
+    assert_eq!(ra.depth_range(0..n).unwrap(), rb.depth_range(0..n).unwrap());
+    assert_eq!(ra.label_range(0..n).unwrap(), rb.label_range(0..n).unwrap());
+    assert_eq!(ra.indices().unwrap(), rb.indices().unwrap());
+    assert_eq!(ra.digests().unwrap(), rb.digests().unwrap());
+    for i in 0..n {
+        assert_eq!(ra.truth(i).unwrap(), rb.truth(i).unwrap(), "sample {i}");
+    }
 }

@@ -4,6 +4,7 @@
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
+
 use hdf5::types::VarLenUnicode;
 use ndarray::{s, ArrayView1, ArrayView2, ArrayView3};
 
@@ -50,6 +51,7 @@ pub struct Packed {
     label: Vec<u8>,
     pixels: usize,
     compression: Compression,
+    digest: u64,
     pub truth: GroundTruth,
 }
 
@@ -90,9 +92,33 @@ pub fn pack(sample: &Sample, compression: Compression) -> Option<Packed> {
         label,
         pixels: sample.depth.len(),
         compression,
+        digest: crate::verify::digest(Some(&sample.depth), &sample.label),
         truth: sample.truth.clone(),
     })
 }
+
+/// When a written sample may be marked done.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Durability {
+    /// Samples are committed in batches: their data and chunk index are flushed (and, with
+    /// `fsync`, synced to the device) before their `done` marks are written and flushed. A
+    /// process killed at any instant leaves no sample marked done whose data is not in the file.
+    Ordered { fsync: bool },
+    /// `done` is written together with the data and the file is flushed every 2 s, as before
+    /// version 0.2. A kill can leave samples marked done whose images never reached the disk;
+    /// only the benchmark uses it, to show what the ordering costs.
+    Unordered,
+}
+
+impl Default for Durability {
+    fn default() -> Self {
+        Durability::Ordered { fsync: true }
+    }
+}
+
+/// A batch is committed after this many samples or this long, whichever comes first.
+const COMMIT_SAMPLES: usize = 256;
+const COMMIT_INTERVAL: Duration = Duration::from_secs(2);
 
 /// Writes one file of the contract. Call [`Writer::finish`] to mark it complete; a writer
 /// dropped before that leaves a file every reader refuses (and `--resume` can continue).
@@ -101,8 +127,15 @@ pub struct Writer {
     path: PathBuf,
     meta: Meta,
     compression: Compression,
+    durability: Durability,
+    /// Slots whose `done` mark is on disk, or (unordered) written.
     done: Vec<bool>,
-    last_flush: Instant,
+    /// Slots written but not yet committed.
+    pending: Vec<usize>,
+    committed: usize,
+    last_commit: Instant,
+    /// Samples found damaged on resume (their marks were cleared; they are written again).
+    repaired: Vec<usize>,
 }
 
 fn str_attr(loc: &hdf5::Location, name: &str, value: &str) -> hdf5::Result<()> {
@@ -152,9 +185,18 @@ impl Writer {
             path: path.to_path_buf(),
             meta: meta.clone(),
             compression,
+            durability: Durability::default(),
             done: vec![false; meta.len],
-            last_flush: Instant::now(),
+            pending: Vec::new(),
+            committed: 0,
+            last_commit: Instant::now(),
+            repaired: Vec::new(),
         })
+    }
+
+    /// Chooses when samples count as done (default: ordered, with fsync).
+    pub fn set_durability(&mut self, d: Durability) {
+        self.durability = d;
     }
 
     /// Reopens an interrupted file. `meta` must match the one it was created with; returns the
@@ -172,12 +214,30 @@ impl Writer {
                 why: "it was created with other settings (set, seed, size or range); cannot resume it with these".into(),
             });
         }
+        // Every sample marked done is checked against its digest first; damaged ones (a kill
+        // by an older version, a disk fault, a hand edit) are cleared and written again.
+        let report = crate::verify::verify(path)?;
+        if !report.has_digests {
+            return Err(Error::Format {
+                path: path.to_path_buf(),
+                why: "written by an older version without per-sample digests, so its done marks cannot be trusted; regenerate it".into(),
+            });
+        }
         let file = hdf5::File::open_rw(path).at(path)?;
-        let done: Vec<u8> = file.dataset(DONE).at(path)?.read_raw().at(path)?;
+        let mut done: Vec<u8> = file.dataset(DONE).at(path)?.read_raw().at(path)?;
+        let repaired: Vec<usize> = report.bad.iter().map(|b| b.slot).collect();
+        for &slot in &repaired {
+            done[slot] = 0;
+            file.dataset(DONE)
+                .at(path)?
+                .write_slice(ArrayView1::from(&[0u8][..]), s![slot..slot + 1])
+                .at(path)?;
+        }
         file.attr(A_COMPLETE)
             .at(path)?
             .write_scalar(&0u8)
             .at(path)?;
+        file.flush().at(path)?;
         // The file's own filters say how its chunks are compressed.
         let filters = file.dataset(LABEL).at(path)?.filters();
         let compression = if filters
@@ -190,14 +250,29 @@ impl Writer {
         } else {
             Compression::Lzf
         };
+        let done: Vec<bool> = done.iter().map(|&d| d == 1).collect();
         Ok(Self {
             file,
             path: path.to_path_buf(),
             meta: meta.clone(),
             compression,
-            done: done.iter().map(|&d| d == 1).collect(),
-            last_flush: Instant::now(),
+            durability: Durability::default(),
+            committed: done.iter().filter(|&&d| d).count(),
+            done,
+            pending: Vec::new(),
+            last_commit: Instant::now(),
+            repaired,
         })
+    }
+
+    /// Slots that resume found damaged and cleared for rewriting.
+    pub fn repaired(&self) -> &[usize] {
+        &self.repaired
+    }
+
+    /// Samples whose done mark is committed to the file.
+    pub fn committed(&self) -> usize {
+        self.committed
     }
 
     fn write_attrs(file: &hdf5::File, m: &Meta) -> hdf5::Result<()> {
@@ -297,6 +372,10 @@ impl Writer {
             .chunk(rows)
             .shape(n)
             .create(INDEX)?;
+        file.new_dataset::<u64>()
+            .chunk(rows)
+            .shape(n)
+            .create(DIGEST)?;
         file.new_dataset::<u8>().chunk(rows).shape(n).create(DONE)?;
         Ok(())
     }
@@ -314,7 +393,7 @@ impl Writer {
         &self.path
     }
 
-    /// Which slots hold a fully written sample.
+    /// Which slots hold a fully written sample (committed, or written and awaiting commit).
     pub fn done(&self) -> &[bool] {
         &self.done
     }
@@ -376,7 +455,7 @@ impl Writer {
                 });
             }
         }
-        self.write_truth(slot, &p.truth)
+        self.write_truth(slot, &p.truth, p.digest)
     }
 
     /// Writes sample `slot` (0-based position in this file).
@@ -402,7 +481,8 @@ impl Writer {
                         s![slot, .., ..],
                     )
                     .at(&p)?;
-                self.write_truth(slot, &sample.truth)
+                let digest = crate::verify::digest(Some(&sample.depth), &sample.label);
+                self.write_truth(slot, &sample.truth, digest)
             }
         }
     }
@@ -444,7 +524,7 @@ impl Writer {
         Ok(())
     }
 
-    fn write_truth(&mut self, slot: usize, t: &GroundTruth) -> Result<()> {
+    fn write_truth(&mut self, slot: usize, t: &GroundTruth, digest: u64) -> Result<()> {
         let p = self.path.clone();
         let j = self.meta.joint_names.len().max(1);
         let f = &self.file;
@@ -487,7 +567,7 @@ impl Writer {
             .at(&p)?
             .write_slice(ArrayView1::from(&[t.seed][..]), s![slot..slot + 1])
             .at(&p)?;
-        self.mark_done(slot, t.index)
+        self.mark_done(slot, t.index, digest)
     }
 
     /// Writes predicted labels (and optionally probabilities ×255, [13,H,W]) for slot `slot`.
@@ -532,33 +612,72 @@ impl Writer {
             })?;
             ds.write_slice(view, s![slot, .., .., ..]).at(&p)?;
         }
-        self.mark_done(slot, index)
+        self.mark_done(slot, index, crate::verify::digest(None, label))
     }
 
-    fn mark_done(&mut self, slot: usize, index: u64) -> Result<()> {
+    fn mark_done(&mut self, slot: usize, index: u64, digest: u64) -> Result<()> {
         let p = &self.path;
-        self.file
-            .dataset(INDEX)
-            .at(p)?
-            .write_slice(ArrayView1::from(&[index][..]), s![slot..slot + 1])
-            .at(p)?;
-        // `done` goes last: a sample is marked only after all its datasets are written.
-        self.file
-            .dataset(DONE)
-            .at(p)?
-            .write_slice(ArrayView1::from(&[1u8][..]), s![slot..slot + 1])
-            .at(p)?;
+        for (name, v) in [(INDEX, index), (DIGEST, digest)] {
+            self.file
+                .dataset(name)
+                .at(p)?
+                .write_slice(ArrayView1::from(&[v][..]), s![slot..slot + 1])
+                .at(p)?;
+        }
+        if !self.done[slot] {
+            self.pending.push(slot);
+        }
         self.done[slot] = true;
-        // Periodic flushes bound what a crash can lose to the last couple of seconds.
-        if self.last_flush.elapsed() > Duration::from_secs(2) {
-            self.file.flush().at(p)?;
-            self.last_flush = Instant::now();
+        match self.durability {
+            Durability::Unordered => {
+                self.write_done_marks()?;
+                if self.last_commit.elapsed() > COMMIT_INTERVAL {
+                    self.file.flush().at(&self.path)?;
+                    self.last_commit = Instant::now();
+                }
+            }
+            Durability::Ordered { .. } => {
+                if self.pending.len() >= COMMIT_SAMPLES
+                    || self.last_commit.elapsed() > COMMIT_INTERVAL
+                {
+                    self.commit()?;
+                }
+            }
         }
         Ok(())
     }
 
-    /// Marks the file complete. Fails if any slot is still missing.
-    pub fn finish(self) -> Result<PathBuf> {
+    fn write_done_marks(&mut self) -> Result<()> {
+        let ds = self.file.dataset(DONE).at(&self.path)?;
+        for &slot in &self.pending {
+            ds.write_slice(ArrayView1::from(&[1u8][..]), s![slot..slot + 1])
+                .at(&self.path)?;
+        }
+        self.committed += self.pending.len();
+        self.pending.clear();
+        Ok(())
+    }
+
+    /// Makes every written sample durable and marks it done: flush data and chunk index,
+    /// sync, then write the marks and flush again. Returns the committed count.
+    pub fn commit(&mut self) -> Result<usize> {
+        if self.pending.is_empty() {
+            return Ok(self.committed);
+        }
+        let p = self.path.clone();
+        self.file.flush().at(&p)?;
+        if self.durability == (Durability::Ordered { fsync: true }) {
+            sync(&p)?;
+        }
+        self.write_done_marks()?;
+        self.file.flush().at(&p)?;
+        self.last_commit = Instant::now();
+        Ok(self.committed)
+    }
+
+    /// Commits what is pending and marks the file complete. Fails if any slot is still missing.
+    pub fn finish(mut self) -> Result<PathBuf> {
+        self.commit()?;
         let done = self.done.iter().filter(|&&d| d).count();
         if done != self.meta.len {
             return Err(Error::Incomplete {
@@ -573,6 +692,28 @@ impl Writer {
             .write_scalar(&1u8)
             .at(&self.path)?;
         self.file.flush().at(&self.path)?;
-        Ok(self.path)
+        if let Durability::Ordered { fsync: true } = self.durability {
+            sync(&self.path)?;
+        }
+        Ok(self.path.clone())
     }
+}
+
+impl Drop for Writer {
+    /// A writer dropped early (an error, a stop) still commits what it wrote completely, so a
+    /// resume does not redo it. A killed process runs no destructor; the order keeps it safe.
+    fn drop(&mut self) {
+        let _ = self.commit();
+    }
+}
+
+/// fsync: what HDF5 handed to the kernel reaches the device (a node crash, not only a killed
+/// process, then loses nothing committed). Any descriptor of the file syncs its pages.
+fn sync(path: &Path) -> Result<()> {
+    std::fs::File::open(path)
+        .and_then(|f| f.sync_data())
+        .map_err(|e| Error::Format {
+            path: path.to_path_buf(),
+            why: format!("cannot sync to disk: {e}"),
+        })
 }

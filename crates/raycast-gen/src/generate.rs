@@ -6,6 +6,7 @@
 
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
 use std::sync::mpsc::sync_channel;
 use std::time::Instant;
 
@@ -21,7 +22,7 @@ use crate::human::HumanModel;
 use crate::render::render;
 use crate::scene::sets::{CameraDef, SetDef};
 use crate::scene::{compose, Placement};
-use dataset::{Compression, GroundTruth, Kind, Meta, Sample, Writer};
+use dataset::{Compression, Durability, GroundTruth, Kind, Meta, Sample, Writer};
 
 pub const GENERATOR: &str = concat!("raycast-gen ", env!("CARGO_PKG_VERSION"));
 
@@ -174,6 +175,51 @@ impl Shard {
     pub fn range(&self, n: usize) -> std::ops::Range<usize> {
         (n * self.index / self.count)..(n * (self.index + 1) / self.count)
     }
+
+    fn new(index: usize, count: usize) -> Result<Self> {
+        if count == 0 || index >= count {
+            return Err(Error::Invalid(format!(
+                "shard {index}/{count} does not exist: I must be in 0..N"
+            )));
+        }
+        Ok(Shard { index, count })
+    }
+
+    /// The shard of a Slurm job-array task (SLURM_ARRAY_TASK_ID of SLURM_ARRAY_TASK_COUNT), or
+    /// the whole set outside one.
+    pub fn from_env() -> Result<Self> {
+        match (
+            std::env::var("SLURM_ARRAY_TASK_ID"),
+            std::env::var("SLURM_ARRAY_TASK_COUNT"),
+        ) {
+            (Ok(i), Ok(n)) => {
+                let num = |v: &str, name: &str| {
+                    v.trim().parse::<usize>().map_err(|_| {
+                        Error::Invalid(format!("{name}='{v}' is not a number"))
+                    })
+                };
+                Self::new(
+                    num(&i, "SLURM_ARRAY_TASK_ID")?,
+                    num(&n, "SLURM_ARRAY_TASK_COUNT")?,
+                )
+            }
+            _ => Ok(Self::WHOLE),
+        }
+    }
+}
+
+impl std::str::FromStr for Shard {
+    type Err = Error;
+    /// "I/N", 0-based.
+    fn from_str(s: &str) -> Result<Self> {
+        let bad = || Error::Invalid(format!("shard '{s}': expected I/N, e.g. 0/4"));
+        let (a, b) = s.split_once('/').ok_or_else(bad)?;
+        let (i, n) = (
+            a.trim().parse().map_err(|_| bad())?,
+            b.trim().parse().map_err(|_| bad())?,
+        );
+        Self::new(i, n)
+    }
 }
 
 /// How a run writes its file.
@@ -187,6 +233,24 @@ pub struct RunConfig {
     pub force: bool,
     pub resume: bool,
     pub compression: Compression,
+    /// When samples count as done; the default never marks a sample whose data is not on disk.
+    pub durability: Durability,
+    /// Set (by a signal handler, say) to end the run cleanly: no new samples are started, the
+    /// written ones are committed, and the file stays incomplete for `--resume`.
+    pub stop: Option<Arc<AtomicBool>>,
+}
+
+/// Where a run stands, passed to the progress callback after every written sample.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Progress {
+    /// Samples written by this run.
+    pub written: usize,
+    /// Samples this run has to write.
+    pub todo: usize,
+    /// Samples of the file durably marked done (including earlier runs').
+    pub committed: usize,
+    /// Samples in the file.
+    pub len: usize,
 }
 
 /// A sample on its way to the writer.
@@ -200,6 +264,14 @@ enum Ready {
 pub struct RunSummary {
     pub written: usize,
     pub skipped: usize,
+    /// Samples marked done that resume found damaged and wrote again.
+    pub repaired: usize,
+    /// Samples of the file durably done when the run ended.
+    pub committed: usize,
+    /// Samples in the file.
+    pub len: usize,
+    /// The run was stopped (`RunConfig::stop`) before the file was complete.
+    pub interrupted: bool,
     pub seconds: f64,
     pub rays: usize,
     pub pose_tries: usize,
@@ -220,12 +292,12 @@ impl RunSummary {
 }
 
 /// Generates the run's samples in parallel and streams them into the output file. `progress`
-/// is called after each written sample with (written so far, to write in total). `stop_after`
-/// ends the run early without finishing the file (used to test resume).
+/// is called after each written sample. `stop_after` ends the run early without finishing the
+/// file (used to test resume).
 pub fn run(
     g: &Generator,
     cfg: &RunConfig,
-    mut progress: impl FnMut(usize, usize),
+    mut progress: impl FnMut(Progress),
     stop_after: Option<usize>,
 ) -> Result<RunSummary> {
     if cfg.n == 0 {
@@ -250,11 +322,15 @@ pub fn run(
     } else {
         Writer::create(&cfg.out, &meta, cfg.compression, cfg.force)?
     };
+    writer.set_durability(cfg.durability);
     let todo: Vec<usize> = (0..range.len()).filter(|&s| !writer.done()[s]).collect();
     let mut summary = RunSummary {
         skipped: range.len() - todo.len(),
+        repaired: writer.repaired().len(),
+        len: range.len(),
         ..Default::default()
     };
+    let stopped = || cfg.stop.as_ref().is_some_and(|s| s.load(Ordering::Relaxed));
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(cfg.threads.max(1))
         .build()
@@ -273,7 +349,7 @@ pub fn run(
         s.spawn(move || {
             pool.install(|| {
                 todo.par_iter().for_each_with(tx, |tx, &slot| {
-                    if abort.load(Ordering::Relaxed) {
+                    if abort.load(Ordering::Relaxed) || stopped() {
                         return;
                     }
                     // Compression runs here, in parallel; the writer only stores chunks.
@@ -291,6 +367,11 @@ pub fn run(
             })
         });
         for (slot, r) in rx.iter() {
+            // Samples still in flight when a stop arrives are dropped; resume makes them.
+            if stopped() {
+                abort.store(true, Ordering::Relaxed);
+                break;
+            }
             let r = match r {
                 Ok(r) => r,
                 Err(e) => {
@@ -311,7 +392,12 @@ pub fn run(
             summary.rays += stats.rays;
             summary.pose_tries += stats.pose_tries;
             summary.clutter += stats.clutter;
-            progress(summary.written, todo.len());
+            progress(Progress {
+                written: summary.written,
+                todo: todo.len(),
+                committed: writer.committed(),
+                len: range.len(),
+            });
             if summary.written >= limit {
                 abort.store(true, Ordering::Relaxed);
                 break;
@@ -320,9 +406,19 @@ pub fn run(
         Ok(())
     });
     result?;
-    summary.seconds = start.elapsed().as_secs_f64();
-    if summary.written + summary.skipped == range.len() {
+    summary.committed = writer.commit()?;
+    // The last commit, reported before the file is marked complete.
+    progress(Progress {
+        written: summary.written,
+        todo: todo.len(),
+        committed: summary.committed,
+        len: range.len(),
+    });
+    if summary.committed == range.len() {
         writer.finish()?;
+    } else {
+        summary.interrupted = stopped();
     }
+    summary.seconds = start.elapsed().as_secs_f64();
     Ok(summary)
 }

@@ -5,6 +5,7 @@
 //! self-intersection) -> `scene` (placement, clutter, occluder) -> `render` (BVH, one ray per
 //! pixel) -> `truth` (joints, part frames) -> `dataset::Writer`.
 
+pub mod bench;
 pub mod error;
 pub mod generate;
 pub mod human;

@@ -7,6 +7,7 @@ use raycast_gen::render::{render, Scene};
 use raycast_gen::scene::sets::{CameraDef, SetDef};
 use raycast_gen::scene::shapes::Shape;
 
+use dataset::test_util::assert_same_samples;
 use dataset::{Compression, Reader};
 
 fn model() -> HumanModel {
@@ -248,24 +249,11 @@ fn gen_file(
         force: false,
         resume,
         compression: Compression::Gzip1,
+        durability: Default::default(),
+        stop: None,
     };
-    run(&g, &cfg, |_, _| {}, stop).unwrap();
+    run(&g, &cfg, |_| {}, stop).unwrap();
     out
-}
-
-fn assert_same_datasets(a: &std::path::Path, b: &std::path::Path) {
-    let (ra, rb) = (
-        Reader::open_samples(a).unwrap(),
-        Reader::open_samples(b).unwrap(),
-    );
-    assert_eq!(ra.meta(), rb.meta());
-    let n = ra.len();
-    assert_eq!(ra.depth_range(0..n).unwrap(), rb.depth_range(0..n).unwrap());
-    assert_eq!(ra.label_range(0..n).unwrap(), rb.label_range(0..n).unwrap());
-    assert_eq!(ra.indices().unwrap(), rb.indices().unwrap());
-    for i in 0..n {
-        assert_eq!(ra.truth(i).unwrap(), rb.truth(i).unwrap());
-    }
 }
 
 #[test]
@@ -275,7 +263,7 @@ fn thread_count_shards_and_resume_do_not_change_the_data() {
     let n = 6;
     let one = gen_file(&m, dir.path(), "t1.h5", n, Shard::WHOLE, 1, None, false);
     let two = gen_file(&m, dir.path(), "t2.h5", n, Shard::WHOLE, 2, None, false);
-    assert_same_datasets(&one, &two);
+    assert_same_samples(&one, &two);
 
     let s0 = gen_file(
         &m,
@@ -300,14 +288,14 @@ fn thread_count_shards_and_resume_do_not_change_the_data() {
     assert_eq!(Reader::open(&s1).unwrap().indices().unwrap(), vec![3, 4, 5]);
     let merged = dir.path().join("merged.h5");
     dataset::merge(&[&s1, &s0], &merged, Compression::Gzip1, false, |_, _| {}).unwrap();
-    assert_same_datasets(&one, &merged);
+    assert_same_samples(&one, &merged);
 
     // Interrupted after 2 samples: the file is refused, then --resume completes it.
     let part = gen_file(&m, dir.path(), "r.h5", n, Shard::WHOLE, 2, Some(2), false);
     let e = Reader::open(&part).err().expect("incomplete file refused");
     assert!(e.to_string().contains("incomplete"), "{e}");
     let resumed = gen_file(&m, dir.path(), "r.h5", n, Shard::WHOLE, 1, None, true);
-    assert_same_datasets(&one, &resumed);
+    assert_same_samples(&one, &resumed);
 }
 
 #[test]
@@ -343,4 +331,29 @@ fn ground_truth_is_consistent_with_the_image() {
     let mm = glam::Mat4::from_cols_array_2d(&t.camera_from_body).transpose();
     let pelvis = m.joint_heads()[m.joint_index("pelvis").unwrap()];
     assert!(mm.transform_point3(pelvis).z > 1.0);
+}
+
+#[test]
+fn tracing_only_covered_pixels_gives_the_every_pixel_image() {
+    use raycast_gen::render::{trace, Bvh, Pixels};
+    use raycast_gen::scene::compose;
+    use rand::SeedableRng;
+    let m = model();
+    for set in [2, 3, 4] {
+        let g = Generator::new(&m, small(set, 160, 120), 3).unwrap();
+        let cam = *g.camera();
+        for i in 0..4 {
+            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(
+                raycast_gen::generate::sample_seed(3, i),
+            );
+            let body = g.bodies.sample(&mut rng, i).unwrap();
+            let (scene, _) = compose(&m, &g.bodies.hulls, &body, &g.set, &cam, &mut rng);
+            let bvh = Bvh::build(&scene);
+            let covered = trace(&scene, &cam, &bvh, Pixels::Covered);
+            let all = trace(&scene, &cam, &bvh, Pixels::All);
+            assert!(covered.rays < all.rays, "set {set} sample {i}: nothing skipped");
+            assert_eq!(covered.depth, all.depth, "set {set} sample {i}");
+            assert_eq!(covered.label, all.label, "set {set} sample {i}");
+        }
+    }
 }

@@ -47,8 +47,10 @@ fn digest_of(set: u32) -> String {
         force: false,
         resume: false,
         compression: Compression::Gzip1,
+        durability: Default::default(),
+        stop: None,
     };
-    run(&g, &cfg, |_, _| {}, None).unwrap();
+    run(&g, &cfg, |_| {}, None).unwrap();
     content_digest(&out)
 }
 

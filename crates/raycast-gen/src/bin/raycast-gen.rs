@@ -1,13 +1,15 @@
 //! `raycast-gen`: generate data sets of depth images with body-part labels into HDF5.
 
+use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
-use std::time::Instant;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::Arc;
 
 use anyhow::{bail, Context, Result};
 use clap::{Args, Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
 
-use dataset::Compression;
+use dataset::{Compression, Durability};
 use raycast_gen::generate::{run, Generator, RunConfig, Shard};
 use raycast_gen::human::{HumanModel, PartTable};
 use raycast_gen::scene::sets::SetDef;
@@ -90,6 +92,13 @@ enum Command {
         #[arg(long, default_value_t = 3)]
         repeat: usize,
     },
+    /// Check a file without changing it: every sample marked done must have its images stored,
+    /// readable and matching its digest. Exits 1 if any does not (`--resume` rewrites those).
+    Verify {
+        /// Files to check (complete or interrupted).
+        #[arg(required = true)]
+        files: Vec<PathBuf>,
+    },
 }
 
 #[derive(Args, Clone)]
@@ -136,8 +145,9 @@ struct GenerateArgs {
     /// Overwrite an existing output file.
     #[arg(long)]
     force: bool,
-    /// Continue an interrupted run of the same settings (gives the same file an uninterrupted
-    /// run would).
+    /// Continue an interrupted run of the same settings: checks every sample marked done
+    /// against its digest, rewrites damaged ones, and writes the missing ones (gives the same
+    /// file an uninterrupted run would).
     #[arg(long)]
     resume: bool,
     /// Chunk compression: gzip1 (readable everywhere), lzf (faster, h5py only) or none.
@@ -158,39 +168,6 @@ fn load_human(h: &HumanArgs) -> Result<HumanModel> {
             HumanModel::load(p, &parts)?
         }
     })
-}
-
-fn parse_shard(arg: Option<&str>) -> Result<Shard> {
-    let (i, n) = match arg {
-        Some(s) => {
-            let (a, b) = s
-                .split_once('/')
-                .with_context(|| format!("--shard '{s}': expected I/N, e.g. 0/4"))?;
-            (
-                a.trim()
-                    .parse::<usize>()
-                    .with_context(|| format!("--shard '{s}': bad I"))?,
-                b.trim()
-                    .parse::<usize>()
-                    .with_context(|| format!("--shard '{s}': bad N"))?,
-            )
-        }
-        None => match (
-            std::env::var("SLURM_ARRAY_TASK_ID"),
-            std::env::var("SLURM_ARRAY_TASK_COUNT"),
-        ) {
-            (Ok(i), Ok(n)) => (
-                i.parse().context("SLURM_ARRAY_TASK_ID is not a number")?,
-                n.parse()
-                    .context("SLURM_ARRAY_TASK_COUNT is not a number")?,
-            ),
-            _ => (0, 1),
-        },
-    };
-    if n == 0 || i >= n {
-        bail!("shard {i}/{n} does not exist: I must be in 0..N");
-    }
-    Ok(Shard { index: i, count: n })
 }
 
 fn parse_range(s: &str) -> Result<std::ops::Range<usize>> {
@@ -234,9 +211,27 @@ fn bar(total: usize, what: &str) -> ProgressBar {
     pb
 }
 
+/// SIGINT and SIGTERM (what Slurm sends at the time limit) set the flag, so the run stops
+/// cleanly; a second signal ends the process at once. Returns the flag and the last signal.
+fn stop_on_signals() -> Result<(Arc<AtomicBool>, Arc<AtomicUsize>)> {
+    use signal_hook::consts::{SIGINT, SIGTERM};
+    let stop = Arc::new(AtomicBool::new(false));
+    let which = Arc::new(AtomicUsize::new(0));
+    for sig in [SIGINT, SIGTERM] {
+        // Registered first, so it sees the flag as it was before this signal set it.
+        signal_hook::flag::register_conditional_shutdown(sig, 128 + sig as i32, stop.clone())?;
+        signal_hook::flag::register(sig, stop.clone())?;
+        signal_hook::flag::register_usize(sig, which.clone(), sig as usize)?;
+    }
+    Ok((stop, which))
+}
+
 fn generate(a: GenerateArgs) -> Result<()> {
     let set = resolve_set(&a)?;
-    let shard = parse_shard(a.shard.as_deref())?;
+    let shard = match &a.shard {
+        Some(s) => s.parse::<Shard>()?,
+        None => Shard::from_env()?,
+    };
     if a.n == 0 {
         bail!("--n must be at least 1");
     }
@@ -257,11 +252,8 @@ fn generate(a: GenerateArgs) -> Result<()> {
     }
     let model = load_human(&a.human)?;
     let g = Generator::new(&model, set, a.seed)?;
-    let threads = a.threads.unwrap_or_else(|| {
-        std::thread::available_parallelism()
-            .map(|n| n.get())
-            .unwrap_or(1)
-    });
+    let threads = a.threads.unwrap_or_else(default_threads);
+    let (stop, signal) = stop_on_signals()?;
     let cfg = RunConfig {
         out: a.out.clone(),
         n: a.n,
@@ -270,6 +262,8 @@ fn generate(a: GenerateArgs) -> Result<()> {
         force: a.force,
         resume: a.resume,
         compression: a.compression,
+        durability: Durability::default(),
+        stop: Some(stop),
     };
     let range = shard.range(a.n);
     eprintln!(
@@ -284,9 +278,41 @@ fn generate(a: GenerateArgs) -> Result<()> {
         threads,
         a.out.display()
     );
+    // A terminal gets a bar; a log (a batch job's) gets one line per commit.
+    let tty = std::io::stderr().is_terminal();
     let pb = bar(range.len(), "generating");
-    let s = run(&g, &cfg, |done, _| pb.set_position(done as u64), None)?;
+    let mut logged = 0;
+    let s = run(
+        &g,
+        &cfg,
+        |p| {
+            if tty {
+                pb.set_length(p.todo as u64);
+                pb.set_position(p.written as u64);
+            } else if p.committed != logged {
+                logged = p.committed;
+                eprintln!("committed {} of {} samples", p.committed, p.len);
+            }
+        },
+        None,
+    )?;
     pb.finish_and_clear();
+    if s.repaired > 0 {
+        eprintln!(
+            "resume: {} samples marked done were damaged and have been written again",
+            s.repaired
+        );
+    }
+    if s.interrupted {
+        let sig = signal.load(Ordering::Relaxed);
+        eprintln!(
+            "interrupted by signal {sig}: {} of {} samples are safely done in {}; run the same command with --resume to continue",
+            s.committed,
+            s.len,
+            a.out.display()
+        );
+        std::process::exit(128 + sig as i32);
+    }
     let px = (g.camera().width * g.camera().height) as f64;
     eprintln!(
         "wrote {} samples ({} already present) in {:.1} s: {:.1} images/s, {:.1} Mrays/s traced ({:.1} Mpixels/s), pose rejection {:.1} %, {:.1} clutter objects/sample -> {}",
@@ -300,6 +326,51 @@ fn generate(a: GenerateArgs) -> Result<()> {
         s.clutter as f64 / s.written.max(1) as f64,
         a.out.display()
     );
+    Ok(())
+}
+
+fn default_threads() -> usize {
+    std::thread::available_parallelism()
+        .map(|n| n.get())
+        .unwrap_or(1)
+}
+
+fn verify(files: &[PathBuf]) -> Result<()> {
+    let mut failed = 0;
+    for f in files {
+        let r = dataset::verify(f)?;
+        let state = if r.complete { "complete" } else { "incomplete" };
+        let how = if r.has_digests {
+            "stored, readable and matching their digests"
+        } else {
+            "stored (an older file without digests: contents not checked)"
+        };
+        if r.is_ok() {
+            println!(
+                "{}: ok, {state}: all {} samples marked done are {how}",
+                f.display(),
+                r.done
+            );
+        } else {
+            failed += 1;
+            println!(
+                "{}: BAD, {state}: {} of {} samples marked done fail the check:",
+                f.display(),
+                r.bad.len(),
+                r.done
+            );
+            for b in r.bad.iter().take(20) {
+                println!("  slot {}: {}", b.slot, b.why);
+            }
+            if r.bad.len() > 20 {
+                println!("  … and {} more", r.bad.len() - 20);
+            }
+            println!("  `raycast-gen <same settings> --resume` rewrites them");
+        }
+    }
+    if failed > 0 {
+        bail!("{failed} of {} files failed verification", files.len());
+    }
     Ok(())
 }
 
@@ -370,187 +441,6 @@ fn body(n: usize, seed: u64, pose: &str, out: &Path, human: &HumanArgs) -> Resul
     Ok(())
 }
 
-fn median(v: &mut [f64]) -> f64 {
-    v.sort_by(|a, b| a.total_cmp(b));
-    v[v.len() / 2]
-}
-
-fn bench(
-    set: u32,
-    n: usize,
-    width: usize,
-    height: usize,
-    threads: Option<usize>,
-    compression: Compression,
-    repeat: usize,
-) -> Result<()> {
-    use rand::SeedableRng;
-    use raycast_gen::human::body::BodySampler;
-    let model = HumanModel::default_human()?;
-    let threads = threads.unwrap_or_else(|| {
-        std::thread::available_parallelism()
-            .map(|n| n.get())
-            .unwrap_or(1)
-    });
-    println!("raycast-gen bench: set {set}, {n} samples, {width}×{height}, {threads} threads, {compression:?}, median of {repeat}");
-    // Poses: shape + pose sample + skin + self-intersection check, single thread.
-    let sampler = BodySampler::new(&model);
-    let mut pose_rates = Vec::new();
-    let mut rejection = 0.0;
-    for r in 0..repeat {
-        let t = Instant::now();
-        let mut tries = 0;
-        let k = 200;
-        for i in 0..k {
-            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(
-                raycast_gen::generate::sample_seed(r as u64, i),
-            );
-            tries += sampler.sample(&mut rng, i)?.tries;
-        }
-        pose_rates.push(k as f64 / t.elapsed().as_secs_f64());
-        rejection = (tries - k as usize) as f64 / tries as f64;
-    }
-    println!(
-        "poses (sample + skin + self-intersection, 1 thread): {:.1} poses/s, rejection {:.1} %",
-        median(&mut pose_rates),
-        100.0 * rejection
-    );
-    let mut s = SetDef::preset(set)?;
-    s.camera = s.camera.resized(width, height);
-    let g = Generator::new(&model, s, 1)?;
-    stage_breakdown(&g, compression)?;
-    let dir = tempfile_dir()?;
-    let (mut ips, mut mrays, mut ms) = (Vec::new(), Vec::new(), Vec::new());
-    for r in 0..repeat {
-        let out = dir.join(format!("bench{r}.h5"));
-        let cfg = RunConfig {
-            out: out.clone(),
-            n,
-            shard: Shard::WHOLE,
-            threads,
-            force: true,
-            resume: false,
-            compression,
-        };
-        let s = run(&g, &cfg, |_, _| {}, None)?;
-        ips.push(s.images_per_second());
-        mrays.push((s.written * width * height) as f64 / s.seconds / 1e6);
-        ms.push(1e3 * s.seconds / s.written as f64);
-        let size = std::fs::metadata(&out).map(|m| m.len()).unwrap_or(0);
-        println!(
-            "  run {r}: {:.1} images/s, {:.1} MB/image on disk",
-            s.images_per_second(),
-            size as f64 / s.written as f64 / 1e6
-        );
-        let _ = std::fs::remove_file(&out);
-    }
-    println!(
-        "generation (pose, skin, checks, clutter, BVH, cast, HDF5 write): {:.1} images/s, {:.1} Mrays/s (one ray per pixel), {:.2} ms per image wall-clock on {threads} threads",
-        median(&mut ips),
-        median(&mut mrays),
-        median(&mut ms)
-    );
-    Ok(())
-}
-
-/// Where one sample's time goes, single-threaded (medians over 60 samples), and the same frames
-/// traced at every pixel as a general renderer would, for the ratio.
-fn stage_breakdown(g: &Generator, compression: Compression) -> Result<()> {
-    use rand::SeedableRng;
-    use raycast_gen::render::{trace, Bvh, Pixels};
-    let cam = *g.camera();
-    let k = 60;
-    let mut t = vec![Vec::new(); 7];
-    let mut samples = Vec::new();
-    for i in 0..k {
-        let mut rng =
-            rand_chacha::ChaCha8Rng::seed_from_u64(raycast_gen::generate::sample_seed(9, i));
-        let t0 = Instant::now();
-        let body = g.bodies.sample(&mut rng, i)?;
-        let t1 = Instant::now();
-        let (scene, placement) =
-            raycast_gen::scene::compose(g.model, &g.bodies.hulls, &body, &g.set, &cam, &mut rng);
-        let t2 = Instant::now();
-        let bvh = Bvh::build(&scene);
-        let t3 = Instant::now();
-        let frame = trace(&scene, &cam, &bvh, Pixels::Covered);
-        let t4 = Instant::now();
-        let full = trace(&scene, &cam, &bvh, Pixels::All);
-        let t5 = Instant::now();
-        let _ = raycast_gen::truth::part_frames(
-            &placement.vertices,
-            &g.model.triangles,
-            &g.model.triangle_part,
-        );
-        let t6 = Instant::now();
-        if full.depth != frame.depth || full.label != frame.label {
-            bail!("sample {i}: tracing every pixel gave another image than tracing covered pixels");
-        }
-        for (v, (a, b)) in
-            t.iter_mut()
-                .zip([(t0, t1), (t1, t2), (t2, t3), (t3, t4), (t4, t5), (t5, t6)])
-        {
-            v.push(1e3 * (b - a).as_secs_f64());
-        }
-        t[6].push(frame.rays as f64);
-        samples.push(g.generate(i)?.sample);
-    }
-    // HDF5 write with compression, alone.
-    let dir = tempfile_dir()?;
-    let out = dir.join("write.h5");
-    let mut w = dataset::Writer::create(&out, &g.meta(k as usize), compression, true)?;
-    let mut wt = Vec::new();
-    for (slot, s) in samples.iter().enumerate() {
-        let t0 = Instant::now();
-        w.write_sample(slot, s)?;
-        wt.push(1e3 * t0.elapsed().as_secs_f64());
-    }
-    w.finish()?;
-    let _ = std::fs::remove_file(&out);
-    let m: Vec<f64> = t.iter_mut().map(|v| median(v)).collect();
-    let wm = median(&mut wt);
-    println!("per sample, 1 thread, median of {k}:");
-    println!(
-        "  body (shape, pose draws, self-intersection, skin) {:6.2} ms",
-        m[0]
-    );
-    println!(
-        "  scene (placement, clutter, occluder)             {:6.2} ms",
-        m[1]
-    );
-    println!(
-        "  BVH build                                        {:6.2} ms",
-        m[2]
-    );
-    println!(
-        "  trace covered pixels ({:.0} rays)              {:6.2} ms",
-        m[6], m[3]
-    );
-    println!(
-        "  ground truth (part centres and axes)             {:6.2} ms",
-        m[5]
-    );
-    println!(
-        "  HDF5 write ({compression:?}: shuffle, deflate, store)      {:6.2} ms (compression runs on the workers in a run)",
-        wm
-    );
-    let px = (cam.width * cam.height) as f64;
-    println!(
-        "  baseline: tracing every pixel ({px:.0} rays, same image) {:6.2} ms = {:.1}× the covered-pixel trace; build + full trace {:.2} ms per frame ({:.1} Mrays/s)",
-        m[4],
-        m[4] / m[3],
-        m[2] + m[4],
-        px / (m[2] + m[4]) / 1e3
-    );
-    Ok(())
-}
-
-fn tempfile_dir() -> Result<PathBuf> {
-    let d = std::env::temp_dir().join(format!("raycast-gen-bench-{}", std::process::id()));
-    std::fs::create_dir_all(&d)?;
-    Ok(d)
-}
-
 fn main() {
     let cli = Cli::parse();
     let r = match cli.command {
@@ -591,7 +481,20 @@ fn main() {
             threads,
             compression,
             repeat,
-        }) => bench(set, n, width, height, threads, compression, repeat.max(1)),
+        }) => SetDef::preset(set).map_err(Into::into).and_then(|mut s| {
+            s.camera = s.camera.resized(width, height);
+            let o = raycast_gen::bench::BenchOptions {
+                set: s,
+                n,
+                threads: threads.unwrap_or_else(default_threads),
+                compression,
+                repeat: repeat.max(1),
+            };
+            let model = HumanModel::default_human()?;
+            raycast_gen::bench::bench(&model, &o, &mut std::io::stdout().lock())?;
+            Ok(())
+        }),
+        Some(Command::Verify { files }) => verify(&files),
     };
     if let Err(e) = r {
         eprintln!("error: {e:#}");

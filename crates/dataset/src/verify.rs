@@ -1,0 +1,161 @@
+//! Per-sample digests and the check that a file's done samples hold the data they claim.
+//!
+//! A sample's digest is XXH3-64 over its depth as little-endian f32 bytes followed by its label
+//! bytes (label alone in prediction files). It is computed from the values, not the stored
+//! chunks, so it does not depend on the compression.
+
+use std::path::{Path, PathBuf};
+
+use ndarray::s;
+use xxhash_rust::xxh3::Xxh3;
+
+use crate::error::{Context, Error, Result};
+use crate::meta::Kind;
+use crate::names::*;
+
+/// The digest of one sample's images.
+pub fn digest(depth: Option<&[f32]>, label: &[u8]) -> u64 {
+    let mut h = Xxh3::new();
+    if let Some(depth) = depth {
+        // Little-endian bytes, in blocks, without one big copy.
+        let mut buf = [0u8; 4096];
+        for block in depth.chunks(1024) {
+            for (b, d) in buf.chunks_exact_mut(4).zip(block) {
+                b.copy_from_slice(&d.to_le_bytes());
+            }
+            h.update(&buf[..block.len() * 4]);
+        }
+    }
+    h.update(label);
+    h.digest()
+}
+
+/// One sample marked done whose data does not check out.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BadSample {
+    /// Position in the file.
+    pub slot: usize,
+    pub why: String,
+}
+
+/// What [`verify`] found.
+#[derive(Debug, Clone, PartialEq)]
+pub struct VerifyReport {
+    pub path: PathBuf,
+    pub len: usize,
+    /// Samples marked done.
+    pub done: usize,
+    /// Whether the file's `complete` attribute is 1.
+    pub complete: bool,
+    /// Whether the file stores digests (files from before version 0.2 do not; then only the
+    /// presence of every done sample's chunks is checked).
+    pub has_digests: bool,
+    pub bad: Vec<BadSample>,
+}
+
+impl VerifyReport {
+    pub fn is_ok(&self) -> bool {
+        self.bad.is_empty()
+    }
+}
+
+/// How many chunks of `ds` are stored in the file (`None` where the library cannot say).
+pub(crate) fn stored_chunks(ds: &hdf5::Dataset) -> Option<u64> {
+    ds.num_chunks().map(|n| n as u64)
+}
+
+/// Whether the chunk of image `slot` is stored (an unstored chunk reads as the fill value 0).
+fn chunk_stored(ds: &hdf5::Dataset, slot: usize) -> bool {
+    let offset: [u64; 3] = [slot as u64, 0, 0];
+    let (mut mask, mut addr, mut size) = (0u32, 0 as hdf5_sys::h5::haddr_t, 0);
+    // SAFETY: valid dataset id, an offset of the dataset's rank, valid out pointers.
+    let rc = hdf5::sync::sync(|| unsafe {
+        hdf5_sys::h5d::H5Dget_chunk_info_by_coord(
+            ds.id(),
+            offset.as_ptr(),
+            &mut mask,
+            &mut addr,
+            &mut size,
+        )
+    });
+    rc >= 0 && size > 0 && addr != hdf5_sys::h5::HADDR_UNDEF
+}
+
+/// Checks every sample marked done in `path` (complete or not) without changing the file:
+/// its image chunks must be stored, decode, and match the stored digest.
+pub fn verify(path: &Path) -> Result<VerifyReport> {
+    let file = crate::reader::open_file(path)?;
+    let meta = crate::reader::meta_of(&file, path)?;
+    let complete: u8 = file
+        .attr(A_COMPLETE)
+        .and_then(|a| a.read_scalar())
+        .unwrap_or(0);
+    let ds = |name: &str| {
+        file.dataset(name).map_err(|_| Error::Dataset {
+            path: path.into(),
+            dataset: name.into(),
+            why: "missing".into(),
+        })
+    };
+    let done: Vec<u8> = ds(DONE)?.read_raw().at(path)?;
+    if done.len() != meta.len {
+        return Err(Error::Dataset {
+            path: path.into(),
+            dataset: DONE.into(),
+            why: format!("{} entries for {} samples", done.len(), meta.len),
+        });
+    }
+    let digests: Option<Vec<u64>> = match file.dataset(DIGEST) {
+        Ok(d) => Some(d.read_raw().at(path)?),
+        Err(_) => None,
+    };
+    let depth = (meta.kind == Kind::Samples).then(|| ds(DEPTH)).transpose()?;
+    let label = ds(LABEL)?;
+    let mut bad = Vec::new();
+    for slot in (0..meta.len).filter(|&i| done[i] == 1) {
+        let missing: Vec<&str> = [(DEPTH, depth.as_ref()), (LABEL, Some(&label))]
+            .into_iter()
+            .filter_map(|(n, d)| d.filter(|d| !chunk_stored(d, slot)).map(|_| n))
+            .collect();
+        if !missing.is_empty() {
+            bad.push(BadSample {
+                slot,
+                why: format!("marked done, but no {} chunk is stored", missing.join(" or ")),
+            });
+            continue;
+        }
+        let Some(digests) = &digests else { continue };
+        let read = || -> hdf5::Result<u64> {
+            let l = label.read_slice::<u8, _, ndarray::Ix2>(s![slot, .., ..])?;
+            let d = match &depth {
+                Some(d) => Some(d.read_slice::<f32, _, ndarray::Ix2>(s![slot, .., ..])?),
+                None => None,
+            };
+            let l = l.as_standard_layout();
+            let d = d.as_ref().map(|d| d.as_standard_layout());
+            Ok(digest(
+                d.as_ref().map(|d| d.as_slice().expect("standard layout")),
+                l.as_slice().expect("standard layout"),
+            ))
+        };
+        match read() {
+            Ok(h) if h == digests.get(slot).copied().unwrap_or(!h) => {}
+            Ok(_) => bad.push(BadSample {
+                slot,
+                why: "its depth or labels do not match the stored digest".into(),
+            }),
+            Err(e) => bad.push(BadSample {
+                slot,
+                why: format!("its chunks cannot be read ({e})"),
+            }),
+        }
+    }
+    Ok(VerifyReport {
+        path: path.into(),
+        len: meta.len,
+        done: done.iter().filter(|&&d| d == 1).count(),
+        complete: complete == 1,
+        has_digests: digests.is_some(),
+        bad,
+    })
+}

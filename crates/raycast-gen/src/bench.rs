@@ -1,0 +1,243 @@
+//! The release-mode benchmark behind `raycast-gen bench`: poses per second, where one sample's
+//! time goes, and whole-sample generation into HDF5 under each durability order.
+//!
+//! Figures are medians of repeated runs, and every ratio is taken against a baseline measured
+//! in the same call, because the machines this runs on are shared and noisy.
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+
+use crate::error::{Error, Result};
+use crate::generate::{run, sample_seed, Generator, RunConfig, Shard};
+use crate::human::HumanModel;
+use crate::render::{trace, Bvh, Pixels};
+use crate::scene::compose;
+use crate::scene::sets::SetDef;
+use dataset::{Compression, Durability};
+
+/// What to measure.
+#[derive(Debug, Clone)]
+pub struct BenchOptions {
+    pub set: SetDef,
+    /// Samples per generation run.
+    pub n: usize,
+    pub threads: usize,
+    pub compression: Compression,
+    /// Repetitions; medians are reported.
+    pub repeat: usize,
+}
+
+/// The median; the upper one of the middle two for an even count.
+pub fn median(v: &mut [f64]) -> f64 {
+    assert!(!v.is_empty(), "median of nothing");
+    v.sort_by(|a, b| a.total_cmp(b));
+    v[v.len() / 2]
+}
+
+/// A folder for the benchmark's files, removed on drop.
+struct Scratch(PathBuf);
+
+impl Scratch {
+    fn new() -> Result<Self> {
+        let d = std::env::temp_dir().join(format!("raycast-gen-bench-{}", std::process::id()));
+        std::fs::create_dir_all(&d).map_err(|source| Error::Io {
+            path: d.clone(),
+            source,
+        })?;
+        Ok(Self(d))
+    }
+    fn file(&self, name: &str) -> PathBuf {
+        self.0.join(name)
+    }
+}
+
+impl Drop for Scratch {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
+}
+
+fn out_err(e: std::io::Error) -> Error {
+    Error::Io {
+        path: Path::new("<stdout>").into(),
+        source: e,
+    }
+}
+
+/// Runs the whole benchmark and writes its report to `out`.
+pub fn bench(model: &HumanModel, o: &BenchOptions, out: &mut dyn Write) -> Result<()> {
+    let c = &o.set.camera;
+    writeln!(
+        out,
+        "raycast-gen bench: {} , {} samples, {}×{}, {} threads, {:?}, median of {}",
+        o.set.name, o.n, c.width, c.height, o.threads, o.compression, o.repeat
+    )
+    .map_err(out_err)?;
+    poses(model, o.repeat, out)?;
+    let g = Generator::new(model, o.set.clone(), 1)?;
+    stages(&g, o.compression, out)?;
+    generation(&g, o, out)
+}
+
+/// Poses per second on one thread: shape + pose draws + skin + self-intersection check.
+fn poses(model: &HumanModel, repeat: usize, out: &mut dyn Write) -> Result<()> {
+    let sampler = crate::human::body::BodySampler::new(model);
+    let (mut rates, mut rejection) = (Vec::new(), 0.0);
+    for r in 0..repeat {
+        let t = Instant::now();
+        let (k, mut tries) = (200u64, 0);
+        for i in 0..k {
+            let mut rng = ChaCha8Rng::seed_from_u64(sample_seed(r as u64, i));
+            tries += sampler.sample(&mut rng, i)?.tries;
+        }
+        rates.push(k as f64 / t.elapsed().as_secs_f64());
+        rejection = (tries - k as usize) as f64 / tries as f64;
+    }
+    writeln!(
+        out,
+        "poses (sample + skin + self-intersection, 1 thread): {:.1} poses/s, rejection {:.1} %",
+        median(&mut rates),
+        100.0 * rejection
+    )
+    .map_err(out_err)
+}
+
+/// Where one sample's time goes on one thread (medians over 60 samples), with the same frames
+/// traced at every pixel, as a general renderer would, for the ratio.
+fn stages(g: &Generator, compression: Compression, out: &mut dyn Write) -> Result<()> {
+    let cam = *g.camera();
+    let k = 60;
+    let mut t = vec![Vec::new(); 6];
+    let mut rays = Vec::new();
+    let mut samples = Vec::new();
+    for i in 0..k {
+        let mut rng = ChaCha8Rng::seed_from_u64(sample_seed(9, i));
+        let t0 = Instant::now();
+        let body = g.bodies.sample(&mut rng, i)?;
+        let t1 = Instant::now();
+        let (scene, placement) =
+            compose(g.model, &g.bodies.hulls, &body, &g.set, &cam, &mut rng);
+        let t2 = Instant::now();
+        let bvh = Bvh::build(&scene);
+        let t3 = Instant::now();
+        let frame = trace(&scene, &cam, &bvh, Pixels::Covered);
+        let t4 = Instant::now();
+        let _full = trace(&scene, &cam, &bvh, Pixels::All);
+        let t5 = Instant::now();
+        let _ = crate::truth::part_frames(
+            &placement.vertices,
+            &g.model.triangles,
+            &g.model.triangle_part,
+        );
+        let t6 = Instant::now();
+        for (v, (a, b)) in t
+            .iter_mut()
+            .zip([(t0, t1), (t1, t2), (t2, t3), (t3, t4), (t4, t5), (t5, t6)])
+        {
+            v.push(1e3 * (b - a).as_secs_f64());
+        }
+        rays.push(frame.rays as f64);
+        samples.push(g.generate(i)?.sample);
+    }
+    // The HDF5 write with compression, alone, on one thread.
+    let dir = Scratch::new()?;
+    let path = dir.file("write.h5");
+    let mut w = dataset::Writer::create(&path, &g.meta(k as usize), compression, true)?;
+    let mut wt = Vec::new();
+    for (slot, s) in samples.iter().enumerate() {
+        let t0 = Instant::now();
+        w.write_sample(slot, s)?;
+        wt.push(1e3 * t0.elapsed().as_secs_f64());
+    }
+    w.finish()?;
+    let m: Vec<f64> = t.iter_mut().map(|v| median(v)).collect();
+    let px = (cam.width * cam.height) as f64;
+    let lines = [
+        format!("per sample, 1 thread, median of {k}:"),
+        format!("  body (shape, pose draws, self-intersection, skin) {:6.2} ms", m[0]),
+        format!("  scene (placement, clutter, occluder)             {:6.2} ms", m[1]),
+        format!("  BVH build                                        {:6.2} ms", m[2]),
+        format!(
+            "  trace covered pixels ({:.0} rays, {:.1} Mrays/s traced) {:6.2} ms",
+            median(&mut rays),
+            median(&mut rays) / m[3] / 1e3,
+            m[3]
+        ),
+        format!("  ground truth (part centres and axes)             {:6.2} ms", m[5]),
+        format!(
+            "  HDF5 write ({compression:?}: shuffle, deflate, store)      {:6.2} ms (compression runs on the workers in a run)",
+            median(&mut wt)
+        ),
+        format!(
+            "  baseline: tracing every pixel ({px:.0} rays, same image) {:6.2} ms = {:.1}× the covered-pixel trace",
+            m[4],
+            m[4] / m[3]
+        ),
+    ];
+    for l in lines {
+        writeln!(out, "{l}").map_err(out_err)?;
+    }
+    Ok(())
+}
+
+/// Whole-sample generation into HDF5 on all threads, for each durability order. The orders
+/// take turns within each repetition so that a change in machine load hits all of them alike.
+fn generation(g: &Generator, o: &BenchOptions, out: &mut dyn Write) -> Result<()> {
+    let orders = [
+        ("ordered commits + fsync (default)", Durability::Ordered { fsync: true }),
+        ("ordered commits, no fsync", Durability::Ordered { fsync: false }),
+        ("unordered (before 0.2; unsafe on a kill)", Durability::Unordered),
+    ];
+    let dir = Scratch::new()?;
+    let mut ips = vec![Vec::new(); orders.len()];
+    for r in 0..o.repeat {
+        for (k, (name, durability)) in orders.iter().enumerate() {
+            let path = dir.file(&format!("bench{r}-{k}.h5"));
+            let cfg = RunConfig {
+                out: path.clone(),
+                n: o.n,
+                shard: Shard::WHOLE,
+                threads: o.threads,
+                force: true,
+                resume: false,
+                compression: o.compression,
+                durability: *durability,
+                stop: None,
+            };
+            let s = run(g, &cfg, |_| {}, None)?;
+            ips[k].push(s.images_per_second());
+            let size = std::fs::metadata(&path).map(|m| m.len()).unwrap_or(0);
+            writeln!(
+                out,
+                "  run {r}, {name}: {:.1} images/s, {:.2} MB/image on disk",
+                s.images_per_second(),
+                size as f64 / s.written as f64 / 1e6
+            )
+            .map_err(out_err)?;
+            let _ = std::fs::remove_file(&path);
+        }
+    }
+    let c = &o.set.camera;
+    let base = median(&mut ips[2].clone());
+    writeln!(
+        out,
+        "generation (pose, skin, checks, clutter, BVH, cast, HDF5 write), {}×{}, {} threads:",
+        c.width, c.height, o.threads
+    )
+    .map_err(out_err)?;
+    for (k, (name, _)) in orders.iter().enumerate() {
+        let m = median(&mut ips[k]);
+        writeln!(
+            out,
+            "  {name:42} {m:7.1} images/s, {:.2} ms/image wall-clock, {:.3}× unordered",
+            1e3 / m,
+            m / base
+        )
+        .map_err(out_err)?;
+    }
+    Ok(())
+}
