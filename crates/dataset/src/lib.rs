@@ -26,11 +26,14 @@
 //! the ray through ((u - cx) / fx, (v - cy) / fy, 1). A file is complete only once its `complete`
 //! attribute is 1; readers refuse anything else.
 
+mod attrs;
 pub mod classes;
 mod error;
 mod merge;
 mod meta;
+mod pack;
 mod reader;
+mod records;
 pub mod test_util;
 mod verify;
 mod writer;
@@ -41,7 +44,9 @@ pub use merge::merge;
 pub use meta::{Compression, Intrinsics, Kind, Meta, FORMAT};
 pub use reader::Reader;
 pub use verify::{digest, verify, BadSample, VerifyReport};
-pub use writer::{pack, Durability, GroundTruth, Packed, Sample, Writer};
+pub use pack::{pack, Packed};
+pub use records::{GroundTruth, Sample};
+pub use writer::{Durability, Writer};
 
 /// Dataset and attribute names, defined once.
 pub mod names {

@@ -3,133 +3,98 @@
 use std::ops::Range;
 use std::path::{Path, PathBuf};
 
-use hdf5::types::VarLenUnicode;
 use ndarray::s;
 
+use crate::attrs::{get, meta_of, open_file};
 use crate::error::{Context, Error, Result};
-use crate::meta::{Intrinsics, Kind, Meta, FORMAT};
+use crate::meta::{Kind, Meta};
 use crate::names::*;
-use crate::writer::GroundTruth;
-use crate::NUM_PARTS;
+use crate::records::GroundTruth;
+use crate::{NUM_CLASSES, NUM_PARTS};
+
+/// The element type a dataset must hold.
+#[derive(Clone, Copy)]
+enum Elem {
+    F32,
+    U8,
+    U64,
+}
+
+impl Elem {
+    fn matches(self, t: &hdf5::types::TypeDescriptor) -> bool {
+        use hdf5::types::{FloatSize, IntSize, TypeDescriptor as T};
+        matches!(
+            (self, t),
+            (Elem::F32, T::Float(FloatSize::U4))
+                | (Elem::U8, T::Unsigned(IntSize::U1))
+                | (Elem::U64, T::Unsigned(IntSize::U8))
+        )
+    }
+    fn name(self) -> &'static str {
+        match self {
+            Elem::F32 => "f32",
+            Elem::U8 => "u8",
+            Elem::U64 => "u64",
+        }
+    }
+}
+
+/// Checks that every dataset the contract names for this kind of file is there, with its dtype
+/// and its exact shape, so no later read can index past what is stored.
+pub(crate) fn check_layout(file: &hdf5::File, path: &Path, m: &Meta) -> Result<()> {
+    let (n, h, w) = (m.len, m.height, m.width);
+    let j = m.joint_names.len().max(1);
+    let sdim = m.shape_names.len().max(1);
+    let mut want: Vec<(&str, Elem, Vec<usize>, bool)> = vec![
+        (LABEL, Elem::U8, vec![n, h, w], true),
+        (INDEX, Elem::U64, vec![n], true),
+        (DONE, Elem::U8, vec![n], true),
+        (DIGEST, Elem::U64, vec![n], false),
+    ];
+    match m.kind {
+        Kind::Samples => want.extend([
+            (DEPTH, Elem::F32, vec![n, h, w], true),
+            (JOINTS, Elem::F32, vec![n, j, 3], true),
+            (PART_CENTRE, Elem::F32, vec![n, NUM_PARTS, 3], true),
+            (PART_AXIS, Elem::F32, vec![n, NUM_PARTS, 3], true),
+            (CAMERA_FROM_BODY, Elem::F32, vec![n, 4, 4], true),
+            (SHAPE, Elem::F32, vec![n, sdim], true),
+            (POSE, Elem::F32, vec![n, j, 3], true),
+            (SEED, Elem::U64, vec![n], true),
+        ]),
+        Kind::Predictions => want.push((PROB, Elem::U8, vec![n, NUM_CLASSES, h, w], false)),
+    }
+    for (name, elem, shape, required) in want {
+        let bad = |why: String| Error::Dataset {
+            path: path.into(),
+            dataset: name.into(),
+            why,
+        };
+        let ds = match file.dataset(name) {
+            Ok(ds) => ds,
+            Err(_) if !required => continue,
+            Err(_) => return Err(bad("missing".into())),
+        };
+        let found = ds.shape();
+        if found != shape {
+            return Err(bad(format!("shape {found:?}, the contract needs {shape:?}")));
+        }
+        let t = ds
+            .dtype()
+            .and_then(|t| t.to_descriptor())
+            .map_err(|e| bad(format!("unreadable dtype ({e})")))?;
+        if !elem.matches(&t) {
+            return Err(bad(format!("dtype {t}, the contract needs {}", elem.name())));
+        }
+    }
+    Ok(())
+}
 
 /// Reads one complete file of the contract.
 pub struct Reader {
     file: hdf5::File,
     path: PathBuf,
     meta: Meta,
-}
-
-fn get_str(file: &hdf5::File, path: &Path, name: &str) -> Result<String> {
-    let v: VarLenUnicode =
-        file.attr(name)
-            .and_then(|a| a.read_scalar())
-            .map_err(|_| Error::Format {
-                path: path.into(),
-                why: format!("attribute '{name}' missing or not a string"),
-            })?;
-    Ok(v.as_str().to_string())
-}
-
-fn get_strs(file: &hdf5::File, path: &Path, name: &str) -> Result<Vec<String>> {
-    let v: Vec<VarLenUnicode> =
-        file.attr(name)
-            .and_then(|a| a.read_raw())
-            .map_err(|_| Error::Format {
-                path: path.into(),
-                why: format!("attribute '{name}' missing or not a string list"),
-            })?;
-    Ok(v.iter().map(|s| s.as_str().to_string()).collect())
-}
-
-fn get<T: hdf5::H5Type>(file: &hdf5::File, path: &Path, name: &str) -> Result<T> {
-    file.attr(name)
-        .and_then(|a| a.read_scalar())
-        .map_err(|_| Error::Format {
-            path: path.into(),
-            why: format!("attribute '{name}' missing or of the wrong type"),
-        })
-}
-
-pub(crate) fn open_file(path: &Path) -> Result<hdf5::File> {
-    if !path.exists() {
-        return Err(Error::Missing { path: path.into() });
-    }
-    // Silence libhdf5's own stderr dump; our error names the file instead.
-    hdf5::silence_errors(true);
-    hdf5::File::open(path).map_err(|e| Error::Format {
-        path: path.into(),
-        why: format!("not an HDF5 file ({e})"),
-    })
-}
-
-/// Reads a file's metadata without requiring it to be complete (used by resume).
-pub(crate) fn read_meta(path: &Path) -> Result<Meta> {
-    let file = open_file(path)?;
-    meta_of(&file, path)
-}
-
-pub(crate) fn meta_of(file: &hdf5::File, path: &Path) -> Result<Meta> {
-    let format = get_str(file, path, A_FORMAT)?;
-    if format != FORMAT {
-        return Err(Error::Format {
-            path: path.into(),
-            why: format!("format '{format}', this build reads '{FORMAT}'"),
-        });
-    }
-    let kind_s = get_str(file, path, A_KIND)?;
-    let kind = Kind::parse(&kind_s).ok_or_else(|| Error::Format {
-        path: path.into(),
-        why: format!("unknown kind '{kind_s}'"),
-    })?;
-    let intr: Vec<f64> = file
-        .attr(A_INTRINSICS)
-        .and_then(|a| a.read_raw())
-        .map_err(|_| Error::Format {
-            path: path.into(),
-            why: "attribute 'intrinsics' missing".into(),
-        })?;
-    if intr.len() != 4 {
-        return Err(Error::Format {
-            path: path.into(),
-            why: "attribute 'intrinsics' must hold fx, fy, cx, cy".into(),
-        });
-    }
-    let label = file.dataset(LABEL).map_err(|_| Error::Dataset {
-        path: path.into(),
-        dataset: LABEL.into(),
-        why: "missing".into(),
-    })?;
-    let shape = label.shape();
-    let meta = Meta {
-        kind,
-        len: shape.first().copied().unwrap_or(0),
-        width: get::<u64>(file, path, A_WIDTH)? as usize,
-        height: get::<u64>(file, path, A_HEIGHT)? as usize,
-        intrinsics: Intrinsics {
-            fx: intr[0],
-            fy: intr[1],
-            cx: intr[2],
-            cy: intr[3],
-        },
-        max_depth: get(file, path, A_MAX_DEPTH)?,
-        joint_names: get_strs(file, path, A_JOINT_NAMES)?,
-        shape_names: get_strs(file, path, A_SHAPE_NAMES)?,
-        set_json: get_str(file, path, A_SET)?,
-        generator: get_str(file, path, A_GENERATOR)?,
-        global_seed: get(file, path, A_GLOBAL_SEED)?,
-        source: get_str(file, path, A_SOURCE)?,
-    };
-    if shape != [meta.len, meta.height, meta.width] {
-        return Err(Error::Dataset {
-            path: path.into(),
-            dataset: LABEL.into(),
-            why: format!(
-                "shape {shape:?} does not match width {} × height {}",
-                meta.width, meta.height
-            ),
-        });
-    }
-    Ok(meta)
 }
 
 impl Reader {
@@ -150,6 +115,7 @@ impl Reader {
                 total: meta.len,
             });
         }
+        check_layout(&file, path, &meta)?;
         // Cheap check that a complete file holds every image: a file cut short or written by a
         // killed older version can say complete while chunks are missing (they read as zeros).
         let images: &[&str] = match meta.kind {
@@ -171,26 +137,6 @@ impl Reader {
                             "only {n} of {} images are stored although the file says it is complete; `raycast-gen verify` lists the bad samples",
                             meta.len
                         ),
-                    });
-                }
-            }
-        }
-        if meta.kind == Kind::Samples {
-            for name in [
-                DEPTH,
-                JOINTS,
-                PART_CENTRE,
-                PART_AXIS,
-                CAMERA_FROM_BODY,
-                SHAPE,
-                POSE,
-                SEED,
-            ] {
-                if file.dataset(name).is_err() {
-                    return Err(Error::Dataset {
-                        path: path.into(),
-                        dataset: name.into(),
-                        why: "missing".into(),
                     });
                 }
             }
@@ -251,9 +197,23 @@ impl Reader {
         self.check(&r)?;
         let a = self
             .ds(DEPTH)?
-            .read_slice::<f32, _, ndarray::Ix3>(s![r, .., ..])
+            .read_slice::<f32, _, ndarray::Ix3>(s![r.clone(), .., ..])
             .at(&self.path)?;
-        Ok(a.into_raw_vec_and_offset().0)
+        let v = a.into_raw_vec_and_offset().0;
+        // 0 is "no reading" (real sensors); negative, NaN or infinite depth is damage.
+        if let Some(k) = v.iter().position(|d| !(d.is_finite() && *d >= 0.0)) {
+            return Err(Error::Dataset {
+                path: self.path.clone(),
+                dataset: DEPTH.into(),
+                why: format!(
+                    "sample {} holds depth {} (pixel {}); depth must be finite and ≥ 0",
+                    r.start + k / self.meta.pixels().max(1),
+                    v[k],
+                    k % self.meta.pixels().max(1)
+                ),
+            });
+        }
+        Ok(v)
     }
 
     /// Labels of samples `r`, [len(r), H, W] flattened.
@@ -261,9 +221,23 @@ impl Reader {
         self.check(&r)?;
         let a = self
             .ds(LABEL)?
-            .read_slice::<u8, _, ndarray::Ix3>(s![r, .., ..])
+            .read_slice::<u8, _, ndarray::Ix3>(s![r.clone(), .., ..])
             .at(&self.path)?;
-        Ok(a.into_raw_vec_and_offset().0)
+        let v = a.into_raw_vec_and_offset().0;
+        if let Some(k) = v.iter().position(|&l| l as usize >= NUM_CLASSES) {
+            return Err(Error::Dataset {
+                path: self.path.clone(),
+                dataset: LABEL.into(),
+                why: format!(
+                    "sample {} holds class {} (pixel {}); classes are 0..={}",
+                    r.start + k / self.meta.pixels().max(1),
+                    v[k],
+                    k % self.meta.pixels().max(1),
+                    NUM_CLASSES - 1
+                ),
+            });
+        }
+        Ok(v)
     }
 
     pub fn depth(&self, i: usize) -> Result<Vec<f32>> {

@@ -84,12 +84,10 @@ fn chunk_stored(ds: &hdf5::Dataset, slot: usize) -> bool {
 /// Checks every sample marked done in `path` (complete or not) without changing the file:
 /// its image chunks must be stored, decode, and match the stored digest.
 pub fn verify(path: &Path) -> Result<VerifyReport> {
-    let file = crate::reader::open_file(path)?;
-    let meta = crate::reader::meta_of(&file, path)?;
-    let complete: u8 = file
-        .attr(A_COMPLETE)
-        .and_then(|a| a.read_scalar())
-        .unwrap_or(0);
+    let file = crate::attrs::open_file(path)?;
+    let meta = crate::attrs::meta_of(&file, path)?;
+    crate::reader::check_layout(&file, path, &meta)?;
+    let complete: u8 = crate::attrs::get(&file, path, A_COMPLETE)?;
     let ds = |name: &str| {
         file.dataset(name).map_err(|_| Error::Dataset {
             path: path.into(),

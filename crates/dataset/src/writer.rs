@@ -5,97 +5,14 @@ use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 
-use hdf5::types::VarLenUnicode;
 use ndarray::{s, ArrayView1, ArrayView2, ArrayView3};
 
 use crate::error::{Context, Error, Result};
-use crate::meta::{Compression, Kind, Meta, FORMAT};
+use crate::meta::{Compression, Kind, Meta};
 use crate::names::*;
-use crate::{CLASSES, NUM_CLASSES, NUM_PARTS};
-
-/// Per-sample ground truth, all in the camera frame and metres unless noted.
-#[derive(Debug, Clone, PartialEq, Default)]
-pub struct GroundTruth {
-    /// Bone head positions, one per joint of `Meta::joint_names`.
-    pub joints: Vec<[f32; 3]>,
-    /// Centroid of each part's posed surface (parts 1..=12 at indices 0..12).
-    pub part_centre: [[f32; 3]; NUM_PARTS],
-    /// Unit principal axis of each part's posed surface.
-    pub part_axis: [[f32; 3]; NUM_PARTS],
-    /// Row-major 4×4 transform from the body's rest frame to the camera frame.
-    pub camera_from_body: [[f32; 4]; 4],
-    /// Body-shape parameters, one per `Meta::shape_names`.
-    pub shape: Vec<f32>,
-    /// Per-bone XYZ Euler angles in radians, one per joint.
-    pub pose: Vec<[f32; 3]>,
-    /// The seed this sample was generated from.
-    pub seed: u64,
-    /// The sample's global index in its set.
-    pub index: u64,
-}
-
-/// One generated sample: a depth image, its labels and its ground truth.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Sample {
-    pub depth: Vec<f32>,
-    pub label: Vec<u8>,
-    pub truth: GroundTruth,
-}
-
-/// A sample whose image chunks are already filtered (byte shuffle + deflate 1, or raw) exactly
-/// as the file's filter pipeline would, so the costly compression can run on worker threads
-/// while one thread does the (serial) HDF5 writes. Made by [`pack`].
-#[derive(Debug, Clone)]
-pub struct Packed {
-    depth: Vec<u8>,
-    label: Vec<u8>,
-    pixels: usize,
-    compression: Compression,
-    digest: u64,
-    pub truth: GroundTruth,
-}
-
-/// HDF5's shuffle filter: byte k of every element, for k = 0..size.
-fn shuffle(bytes: &[u8], size: usize) -> Vec<u8> {
-    let n = bytes.len() / size;
-    let mut out = vec![0u8; bytes.len()];
-    for (i, e) in bytes.chunks_exact(size).enumerate() {
-        for (k, &b) in e.iter().enumerate() {
-            out[k * n + i] = b;
-        }
-    }
-    out
-}
-
-fn deflate1(bytes: &[u8]) -> Vec<u8> {
-    use std::io::Write;
-    let mut e = flate2::write::ZlibEncoder::new(
-        Vec::with_capacity(bytes.len() / 4 + 64),
-        flate2::Compression::new(1),
-    );
-    e.write_all(bytes).expect("writing to a Vec");
-    e.finish().expect("writing to a Vec")
-}
-
-/// Filters a sample's chunks for a file written with `compression`. `None` for LZF, whose
-/// chunks only HDF5 itself compresses here.
-pub fn pack(sample: &Sample, compression: Compression) -> Option<Packed> {
-    let depth: Vec<u8> = sample.depth.iter().flat_map(|d| d.to_le_bytes()).collect();
-    let (depth, label) = match compression {
-        Compression::None => (depth, sample.label.clone()),
-        // Shuffle of 1-byte elements is the identity.
-        Compression::Gzip1 => (deflate1(&shuffle(&depth, 4)), deflate1(&sample.label)),
-        Compression::Lzf => return None,
-    };
-    Some(Packed {
-        depth,
-        label,
-        pixels: sample.depth.len(),
-        compression,
-        digest: crate::verify::digest(Some(&sample.depth), &sample.label),
-        truth: sample.truth.clone(),
-    })
-}
+use crate::pack::{pack, Packed};
+use crate::records::{GroundTruth, Sample};
+use crate::{NUM_CLASSES, NUM_PARTS};
 
 /// When a written sample may be marked done.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -138,30 +55,6 @@ pub struct Writer {
     repaired: Vec<usize>,
 }
 
-fn str_attr(loc: &hdf5::Location, name: &str, value: &str) -> hdf5::Result<()> {
-    let v: VarLenUnicode = value
-        .parse()
-        .map_err(|e| hdf5::Error::from(format!("{e}")))?;
-    loc.new_attr::<VarLenUnicode>()
-        .shape(())
-        .create(name)?
-        .write_scalar(&v)
-}
-
-fn str_list_attr(loc: &hdf5::Location, name: &str, values: &[String]) -> hdf5::Result<()> {
-    let v: Vec<VarLenUnicode> = values
-        .iter()
-        .map(|s| {
-            s.parse::<VarLenUnicode>()
-                .map_err(|e| hdf5::Error::from(format!("{e}")))
-        })
-        .collect::<hdf5::Result<_>>()?;
-    loc.new_attr::<VarLenUnicode>()
-        .shape(v.len())
-        .create(name)?
-        .write_raw(&v)
-}
-
 impl Writer {
     /// Creates `path` for `meta.len` samples. Refuses an existing file unless `force`.
     pub fn create(path: &Path, meta: &Meta, compression: Compression, force: bool) -> Result<Self> {
@@ -177,7 +70,7 @@ impl Writer {
             });
         }
         let file = hdf5::File::create(path).at(path)?;
-        Self::write_attrs(&file, meta).at(path)?;
+        crate::attrs::write_attrs(&file, meta).at(path)?;
         Self::create_datasets(&file, meta, compression).at(path)?;
         file.flush().at(path)?;
         Ok(Self {
@@ -207,7 +100,7 @@ impl Writer {
                 path: path.to_path_buf(),
             });
         }
-        let found = crate::reader::read_meta(path)?;
+        let found = crate::attrs::read_meta(path)?;
         if &found != meta {
             return Err(Error::Format {
                 path: path.to_path_buf(),
@@ -273,48 +166,6 @@ impl Writer {
     /// Samples whose done mark is committed to the file.
     pub fn committed(&self) -> usize {
         self.committed
-    }
-
-    fn write_attrs(file: &hdf5::File, m: &Meta) -> hdf5::Result<()> {
-        str_attr(file, A_FORMAT, FORMAT)?;
-        str_attr(file, A_KIND, m.kind.as_str())?;
-        file.new_attr::<u8>()
-            .shape(())
-            .create(A_COMPLETE)?
-            .write_scalar(&0u8)?;
-        file.new_attr::<u64>()
-            .shape(())
-            .create(A_WIDTH)?
-            .write_scalar(&(m.width as u64))?;
-        file.new_attr::<u64>()
-            .shape(())
-            .create(A_HEIGHT)?
-            .write_scalar(&(m.height as u64))?;
-        file.new_attr::<f64>()
-            .shape(4)
-            .create(A_INTRINSICS)?
-            .write_raw(&m.intrinsics.as_array())?;
-        file.new_attr::<f32>()
-            .shape(())
-            .create(A_MAX_DEPTH)?
-            .write_scalar(&m.max_depth)?;
-        let names: Vec<String> = CLASSES.iter().map(|c| c.name.to_string()).collect();
-        str_list_attr(file, A_CLASS_NAMES, &names)?;
-        let colours: Vec<u8> = CLASSES.iter().flat_map(|c| c.rgb).collect();
-        file.new_attr::<u8>()
-            .shape((NUM_CLASSES, 3))
-            .create(A_CLASS_COLOURS)?
-            .write_raw(&colours)?;
-        str_list_attr(file, A_JOINT_NAMES, &m.joint_names)?;
-        str_list_attr(file, A_SHAPE_NAMES, &m.shape_names)?;
-        str_attr(file, A_SET, &m.set_json)?;
-        str_attr(file, A_GENERATOR, &m.generator)?;
-        file.new_attr::<u64>()
-            .shape(())
-            .create(A_GLOBAL_SEED)?
-            .write_scalar(&m.global_seed)?;
-        str_attr(file, A_SOURCE, &m.source)?;
-        Ok(())
     }
 
     fn create_datasets(file: &hdf5::File, m: &Meta, compression: Compression) -> hdf5::Result<()> {

@@ -1,0 +1,61 @@
+//! Chunk packing: a sample's images filtered exactly as the file's HDF5 filter pipeline would
+//! (byte shuffle + deflate 1, or raw), so the costly compression runs on worker threads while
+//! one thread does the serial HDF5 writes.
+
+use crate::meta::Compression;
+use crate::records::{GroundTruth, Sample};
+
+/// A sample whose image chunks are already filtered (byte shuffle + deflate 1, or raw) exactly
+/// as the file's filter pipeline would, so the costly compression can run on worker threads
+/// while one thread does the (serial) HDF5 writes. Made by [`pack`].
+#[derive(Debug, Clone)]
+pub struct Packed {
+    pub(crate) depth: Vec<u8>,
+    pub(crate) label: Vec<u8>,
+    pub(crate) pixels: usize,
+    pub(crate) compression: Compression,
+    pub(crate) digest: u64,
+    pub truth: GroundTruth,
+}
+
+/// HDF5's shuffle filter: byte k of every element, for k = 0..size.
+fn shuffle(bytes: &[u8], size: usize) -> Vec<u8> {
+    let n = bytes.len() / size;
+    let mut out = vec![0u8; bytes.len()];
+    for (i, e) in bytes.chunks_exact(size).enumerate() {
+        for (k, &b) in e.iter().enumerate() {
+            out[k * n + i] = b;
+        }
+    }
+    out
+}
+
+fn deflate1(bytes: &[u8]) -> Vec<u8> {
+    use std::io::Write;
+    let mut e = flate2::write::ZlibEncoder::new(
+        Vec::with_capacity(bytes.len() / 4 + 64),
+        flate2::Compression::new(1),
+    );
+    e.write_all(bytes).expect("writing to a Vec");
+    e.finish().expect("writing to a Vec")
+}
+
+/// Filters a sample's chunks for a file written with `compression`. `None` for LZF, whose
+/// chunks only HDF5 itself compresses here.
+pub fn pack(sample: &Sample, compression: Compression) -> Option<Packed> {
+    let depth: Vec<u8> = sample.depth.iter().flat_map(|d| d.to_le_bytes()).collect();
+    let (depth, label) = match compression {
+        Compression::None => (depth, sample.label.clone()),
+        // Shuffle of 1-byte elements is the identity.
+        Compression::Gzip1 => (deflate1(&shuffle(&depth, 4)), deflate1(&sample.label)),
+        Compression::Lzf => return None,
+    };
+    Some(Packed {
+        depth,
+        label,
+        pixels: sample.depth.len(),
+        compression,
+        digest: crate::verify::digest(Some(&sample.depth), &sample.label),
+        truth: sample.truth.clone(),
+    })
+}

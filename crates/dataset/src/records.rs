@@ -1,0 +1,32 @@
+//! The per-sample records every stage exchanges: a sample's images and its ground truth.
+
+use crate::NUM_PARTS;
+
+/// Per-sample ground truth, all in the camera frame and metres unless noted.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct GroundTruth {
+    /// Bone head positions, one per joint of `Meta::joint_names`.
+    pub joints: Vec<[f32; 3]>,
+    /// Centroid of each part's posed surface (parts 1..=12 at indices 0..12).
+    pub part_centre: [[f32; 3]; NUM_PARTS],
+    /// Unit principal axis of each part's posed surface.
+    pub part_axis: [[f32; 3]; NUM_PARTS],
+    /// Row-major 4×4 transform from the body's rest frame to the camera frame.
+    pub camera_from_body: [[f32; 4]; 4],
+    /// Body-shape parameters, one per `Meta::shape_names`.
+    pub shape: Vec<f32>,
+    /// Per-bone XYZ Euler angles in radians, one per joint.
+    pub pose: Vec<[f32; 3]>,
+    /// The seed this sample was generated from.
+    pub seed: u64,
+    /// The sample's global index in its set.
+    pub index: u64,
+}
+
+/// One generated sample: a depth image, its labels and its ground truth.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Sample {
+    pub depth: Vec<f32>,
+    pub label: Vec<u8>,
+    pub truth: GroundTruth,
+}
