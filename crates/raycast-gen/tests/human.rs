@@ -360,3 +360,105 @@ fn part_tables_load_from_toml_and_reject_unknown_parts() {
     let e = PartTable::from_file(&bad).unwrap_err().to_string();
     assert!(e.contains("bad.toml") && e.contains("tentacle"), "{e}");
 }
+
+/// The embedded asset's JSON chunk and BIN chunk.
+fn glb_parts() -> (serde_json::Value, Vec<u8>) {
+    let b = raycast_gen::human::model::DEFAULT_HUMAN_GLB;
+    let u = |o: usize| u32::from_le_bytes(b[o..o + 4].try_into().unwrap()) as usize;
+    let jl = u(12);
+    let json = serde_json::from_slice(&b[20..20 + jl]).unwrap();
+    let bl = u(20 + jl);
+    (json, b[28 + jl..28 + jl + bl].to_vec())
+}
+
+fn glb(json: &serde_json::Value, bin: &[u8]) -> Vec<u8> {
+    let mut j = serde_json::to_vec(json).unwrap();
+    while j.len() % 4 != 0 {
+        j.push(b' ');
+    }
+    let total = 12 + 8 + j.len() + 8 + bin.len();
+    let mut out = Vec::with_capacity(total);
+    out.extend(b"glTF");
+    out.extend(2u32.to_le_bytes());
+    out.extend((total as u32).to_le_bytes());
+    out.extend((j.len() as u32).to_le_bytes());
+    out.extend(b"JSON");
+    out.extend(j);
+    out.extend((bin.len() as u32).to_le_bytes());
+    out.extend(b"BIN\0");
+    out.extend(bin);
+    out
+}
+
+#[test]
+fn no_mutated_human_file_makes_the_loader_panic() {
+    let parts = PartTable::game_engine();
+    let (json, bin) = glb_parts();
+    // The round trip itself loads.
+    HumanModel::from_slice(&glb(&json, &bin), "rebuilt.glb", &parts).expect("rebuilt asset loads");
+    let attr = |name: &str| {
+        json["meshes"][0]["primitives"][0]["attributes"][name]
+            .as_u64()
+            .unwrap() as usize
+    };
+    let mut cases: Vec<(String, Vec<u8>)> = Vec::new();
+    let mut mutate = |what: &str, f: &dyn Fn(&mut serde_json::Value, &mut Vec<u8>)| {
+        let (mut j, mut b) = (json.clone(), bin.clone());
+        f(&mut j, &mut b);
+        cases.push((what.to_string(), glb(&j, &b)));
+    };
+    let (pos, weights, joints) = (attr("POSITION"), attr("WEIGHTS_0"), attr("JOINTS_0"));
+    mutate("POSITION count one short", &|j, _| {
+        let c = j["accessors"][pos]["count"].as_u64().unwrap();
+        j["accessors"][pos]["count"] = (c - 1).into();
+    });
+    mutate("WEIGHTS_0 count beyond its buffer view", &|j, _| {
+        j["accessors"][weights]["count"] = 10_000_000.into();
+    });
+    mutate("JOINTS_0 missing", &|j, _| {
+        j["meshes"][0]["primitives"][0]["attributes"]
+            .as_object_mut()
+            .unwrap()
+            .remove("JOINTS_0");
+    });
+    mutate("no skin", &|j, _| {
+        for n in j["nodes"].as_array_mut().unwrap() {
+            n.as_object_mut().unwrap().remove("skin");
+        }
+    });
+    mutate("skin of no joints", &|j, _| {
+        j["skins"][0]["joints"] = serde_json::json!([]);
+    });
+    mutate("NaN skin weight", &|j, b| {
+        let view = j["accessors"][weights]["bufferView"].as_u64().unwrap() as usize;
+        let off = j["bufferViews"][view]["byteOffset"].as_u64().unwrap_or(0) as usize
+            + j["accessors"][weights]["byteOffset"].as_u64().unwrap_or(0) as usize;
+        b[off..off + 4].copy_from_slice(&f32::NAN.to_le_bytes());
+    });
+    mutate("joint index past the skin", &|j, b| {
+        let view = j["accessors"][joints]["bufferView"].as_u64().unwrap() as usize;
+        let off = j["bufferViews"][view]["byteOffset"].as_u64().unwrap_or(0) as usize;
+        b[off] = 250;
+    });
+    mutate("joint offsets not a multiple of 3", &|j, _| {
+        j["meshes"][0]["extras"]["jointOffsets"][0]
+            .as_array_mut()
+            .unwrap()
+            .pop();
+    });
+    mutate("joint offsets holding text", &|j, _| {
+        j["meshes"][0]["extras"]["jointOffsets"][1][4] = "x".into();
+    });
+    mutate("BIN chunk cut in half", &|_, b| b.truncate(b.len() / 2));
+    let whole = raycast_gen::human::model::DEFAULT_HUMAN_GLB;
+    for k in 1..=8 {
+        let cut = whole.len() * k / 9;
+        cases.push((format!("file cut at byte {cut}"), whole[..cut].to_vec()));
+    }
+    for (what, bytes) in &cases {
+        let r = std::panic::catch_unwind(|| HumanModel::from_slice(bytes, "mutant.glb", &parts))
+            .unwrap_or_else(|_| panic!("the loader panicked on a file with {what}"));
+        let e = r.err().unwrap_or_else(|| panic!("a file with {what} loaded"));
+        assert!(e.to_string().contains("mutant.glb"), "{what}: {e}");
+    }
+}

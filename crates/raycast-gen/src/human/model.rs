@@ -233,21 +233,12 @@ impl HumanModel {
             if deltas.len() != n || deltas.iter().any(|d| !d.is_finite()) {
                 return Err(err(source, format!("morph target {k} is malformed")));
             }
-            let joint_offsets = offsets
-                .and_then(|o| o.get(k))
-                .and_then(|v| v.as_array())
-                .map(|a| {
-                    a.chunks(3)
-                        .map(|c| {
-                            Vec3::new(
-                                c[0].as_f64().unwrap_or(0.0) as f32,
-                                c[1].as_f64().unwrap_or(0.0) as f32,
-                                c[2].as_f64().unwrap_or(0.0) as f32,
-                            )
-                        })
-                        .collect::<Vec<_>>()
-                });
-            let joint_offsets = joint_offsets.filter(|o| o.len() == nj);
+            let joint_offsets = match offsets.and_then(|o| o.get(k)) {
+                None => None,
+                Some(v) => Some(joint_offsets(v, nj).map_err(|why| {
+                    err(source, format!("extras.jointOffsets of morph target {k}: {why}"))
+                })?),
+            };
             targets.push(MorphTarget {
                 name: names
                     .get(k)
@@ -296,6 +287,24 @@ impl HumanModel {
     pub fn joint_heads(&self) -> Vec<Vec3> {
         self.bind.iter().map(|m| m.w_axis.truncate()).collect()
     }
+}
+
+/// One target's joint-head offsets from the extras: a flat list of x, y, z per joint.
+fn joint_offsets(v: &serde_json::Value, joints: usize) -> std::result::Result<Vec<Vec3>, String> {
+    let a = v.as_array().ok_or("not a list of numbers")?;
+    if a.len() != 3 * joints {
+        return Err(format!(
+            "{} numbers, the skin's {joints} joints need {}",
+            a.len(),
+            3 * joints
+        ));
+    }
+    let x: Vec<f32> = a
+        .iter()
+        .map(|x| x.as_f64().map(|x| x as f32).filter(|x| x.is_finite()))
+        .collect::<Option<_>>()
+        .ok_or("holds something that is not a finite number")?;
+    Ok(x.chunks_exact(3).map(|c| Vec3::new(c[0], c[1], c[2])).collect())
 }
 
 /// Parents-first order of a forest; None if it has a cycle.
