@@ -22,6 +22,9 @@
 //! Prediction files (`kind = "predictions"`) hold `label`, `index` and `done` only, plus optional
 //! `prob` u8 [N,13,H,W] (probability × 255).
 //!
+//! Beside the contract, the crate holds what every stage shares and must agree on: the class
+//! table and its colours, label pictures, PLY output, the median and SplitMix64 ([`stats`]).
+//!
 //! The camera frame is OpenCV's: x right, y down, z forward; pixel (u, v) = (column, row) sees
 //! the ray through ((u - cx) / fx, (v - cy) / fy, 1). A file is complete only once its `complete`
 //! attribute is 1; readers refuse anything else.
@@ -32,16 +35,18 @@ mod error;
 mod merge;
 mod meta;
 mod pack;
+pub mod ply;
 mod reader;
 mod records;
+pub mod stats;
 pub mod test_util;
 mod verify;
 mod writer;
 
-pub use classes::{ClassInfo, BACKGROUND, CLASSES, NUM_CLASSES, NUM_PARTS};
+pub use classes::{label_image, ClassInfo, BACKGROUND, CLASSES, NUM_CLASSES, NUM_PARTS};
 pub use error::{Error, Result};
 pub use merge::merge;
-pub use meta::{Compression, Intrinsics, Kind, Meta, FORMAT};
+pub use meta::{Camera, Compression, Intrinsics, Kind, Meta, FORMAT};
 pub use reader::Reader;
 pub use verify::{digest, verify, BadSample, VerifyReport};
 pub use pack::{pack, Packed};

@@ -19,12 +19,12 @@ use crate::error::{Error, Result};
 /// assert_eq!(p, glam::DVec3::new(0.4, 0.0, 2.0));
 /// ```
 pub fn back_project(k: &Intrinsics, u: f64, v: f64, z: f64) -> DVec3 {
-    DVec3::new((u - k.cx) * z / k.fx, (v - k.cy) * z / k.fy, z)
+    DVec3::from(k.back_project(u, v, z))
 }
 
 /// Pixel (u, v) of a camera-frame point; `None` at or behind the camera plane.
 pub fn project(k: &Intrinsics, p: DVec3) -> Option<(f64, f64)> {
-    (p.z > 1e-9).then(|| (k.fx * p.x / p.z + k.cx, k.fy * p.y / p.z + k.cy))
+    k.project(p.to_array()).map(|[u, v]| (u, v))
 }
 
 /// Which depths count as a surface.

@@ -5,7 +5,7 @@
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 
-use dataset::{classes::colour, Intrinsics};
+use dataset::{classes::colour, label_image, Intrinsics};
 use glam::DVec3;
 use image::{Rgb, RgbImage};
 
@@ -36,55 +36,19 @@ fn write_ply(
     edges: &[(u32, u32)],
     fmt: PlyFormat,
 ) -> Result<()> {
-    let go = || -> std::io::Result<()> {
-        let mut w = create(path).map_err(|e| std::io::Error::other(e.to_string()))?;
-        let enc = match fmt {
-            PlyFormat::Ascii => "ascii",
-            PlyFormat::BinaryLittleEndian => "binary_little_endian",
-        };
-        writeln!(w, "ply\nformat {enc} 1.0\ncomment pose crate: OpenCV camera frame (x right, y down, z forward), metres")?;
-        writeln!(w, "element vertex {}", verts.len())?;
-        writeln!(w, "property float x\nproperty float y\nproperty float z")?;
-        writeln!(
-            w,
-            "property uchar red\nproperty uchar green\nproperty uchar blue\nproperty uchar label"
-        )?;
-        if !edges.is_empty() {
-            writeln!(
-                w,
-                "element edge {}\nproperty int vertex1\nproperty int vertex2",
-                edges.len()
-            )?;
-        }
-        writeln!(w, "end_header")?;
-        for &(p, c) in verts {
-            let [r, g, b] = colour(c);
-            match fmt {
-                PlyFormat::Ascii => writeln!(
-                    w,
-                    "{} {} {} {r} {g} {b} {c}",
-                    p.x as f32, p.y as f32, p.z as f32
-                )?,
-                PlyFormat::BinaryLittleEndian => {
-                    for x in [p.x as f32, p.y as f32, p.z as f32] {
-                        w.write_all(&x.to_le_bytes())?;
-                    }
-                    w.write_all(&[r, g, b, c])?;
-                }
-            }
-        }
-        for &(a, b) in edges {
-            match fmt {
-                PlyFormat::Ascii => writeln!(w, "{a} {b}")?,
-                PlyFormat::BinaryLittleEndian => {
-                    w.write_all(&(a as i32).to_le_bytes())?;
-                    w.write_all(&(b as i32).to_le_bytes())?;
-                }
-            }
-        }
-        w.flush()
-    };
-    go().map_err(Error::io(path))
+    let vertices: Vec<[f32; 3]> = verts.iter().map(|(p, _)| p.as_vec3().to_array()).collect();
+    let class: Vec<u8> = verts.iter().map(|&(_, c)| c).collect();
+    let edges: Vec<[u32; 2]> = edges.iter().map(|&(a, b)| [a, b]).collect();
+    dataset::ply::Ply {
+        comment: "pose crate: OpenCV camera frame (x right, y down, z forward), metres",
+        vertices: &vertices,
+        class: &class,
+        edges: &edges,
+        triangles: &[],
+        binary: fmt == PlyFormat::BinaryLittleEndian,
+    }
+    .write(path)
+    .map_err(Error::io(path))
 }
 
 /// The labelled cloud as PLY: x y z (float), red green blue label (uchar).
@@ -139,13 +103,6 @@ pub fn write_cloud_pcd(path: &Path, clouds: &PartClouds) -> Result<()> {
         w.flush()
     };
     go().map_err(Error::io(path))
-}
-
-/// The label image in Table 3.1 colours.
-pub fn label_image(label: &[u8], width: usize, height: usize) -> RgbImage {
-    RgbImage::from_fn(width as u32, height as u32, |u, v| {
-        Rgb(colour(label[v as usize * width + u as usize]))
-    })
 }
 
 fn dot(img: &mut RgbImage, x: f64, y: f64, r: f64, c: Rgb<u8>) {

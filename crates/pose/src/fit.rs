@@ -251,9 +251,9 @@ fn fit_from(points: &[DVec3], keep: Option<&[bool]>) -> Fit {
     }
 }
 
+/// The median of a non-empty sample (the robust fit only runs on parts with points).
 fn median(v: &mut [f64]) -> f64 {
-    let m = v.len() / 2;
-    *v.select_nth_unstable_by(m, f64::total_cmp).1
+    dataset::stats::median(v).unwrap_or(0.0)
 }
 
 /// Marks the `h` smallest of `d` (ties at the threshold included).

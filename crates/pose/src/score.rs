@@ -84,17 +84,7 @@ fn mean(v: &[f64]) -> Option<f64> {
 }
 
 fn median(v: &[f64]) -> Option<f64> {
-    if v.is_empty() {
-        return None;
-    }
-    let mut s = v.to_vec();
-    s.sort_by(f64::total_cmp);
-    let m = s.len() / 2;
-    Some(if s.len() % 2 == 1 {
-        s[m]
-    } else {
-        (s[m - 1] + s[m]) / 2.0
-    })
+    dataset::stats::median(&mut v.to_vec())
 }
 
 impl Summary {

@@ -93,9 +93,7 @@ fn rendered_cylinder_axis_and_visible_surface_bias() {
 }
 
 fn cutoff() -> f64 {
-    std::env::var("CUT")
-        .map(|c| c.parse().unwrap())
-        .unwrap_or(FitParams::robust().cutoff)
+    FitParams::robust().cutoff
 }
 
 /// Rendered upper arm (class 5) whose cloud has `share` of its points replaced by points of a
