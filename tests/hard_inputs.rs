@@ -40,7 +40,8 @@ fn readers(path: &Path, scratch: &Path) -> Vec<(&'static str, Result<(), String>
         (
             "fcn",
             Box::new(|p, _| {
-                let set = fcn::data::DataSet::open(&[p.to_path_buf()]).map_err(|e| e.to_string())?;
+                let set =
+                    fcn::data::DataSet::open(&[p.to_path_buf()]).map_err(|e| e.to_string())?;
                 let rs = set.readers().map_err(|e| e.to_string())?;
                 let prep = fcn::data::Prep {
                     factor: 1,
@@ -113,38 +114,97 @@ fn no_mutated_file_makes_a_reader_panic() {
     let zeros = |k: usize| vec![0f32; k];
     type Mutation = Box<dyn Fn(&Path)>;
     let mutations: Vec<(&str, Mutation)> = vec![
-        ("part_centre with 11 rows", Box::new(move |p| replace(p, PART_CENTRE, &[n, 11, 3], &zeros(n * 33)))),
-        ("part_axis with 2 columns", Box::new(move |p| replace(p, PART_AXIS, &[n, 12, 2], &zeros(n * 24)))),
-        ("camera_from_body 3×4", Box::new(move |p| replace(p, CAMERA_FROM_BODY, &[n, 3, 4], &zeros(n * 12)))),
-        ("joints with last dimension 2", Box::new(move |p| replace(p, JOINTS, &[n, j, 2], &zeros(n * j * 2)))),
-        ("pose of another rank", Box::new(move |p| replace(p, POSE, &[n, j * 3], &zeros(n * j * 3)))),
-        ("depth shorter than label", Box::new(move |p| replace(p, DEPTH, &[n - 1, h, w], &zeros((n - 1) * h * w)))),
-        ("depth of rank 2", Box::new(move |p| replace(p, DEPTH, &[n, h * w], &zeros(n * h * w)))),
-        ("depth as f64", Box::new(move |p| replace(p, DEPTH, &[n, h, w], &vec![2f64; n * h * w]))),
-        ("label as u16", Box::new(move |p| replace(p, LABEL, &[n, h, w], &vec![1u16; n * h * w]))),
-        ("seed missing", Box::new(|p| hdf5::File::open_rw(p).unwrap().unlink(SEED).unwrap())),
-        ("shape with no columns", Box::new(move |p| replace(p, SHAPE, &[n, 0], &zeros(0)))),
-        ("index shorter", Box::new(move |p| replace(p, INDEX, &[n - 1], &vec![0u64; n - 1]))),
-        ("NaN depth", Box::new(move |p| {
-            let mut v = zeros(n * h * w);
-            v[5] = f32::NAN;
-            replace(p, DEPTH, &[n, h, w], &v)
-        })),
-        ("Inf depth", Box::new(move |p| {
-            let mut v = vec![3f32; n * h * w];
-            v[h * w + 7] = f32::INFINITY;
-            replace(p, DEPTH, &[n, h, w], &v)
-        })),
-        ("negative depth", Box::new(move |p| replace(p, DEPTH, &[n, h, w], &vec![-1f32; n * h * w]))),
-        ("label 13", Box::new(move |p| {
-            let mut v = vec![0u8; n * h * w];
-            v[2 * h * w + 3] = 13;
-            replace(p, LABEL, &[n, h, w], &v)
-        })),
+        (
+            "part_centre with 11 rows",
+            Box::new(move |p| replace(p, PART_CENTRE, &[n, 11, 3], &zeros(n * 33))),
+        ),
+        (
+            "part_axis with 2 columns",
+            Box::new(move |p| replace(p, PART_AXIS, &[n, 12, 2], &zeros(n * 24))),
+        ),
+        (
+            "camera_from_body 3×4",
+            Box::new(move |p| replace(p, CAMERA_FROM_BODY, &[n, 3, 4], &zeros(n * 12))),
+        ),
+        (
+            "joints with last dimension 2",
+            Box::new(move |p| replace(p, JOINTS, &[n, j, 2], &zeros(n * j * 2))),
+        ),
+        (
+            "pose of another rank",
+            Box::new(move |p| replace(p, POSE, &[n, j * 3], &zeros(n * j * 3))),
+        ),
+        (
+            "depth shorter than label",
+            Box::new(move |p| replace(p, DEPTH, &[n - 1, h, w], &zeros((n - 1) * h * w))),
+        ),
+        (
+            "depth of rank 2",
+            Box::new(move |p| replace(p, DEPTH, &[n, h * w], &zeros(n * h * w))),
+        ),
+        (
+            "depth as f64",
+            Box::new(move |p| replace(p, DEPTH, &[n, h, w], &vec![2f64; n * h * w])),
+        ),
+        (
+            "label as u16",
+            Box::new(move |p| replace(p, LABEL, &[n, h, w], &vec![1u16; n * h * w])),
+        ),
+        (
+            "seed missing",
+            Box::new(|p| hdf5::File::open_rw(p).unwrap().unlink(SEED).unwrap()),
+        ),
+        (
+            "shape with no columns",
+            Box::new(move |p| replace(p, SHAPE, &[n, 0], &zeros(0))),
+        ),
+        (
+            "index shorter",
+            Box::new(move |p| replace(p, INDEX, &[n - 1], &vec![0u64; n - 1])),
+        ),
+        (
+            "NaN depth",
+            Box::new(move |p| {
+                let mut v = zeros(n * h * w);
+                v[5] = f32::NAN;
+                replace(p, DEPTH, &[n, h, w], &v)
+            }),
+        ),
+        (
+            "Inf depth",
+            Box::new(move |p| {
+                let mut v = vec![3f32; n * h * w];
+                v[h * w + 7] = f32::INFINITY;
+                replace(p, DEPTH, &[n, h, w], &v)
+            }),
+        ),
+        (
+            "negative depth",
+            Box::new(move |p| replace(p, DEPTH, &[n, h, w], &vec![-1f32; n * h * w])),
+        ),
+        (
+            "label 13",
+            Box::new(move |p| {
+                let mut v = vec![0u8; n * h * w];
+                v[2 * h * w + 3] = 13;
+                replace(p, LABEL, &[n, h, w], &v)
+            }),
+        ),
     ];
     let attrs = [
-        A_FORMAT, A_KIND, A_COMPLETE, A_WIDTH, A_HEIGHT, A_INTRINSICS, A_MAX_DEPTH,
-        A_JOINT_NAMES, A_SHAPE_NAMES, A_SET, A_GENERATOR, A_GLOBAL_SEED, A_SOURCE,
+        A_FORMAT,
+        A_KIND,
+        A_COMPLETE,
+        A_WIDTH,
+        A_HEIGHT,
+        A_INTRINSICS,
+        A_MAX_DEPTH,
+        A_JOINT_NAMES,
+        A_SHAPE_NAMES,
+        A_SET,
+        A_GENERATOR,
+        A_GLOBAL_SEED,
+        A_SOURCE,
     ];
     let mut cases: Vec<(String, PathBuf)> = Vec::new();
     for (i, (what, mutate)) in mutations.iter().enumerate() {
@@ -162,7 +222,12 @@ fn no_mutated_file_makes_a_reader_panic() {
         let p = copy_of(&valid, d, &format!("attr-type-{a}"));
         let f = hdf5::File::open_rw(&p).unwrap();
         f.delete_attr(a).unwrap();
-        f.new_attr::<f32>().shape(2).create(a).unwrap().write_raw(&[1f32, 2.0]).unwrap();
+        f.new_attr::<f32>()
+            .shape(2)
+            .create(a)
+            .unwrap()
+            .write_raw(&[1f32, 2.0])
+            .unwrap();
         cases.push((format!("attribute {a} of the wrong type"), p));
     }
     // The file cut at byte offsets across its whole length.
@@ -175,9 +240,14 @@ fn no_mutated_file_makes_a_reader_panic() {
     }
     for (what, p) in &cases {
         for (reader, r) in readers(p, d) {
-            let e = r.err().unwrap_or_else(|| panic!("{reader} accepted a file with {what}"));
+            let e = r
+                .err()
+                .unwrap_or_else(|| panic!("{reader} accepted a file with {what}"));
             let file = p.file_name().unwrap().to_string_lossy().into_owned();
-            assert!(e.contains(&file), "{reader} on {what}: the error does not name the file: {e}");
+            assert!(
+                e.contains(&file),
+                "{reader} on {what}: the error does not name the file: {e}"
+            );
         }
     }
 }

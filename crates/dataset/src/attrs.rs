@@ -64,16 +64,42 @@ pub(crate) fn get<T: hdf5::H5Type>(file: &hdf5::File, path: &Path, name: &str) -
         })
 }
 
+/// Marks the descriptor libhdf5 opened for `file` close-on-exec. libhdf5 opens files without
+/// O_CLOEXEC and holds an flock() on them: a child process spawned meanwhile (by a test, or by
+/// a program using this crate) would inherit the descriptor and keep the lock after the file is
+/// closed here, so the next open of the file fails with "unable to lock file".
+pub(crate) fn not_inherited(file: &hdf5::File) {
+    let mut handle: *mut std::ffi::c_void = std::ptr::null_mut();
+    // SAFETY: a valid open file id and out pointer. For the default sec2 driver the handle
+    // points to the int descriptor; fcntl on a valid descriptor only changes its flags.
+    hdf5::sync::sync(|| unsafe {
+        let rc = hdf5_sys::h5f::H5Fget_vfd_handle(
+            file.id(),
+            hdf5_sys::h5p::H5P_DEFAULT,
+            &mut handle,
+        );
+        if rc >= 0 && !handle.is_null() {
+            let fd = *(handle as *const libc::c_int);
+            let flags = libc::fcntl(fd, libc::F_GETFD);
+            if flags >= 0 {
+                libc::fcntl(fd, libc::F_SETFD, flags | libc::FD_CLOEXEC);
+            }
+        }
+    });
+}
+
 pub(crate) fn open_file(path: &Path) -> Result<hdf5::File> {
     if !path.exists() {
         return Err(Error::Missing { path: path.into() });
     }
     // Silence libhdf5's own stderr dump; our error names the file instead.
     hdf5::silence_errors(true);
-    hdf5::File::open(path).map_err(|e| Error::Format {
+    let file = hdf5::File::open(path).map_err(|e| Error::Format {
         path: path.into(),
         why: format!("not an HDF5 file ({e})"),
-    })
+    })?;
+    not_inherited(&file);
+    Ok(file)
 }
 
 /// Reads a file's metadata without requiring it to be complete (used by resume).

@@ -47,10 +47,10 @@ pub use classes::{label_image, ClassInfo, BACKGROUND, CLASSES, NUM_CLASSES, NUM_
 pub use error::{Error, Result};
 pub use merge::merge;
 pub use meta::{Camera, Compression, Intrinsics, Kind, Meta, FORMAT};
-pub use reader::Reader;
-pub use verify::{digest, verify, BadSample, VerifyReport};
 pub use pack::{pack, Packed};
+pub use reader::Reader;
 pub use records::{GroundTruth, Sample};
+pub use verify::{digest, verify, BadSample, VerifyReport};
 pub use writer::{Durability, Writer};
 
 /// Dataset and attribute names, defined once.
@@ -199,14 +199,24 @@ mod tests {
             w.write_sample(0, &test_util::sample(&m, 0)).unwrap();
         }
         let f = hdf5::File::open_rw(&p).unwrap();
-        f.dataset(names::DONE).unwrap().write_raw(&[1u8, 1, 1]).unwrap();
-        f.attr(names::A_COMPLETE).unwrap().write_scalar(&1u8).unwrap();
+        f.dataset(names::DONE)
+            .unwrap()
+            .write_raw(&[1u8, 1, 1])
+            .unwrap();
+        f.attr(names::A_COMPLETE)
+            .unwrap()
+            .write_scalar(&1u8)
+            .unwrap();
         drop(f);
         let e = Reader::open(&p).err().unwrap();
         assert!(e.to_string().contains("only 1 of 3 images"), "{e}");
         let r = verify(&p).unwrap();
         assert_eq!(r.bad.iter().map(|b| b.slot).collect::<Vec<_>>(), vec![1, 2]);
-        assert!(r.bad[0].why.contains("no depth or label chunk"), "{}", r.bad[0].why);
+        assert!(
+            r.bad[0].why.contains("no depth or label chunk"),
+            "{}",
+            r.bad[0].why
+        );
     }
 
     #[test]

@@ -23,13 +23,24 @@ pub struct Ply<'a> {
 impl Ply<'_> {
     /// Writes the file.
     pub fn write(&self, path: &Path) -> std::io::Result<()> {
-        assert_eq!(self.vertices.len(), self.class.len(), "one class per vertex");
+        assert_eq!(
+            self.vertices.len(),
+            self.class.len(),
+            "one class per vertex"
+        );
         let mut w = BufWriter::new(std::fs::File::create(path)?);
-        let enc = if self.binary { "binary_little_endian" } else { "ascii" };
+        let enc = if self.binary {
+            "binary_little_endian"
+        } else {
+            "ascii"
+        };
         writeln!(w, "ply\nformat {enc} 1.0\ncomment {}", self.comment)?;
         writeln!(w, "element vertex {}", self.vertices.len())?;
         writeln!(w, "property float x\nproperty float y\nproperty float z")?;
-        writeln!(w, "property uchar red\nproperty uchar green\nproperty uchar blue")?;
+        writeln!(
+            w,
+            "property uchar red\nproperty uchar green\nproperty uchar blue"
+        )?;
         writeln!(w, "property uchar label")?;
         if !self.edges.is_empty() {
             writeln!(w, "element edge {}", self.edges.len())?;

@@ -77,14 +77,19 @@ pub(crate) fn check_layout(file: &hdf5::File, path: &Path, m: &Meta) -> Result<(
         };
         let found = ds.shape();
         if found != shape {
-            return Err(bad(format!("shape {found:?}, the contract needs {shape:?}")));
+            return Err(bad(format!(
+                "shape {found:?}, the contract needs {shape:?}"
+            )));
         }
         let t = ds
             .dtype()
             .and_then(|t| t.to_descriptor())
             .map_err(|e| bad(format!("unreadable dtype ({e})")))?;
         if !elem.matches(&t) {
-            return Err(bad(format!("dtype {t}, the contract needs {}", elem.name())));
+            return Err(bad(format!(
+                "dtype {t}, the contract needs {}",
+                elem.name()
+            )));
         }
     }
     Ok(())

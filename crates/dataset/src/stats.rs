@@ -42,7 +42,8 @@ impl SplitMix64 {
 
 /// Parses a range of sample indices: "A..B" (end exclusive) or a single index "A".
 pub fn parse_range(s: &str) -> Result<std::ops::Range<usize>, String> {
-    let bad = || format!("range '{s}': expected START..END (end exclusive, e.g. 0..1000) or one index");
+    let bad =
+        || format!("range '{s}': expected START..END (end exclusive, e.g. 0..1000) or one index");
     let num = |x: &str| x.trim().parse::<usize>().map_err(|_| bad());
     let r = match s.split_once("..") {
         Some((a, b)) => num(a)?..num(b)?,

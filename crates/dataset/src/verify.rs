@@ -107,7 +107,9 @@ pub fn verify(path: &Path) -> Result<VerifyReport> {
         Ok(d) => Some(d.read_raw().at(path)?),
         Err(_) => None,
     };
-    let depth = (meta.kind == Kind::Samples).then(|| ds(DEPTH)).transpose()?;
+    let depth = (meta.kind == Kind::Samples)
+        .then(|| ds(DEPTH))
+        .transpose()?;
     let label = ds(LABEL)?;
     let mut bad = Vec::new();
     for slot in (0..meta.len).filter(|&i| done[i] == 1) {
@@ -118,7 +120,10 @@ pub fn verify(path: &Path) -> Result<VerifyReport> {
         if !missing.is_empty() {
             bad.push(BadSample {
                 slot,
-                why: format!("marked done, but no {} chunk is stored", missing.join(" or ")),
+                why: format!(
+                    "marked done, but no {} chunk is stored",
+                    missing.join(" or ")
+                ),
             });
             continue;
         }

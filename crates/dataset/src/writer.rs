@@ -4,7 +4,6 @@
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
-
 use ndarray::{s, ArrayView1, ArrayView2, ArrayView3};
 
 use crate::error::{Context, Error, Result};
@@ -70,6 +69,7 @@ impl Writer {
             });
         }
         let file = hdf5::File::create(path).at(path)?;
+        crate::attrs::not_inherited(&file);
         crate::attrs::write_attrs(&file, meta).at(path)?;
         Self::create_datasets(&file, meta, compression).at(path)?;
         file.flush().at(path)?;
@@ -117,6 +117,7 @@ impl Writer {
             });
         }
         let file = hdf5::File::open_rw(path).at(path)?;
+        crate::attrs::not_inherited(&file);
         let mut done: Vec<u8> = file.dataset(DONE).at(path)?.read_raw().at(path)?;
         let repaired: Vec<usize> = report.bad.iter().map(|b| b.slot).collect();
         for &slot in &repaired {

@@ -12,18 +12,9 @@ use crate::model::{Arch, Model};
 use crate::optim::{Optimiser, State};
 use crate::train;
 
-/// Median of `v` (mean of the middle pair for even lengths).
+/// Median of `v` (mean of the middle pair for even lengths; NaN for none).
 pub fn median(v: &[f64]) -> f64 {
-    let mut s = v.to_vec();
-    s.sort_by(|a, b| a.partial_cmp(b).unwrap());
-    let n = s.len();
-    if n == 0 {
-        f64::NAN
-    } else if n % 2 == 1 {
-        s[n / 2]
-    } else {
-        0.5 * (s[n / 2 - 1] + s[n / 2])
-    }
+    dataset::stats::median(&mut v.to_vec()).unwrap_or(f64::NAN)
 }
 
 /// A batch of `n` synthetic `w`×`h` images: a near box per image on background, labelled by quadrant.
@@ -112,11 +103,11 @@ pub fn infer_speed(
     let model = Model::new(arch, device, 0)?;
     let b = synthetic_batch(1, w, h);
     let x = b.input_tensor(device)?;
-    train::argmax(&model, &x)?;
+    crate::infer::argmax(&model, &x)?;
     let mut out = Vec::new();
     for _ in 0..runs {
         let t = Instant::now();
-        train::argmax(&model, &x)?;
+        crate::infer::argmax(&model, &x)?;
         out.push(t.elapsed().as_secs_f64() * 1e3);
     }
     Ok(Measurement {

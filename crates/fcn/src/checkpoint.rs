@@ -4,50 +4,16 @@
 use std::path::{Path, PathBuf};
 
 use candle_core::Device;
-use serde::{Deserialize, Serialize};
 
-use crate::data::{Normalisation, Prep};
+use crate::config::ModelConfig;
 use crate::error::{Error, Result};
 use crate::model::{Arch, Model};
-use crate::train::{EpochReport, Settings};
 
 /// Value of [`ModelConfig::format`].
 pub const FORMAT: &str = "fcn-checkpoint-1";
 pub const CONFIG: &str = "config.json";
 pub const WEIGHTS: &str = "model.safetensors";
 pub const OPTIMISER: &str = "optimiser.safetensors";
-
-/// Everything needed to rebuild the network and prepare its inputs.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct ModelConfig {
-    pub format: String,
-    pub arch: Arch,
-    /// Class names in id order (must equal `dataset::CLASSES`).
-    pub classes: Vec<String>,
-    /// Image size of the training files (full resolution).
-    pub width: usize,
-    pub height: usize,
-    /// Network input scale (0.25: 640×480 files are seen at 160×120).
-    pub scale: f32,
-    pub factor: usize,
-    pub normalisation: Normalisation,
-    pub parameters: usize,
-    pub training: Settings,
-    pub epochs_done: usize,
-    pub steps_done: u64,
-    pub history: Vec<EpochReport>,
-    /// The training files.
-    pub data: Vec<PathBuf>,
-}
-
-impl ModelConfig {
-    pub fn prep(&self) -> Prep {
-        Prep {
-            factor: self.factor,
-            norm: self.normalisation,
-        }
-    }
-}
 
 /// A loaded checkpoint: its config and the network.
 pub struct Checkpoint {

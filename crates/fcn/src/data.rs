@@ -143,16 +143,9 @@ pub fn upsample_nearest<T: Copy>(
     out
 }
 
-/// Parses an index range `a..b` (end exclusive).
+/// Parses an index range with the grammar every stage shares (`dataset::stats::parse_range`).
 pub fn parse_range(s: &str) -> Result<Range<usize>> {
-    let bad = || Error::Invalid(format!("range '{s}': expected START..END, e.g. 0..1000"));
-    let (a, b) = s.split_once("..").ok_or_else(bad)?;
-    let a: usize = a.trim().parse().map_err(|_| bad())?;
-    let b: usize = b.trim().parse().map_err(|_| bad())?;
-    if a >= b {
-        return Err(bad());
-    }
-    Ok(a..b)
+    dataset::stats::parse_range(s).map_err(Error::Invalid)
 }
 
 /// One or more complete samples files of the same image size, indexed as one sequence.

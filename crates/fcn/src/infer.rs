@@ -10,6 +10,13 @@ use dataset::{classes::colour, Compression, Kind, Meta, Reader, Writer, NUM_CLAS
 use crate::checkpoint::Checkpoint;
 use crate::data::upsample_nearest;
 use crate::error::{Error, Result};
+use crate::model::Model;
+
+/// Argmax labels [n·h·w] of a batch of inputs [n,1,h,w].
+pub fn argmax(model: &Model, x: &Tensor) -> Result<Vec<u8>> {
+    let y = model.forward(x)?.argmax(1)?.flatten_all()?;
+    Ok(y.to_vec1::<u32>()?.into_iter().map(|v| v as u8).collect())
+}
 
 /// Labels `[n,H,W]` and, when asked, probabilities ×255 `[n,13,H,W]`.
 #[derive(Debug, Clone, PartialEq)]

@@ -12,11 +12,13 @@
 
 pub mod bench;
 pub mod checkpoint;
+pub mod config;
 pub mod data;
 pub mod device;
 pub mod error;
 pub mod eval;
 pub mod infer;
+pub mod metrics;
 pub mod model;
 pub mod ops;
 pub mod optim;

@@ -5,30 +5,18 @@ use std::ops::Range;
 use std::path::PathBuf;
 use std::time::Instant;
 
-use candle_core::{Device, Tensor};
+use candle_core::Device;
 use dataset::NUM_CLASSES;
 use indicatif::{ProgressBar, ProgressStyle};
-use serde::{Deserialize, Serialize};
 
-use crate::checkpoint::{self, Checkpoint, ModelConfig};
+use crate::checkpoint::{self, Checkpoint};
+use crate::config::{EpochReport, ModelConfig, Settings};
 use crate::data::{self, DataSet, Loader, Normalisation, Prep};
 use crate::error::{Error, Result};
-use crate::eval::{ConfusionMatrix, Metrics};
+use crate::infer::argmax;
+use crate::metrics::{ConfusionMatrix, Metrics};
 use crate::model::{Arch, Model};
 use crate::optim::{Optimiser, State};
-
-/// Training settings stored in the checkpoint.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct Settings {
-    pub optimiser: Optimiser,
-    /// Steps of linear learning-rate warm-up (0: none).
-    pub warmup_steps: u64,
-    pub batch: usize,
-    pub epochs: usize,
-    pub seed: u64,
-    /// Median-frequency class weights, when enabled.
-    pub class_weights: Option<Vec<f32>>,
-}
 
 /// A training run, as resolved from the CLI (or built by a test).
 #[derive(Debug, Clone)]
@@ -78,18 +66,6 @@ impl TrainConfig {
     }
 }
 
-/// One epoch's numbers.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct EpochReport {
-    pub epoch: usize,
-    pub steps: u64,
-    pub train_loss: f64,
-    pub images_per_s: f64,
-    pub val_pixel_accuracy: Option<f64>,
-    pub val_mean_class_accuracy: Option<f64>,
-    pub val_mean_iou: Option<f64>,
-}
-
 /// What [`train`] did.
 #[derive(Debug, Clone)]
 pub struct TrainReport {
@@ -100,11 +76,6 @@ pub struct TrainReport {
     /// Validation metrics of the initial (untrained, or resumed) network, when validating.
     pub baseline: Option<Metrics>,
     pub last: Option<Metrics>,
-}
-
-/// Weighted NLL of `log_probs` [n,13,h,w] against `target` (one-hot × weight) with sum `norm`.
-pub fn nll(log_probs: &Tensor, target: &Tensor, norm: f32) -> Result<Tensor> {
-    Ok(((log_probs * target)?.sum_all()? * (-1.0 / norm as f64))?)
 }
 
 /// One optimisation step on a batch; returns the loss.
@@ -121,12 +92,6 @@ pub fn step(
     let grads = loss.backward()?;
     opt.step(&grads)?;
     Ok(loss.to_scalar::<f32>()?)
-}
-
-/// Argmax labels [n·h·w] of a batch of inputs [n,1,h,w].
-pub fn argmax(model: &Model, x: &Tensor) -> Result<Vec<u8>> {
-    let y = model.forward(x)?.argmax(1)?.flatten_all()?;
-    Ok(y.to_vec1::<u32>()?.into_iter().map(|v| v as u8).collect())
 }
 
 /// Confusion matrix of `model` on `items` at the prepared (training) size.

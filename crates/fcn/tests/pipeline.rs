@@ -57,14 +57,6 @@ fn write_rects(path: &Path, n: usize, w: usize, h: usize, seed: u64) -> PathBuf 
     wr.finish().unwrap()
 }
 
-/// libhdf5 misbehaves when test threads open files concurrently (spurious "unable to lock
-/// file" errors), so the tests of this harness take turns.
-static HDF5: std::sync::Mutex<()> = std::sync::Mutex::new(());
-
-fn serial() -> std::sync::MutexGuard<'static, ()> {
-    HDF5.lock().unwrap_or_else(|e| e.into_inner())
-}
-
 fn quiet(cfg: TrainConfig) -> TrainConfig {
     TrainConfig {
         progress: false,
@@ -74,7 +66,6 @@ fn quiet(cfg: TrainConfig) -> TrainConfig {
 
 #[test]
 fn skip_net_learns_rectangles_and_beats_the_untrained_baseline() {
-    let _turn = serial();
     let dir = tempfile::tempdir().unwrap();
     let tr = write_rects(&dir.path().join("train.h5"), 96, 80, 60, 1);
     let te = write_rects(&dir.path().join("test.h5"), 16, 80, 60, 2);
@@ -139,7 +130,6 @@ fn tiny_run(dir: &Path, name: &str, data: &Path, arch: Arch) -> TrainConfig {
 
 #[test]
 fn training_is_reproducible_and_checkpoints_round_trip() {
-    let _turn = serial();
     let dir = tempfile::tempdir().unwrap();
     let data = write_rects(&dir.path().join("d.h5"), 8, 40, 30, 5);
     let (a, b) = (
@@ -187,7 +177,6 @@ fn training_is_reproducible_and_checkpoints_round_trip() {
 
 #[test]
 fn bad_input_gets_clear_errors() {
-    let _turn = serial();
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     let data = write_rects(&d.join("d.h5"), 4, 40, 30, 5);
@@ -265,7 +254,6 @@ fn fcn_cli(args: &[&str]) -> std::process::Output {
 
 #[test]
 fn cli_trains_evaluates_and_predicts_into_a_contract_file() {
-    let _turn = serial();
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     let data = write_rects(&d.join("d.h5"), 6, 40, 30, 8);

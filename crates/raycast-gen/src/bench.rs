@@ -31,11 +31,9 @@ pub struct BenchOptions {
     pub repeat: usize,
 }
 
-/// The median; the upper one of the middle two for an even count.
-pub fn median(v: &mut [f64]) -> f64 {
-    assert!(!v.is_empty(), "median of nothing");
-    v.sort_by(|a, b| a.total_cmp(b));
-    v[v.len() / 2]
+/// The median of a run's figures (never empty here).
+fn median(v: &mut [f64]) -> f64 {
+    dataset::stats::median(v).unwrap_or(f64::NAN)
 }
 
 /// A folder for the benchmark's files, removed on drop.
@@ -119,8 +117,7 @@ fn stages(g: &Generator, compression: Compression, out: &mut dyn Write) -> Resul
         let t0 = Instant::now();
         let body = g.bodies.sample(&mut rng, i)?;
         let t1 = Instant::now();
-        let (scene, placement) =
-            compose(g.model, &g.bodies.hulls, &body, &g.set, &cam, &mut rng);
+        let (scene, placement) = compose(g.model, &g.bodies.hulls, &body, &g.set, &cam, &mut rng);
         let t2 = Instant::now();
         let bvh = Bvh::build(&scene);
         let t3 = Instant::now();
@@ -134,9 +131,9 @@ fn stages(g: &Generator, compression: Compression, out: &mut dyn Write) -> Resul
             &g.model.triangle_part,
         );
         let t6 = Instant::now();
-        for (v, (a, b)) in t
-            .iter_mut()
-            .zip([(t0, t1), (t1, t2), (t2, t3), (t3, t4), (t4, t5), (t5, t6)])
+        for (v, (a, b)) in
+            t.iter_mut()
+                .zip([(t0, t1), (t1, t2), (t2, t3), (t3, t4), (t4, t5), (t5, t6)])
         {
             v.push(1e3 * (b - a).as_secs_f64());
         }
@@ -188,9 +185,18 @@ fn stages(g: &Generator, compression: Compression, out: &mut dyn Write) -> Resul
 /// take turns within each repetition so that a change in machine load hits all of them alike.
 fn generation(g: &Generator, o: &BenchOptions, out: &mut dyn Write) -> Result<()> {
     let orders = [
-        ("ordered commits + fsync (default)", Durability::Ordered { fsync: true }),
-        ("ordered commits, no fsync", Durability::Ordered { fsync: false }),
-        ("unordered (before 0.2; unsafe on a kill)", Durability::Unordered),
+        (
+            "ordered commits + fsync (default)",
+            Durability::Ordered { fsync: true },
+        ),
+        (
+            "ordered commits, no fsync",
+            Durability::Ordered { fsync: false },
+        ),
+        (
+            "unordered (before 0.2; unsafe on a kill)",
+            Durability::Unordered,
+        ),
     ];
     let dir = Scratch::new()?;
     let mut ips = vec![Vec::new(); orders.len()];

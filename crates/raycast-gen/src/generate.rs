@@ -6,8 +6,8 @@
 
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::Arc;
 use std::sync::mpsc::sync_channel;
+use std::sync::Arc;
 use std::time::Instant;
 
 use glam::Vec3;
@@ -194,9 +194,9 @@ impl Shard {
         ) {
             (Ok(i), Ok(n)) => {
                 let num = |v: &str, name: &str| {
-                    v.trim().parse::<usize>().map_err(|_| {
-                        Error::Invalid(format!("{name}='{v}' is not a number"))
-                    })
+                    v.trim()
+                        .parse::<usize>()
+                        .map_err(|_| Error::Invalid(format!("{name}='{v}' is not a number")))
                 };
                 Self::new(
                     num(&i, "SLURM_ARRAY_TASK_ID")?,

@@ -18,8 +18,20 @@ fn bin() -> Command {
 
 fn gen_args<'a>(out: &'a str, extra: &[&'a str]) -> Vec<&'a str> {
     let mut a = vec![
-        "--set", "2", "--n", N, "--width", "96", "--height", "72", "--seed", "9", "--threads",
-        "2", "--out", out,
+        "--set",
+        "2",
+        "--n",
+        N,
+        "--width",
+        "96",
+        "--height",
+        "72",
+        "--seed",
+        "9",
+        "--threads",
+        "2",
+        "--out",
+        out,
     ];
     a.extend_from_slice(extra);
     a
@@ -107,7 +119,10 @@ fn killed_runs_resume_to_the_uninterrupted_bytes() {
         let status = kill_at(&gen_args(&name, &[]), d, at, signal);
         let path = d.join(&name);
         if !matches!(at, At::FinalCommit) {
-            assert!(!status.success(), "{name}: the kill came after the run ended");
+            assert!(
+                !status.success(),
+                "{name}: the kill came after the run ended"
+            );
         }
         if !status.success() {
             // Whatever the kill left must be refused by readers until resumed, and every
@@ -147,7 +162,10 @@ fn a_killed_shard_resumes_and_merges_to_the_unsharded_bytes() {
     let merge = ["merge", "s1.h5", "s0.h5", "--out", "m.h5", "--force"];
     let status = kill_at(&merge, d, At::Early, SIGKILL);
     if !status.success() && d.join("m.h5").exists() {
-        assert!(Reader::open(d.join("m.h5")).is_err(), "killed merge looks complete");
+        assert!(
+            Reader::open(d.join("m.h5")).is_err(),
+            "killed merge looks complete"
+        );
     }
     finish(&merge, d);
     assert_same_samples(&d.join("ref.h5"), &d.join("m.h5"));
@@ -162,11 +180,18 @@ fn verify_reports_damaged_samples_and_resume_repairs_them() {
     finish(&gen_args("x.h5", &[]), d);
     damage(&d.join("x.h5"), 5, Damage::Zeroed).unwrap();
     damage(&d.join("x.h5"), 77, Damage::Truncated).unwrap();
-    let o = bin().args(["verify", "x.h5"]).current_dir(d).output().unwrap();
+    let o = bin()
+        .args(["verify", "x.h5"])
+        .current_dir(d)
+        .output()
+        .unwrap();
     let text = String::from_utf8_lossy(&o.stdout);
     assert!(!o.status.success(), "{text}");
     assert!(text.contains("2 of 600 samples marked done fail"), "{text}");
-    assert!(text.contains("slot 5:") && text.contains("slot 77:"), "{text}");
+    assert!(
+        text.contains("slot 5:") && text.contains("slot 77:"),
+        "{text}"
+    );
     let o = finish(&gen_args("x.h5", &["--resume"]), d);
     let log = String::from_utf8_lossy(&o.stderr);
     assert!(log.contains("2 samples marked done were damaged"), "{log}");

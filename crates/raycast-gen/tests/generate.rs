@@ -335,23 +335,25 @@ fn ground_truth_is_consistent_with_the_image() {
 
 #[test]
 fn tracing_only_covered_pixels_gives_the_every_pixel_image() {
+    use rand::SeedableRng;
     use raycast_gen::render::{trace, Bvh, Pixels};
     use raycast_gen::scene::compose;
-    use rand::SeedableRng;
     let m = model();
     for set in [2, 3, 4] {
         let g = Generator::new(&m, small(set, 160, 120), 3).unwrap();
         let cam = *g.camera();
         for i in 0..4 {
-            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(
-                raycast_gen::generate::sample_seed(3, i),
-            );
+            let mut rng =
+                rand_chacha::ChaCha8Rng::seed_from_u64(raycast_gen::generate::sample_seed(3, i));
             let body = g.bodies.sample(&mut rng, i).unwrap();
             let (scene, _) = compose(&m, &g.bodies.hulls, &body, &g.set, &cam, &mut rng);
             let bvh = Bvh::build(&scene);
             let covered = trace(&scene, &cam, &bvh, Pixels::Covered);
             let all = trace(&scene, &cam, &bvh, Pixels::All);
-            assert!(covered.rays < all.rays, "set {set} sample {i}: nothing skipped");
+            assert!(
+                covered.rays < all.rays,
+                "set {set} sample {i}: nothing skipped"
+            );
             assert_eq!(covered.depth, all.depth, "set {set} sample {i}");
             assert_eq!(covered.label, all.label, "set {set} sample {i}");
         }

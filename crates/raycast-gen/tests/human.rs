@@ -458,7 +458,9 @@ fn no_mutated_human_file_makes_the_loader_panic() {
     for (what, bytes) in &cases {
         let r = std::panic::catch_unwind(|| HumanModel::from_slice(bytes, "mutant.glb", &parts))
             .unwrap_or_else(|_| panic!("the loader panicked on a file with {what}"));
-        let e = r.err().unwrap_or_else(|| panic!("a file with {what} loaded"));
+        let e = r
+            .err()
+            .unwrap_or_else(|| panic!("a file with {what} loaded"));
         assert!(e.to_string().contains("mutant.glb"), "{what}: {e}");
     }
 }

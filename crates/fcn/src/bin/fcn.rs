@@ -222,7 +222,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 println!("{}", serde_json::to_string_pretty(&r)?);
             } else {
                 println!("{} images, {} pixels", r.images, r.metrics.pixels);
-                print!("{}", eval::table(&r.metrics));
+                print!("{}", fcn::metrics::table(&r.metrics));
                 println!(
                     "confusion matrix: {}",
                     cfg.confusion_out.unwrap().join("confusion.csv").display()

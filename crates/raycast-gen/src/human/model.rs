@@ -236,7 +236,10 @@ impl HumanModel {
             let joint_offsets = match offsets.and_then(|o| o.get(k)) {
                 None => None,
                 Some(v) => Some(joint_offsets(v, nj).map_err(|why| {
-                    err(source, format!("extras.jointOffsets of morph target {k}: {why}"))
+                    err(
+                        source,
+                        format!("extras.jointOffsets of morph target {k}: {why}"),
+                    )
                 })?),
             };
             targets.push(MorphTarget {
@@ -304,7 +307,9 @@ fn joint_offsets(v: &serde_json::Value, joints: usize) -> std::result::Result<Ve
         .map(|x| x.as_f64().map(|x| x as f32).filter(|x| x.is_finite()))
         .collect::<Option<_>>()
         .ok_or("holds something that is not a finite number")?;
-    Ok(x.chunks_exact(3).map(|c| Vec3::new(c[0], c[1], c[2])).collect())
+    Ok(x.chunks_exact(3)
+        .map(|c| Vec3::new(c[0], c[1], c[2]))
+        .collect())
 }
 
 /// Parents-first order of a forest; None if it has a cycle.

@@ -1,0 +1,67 @@
+//! What a checkpoint records about its network and its training: architecture, classes, input
+//! preparation, the settings it was trained with and its epoch history (`config.json`).
+
+use std::path::PathBuf;
+
+use serde::{Deserialize, Serialize};
+
+use crate::data::{Normalisation, Prep};
+use crate::model::Arch;
+use crate::optim::Optimiser;
+
+/// Everything needed to rebuild the network and prepare its inputs.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ModelConfig {
+    pub format: String,
+    pub arch: Arch,
+    /// Class names in id order (must equal `dataset::CLASSES`).
+    pub classes: Vec<String>,
+    /// Image size of the training files (full resolution).
+    pub width: usize,
+    pub height: usize,
+    /// Network input scale (0.25: 640×480 files are seen at 160×120).
+    pub scale: f32,
+    pub factor: usize,
+    pub normalisation: Normalisation,
+    pub parameters: usize,
+    pub training: Settings,
+    pub epochs_done: usize,
+    pub steps_done: u64,
+    pub history: Vec<EpochReport>,
+    /// The training files.
+    pub data: Vec<PathBuf>,
+}
+
+impl ModelConfig {
+    pub fn prep(&self) -> Prep {
+        Prep {
+            factor: self.factor,
+            norm: self.normalisation,
+        }
+    }
+}
+
+/// Training settings stored in the checkpoint.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Settings {
+    pub optimiser: Optimiser,
+    /// Steps of linear learning-rate warm-up (0: none).
+    pub warmup_steps: u64,
+    pub batch: usize,
+    pub epochs: usize,
+    pub seed: u64,
+    /// Median-frequency class weights, when enabled.
+    pub class_weights: Option<Vec<f32>>,
+}
+
+/// One epoch's numbers.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct EpochReport {
+    pub epoch: usize,
+    pub steps: u64,
+    pub train_loss: f64,
+    pub images_per_s: f64,
+    pub val_pixel_accuracy: Option<f64>,
+    pub val_mean_class_accuracy: Option<f64>,
+    pub val_mean_iou: Option<f64>,
+}

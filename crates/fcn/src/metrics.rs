@@ -1,0 +1,202 @@
+//! Segmentation metrics from a confusion matrix, and the per-class table of thesis Tables
+//! 6.1–6.4. Shared by training (validation) and evaluation.
+
+use std::fmt::Write as _;
+use std::path::Path;
+
+use dataset::{classes::display_name, NUM_CLASSES};
+use serde::Serialize;
+
+use crate::error::{Error, Result};
+
+/// `counts[t][p]`: pixels of true class `t` predicted as `p`.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize)]
+pub struct ConfusionMatrix {
+    pub counts: [[u64; NUM_CLASSES]; NUM_CLASSES],
+}
+
+impl Default for ConfusionMatrix {
+    fn default() -> Self {
+        Self {
+            counts: [[0; NUM_CLASSES]; NUM_CLASSES],
+        }
+    }
+}
+
+/// Summary metrics; classes absent from the ground truth have `None` accuracy and are left out
+/// of the means (IoU likewise for classes neither present nor predicted).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Metrics {
+    pub pixel_accuracy: f64,
+    pub class_accuracy: Vec<Option<f64>>,
+    pub mean_class_accuracy: f64,
+    pub iou: Vec<Option<f64>>,
+    pub mean_iou: f64,
+    pub pixels: u64,
+}
+
+impl ConfusionMatrix {
+    /// Adds one image (or batch) of labels; ids ≥ 13 count as the last class.
+    pub fn add(&mut self, truth: &[u8], pred: &[u8]) {
+        assert_eq!(truth.len(), pred.len());
+        for (&t, &p) in truth.iter().zip(pred) {
+            self.counts[(t as usize).min(NUM_CLASSES - 1)][(p as usize).min(NUM_CLASSES - 1)] += 1;
+        }
+    }
+
+    pub fn merge(&mut self, other: &ConfusionMatrix) {
+        for t in 0..NUM_CLASSES {
+            for p in 0..NUM_CLASSES {
+                self.counts[t][p] += other.counts[t][p];
+            }
+        }
+    }
+
+    pub fn metrics(&self) -> Metrics {
+        let total: u64 = self.counts.iter().flatten().sum();
+        let diag: u64 = (0..NUM_CLASSES).map(|c| self.counts[c][c]).sum();
+        let row = |c: usize| self.counts[c].iter().sum::<u64>();
+        let col = |c: usize| (0..NUM_CLASSES).map(|t| self.counts[t][c]).sum::<u64>();
+        let class_accuracy: Vec<Option<f64>> = (0..NUM_CLASSES)
+            .map(|c| (row(c) > 0).then(|| self.counts[c][c] as f64 / row(c) as f64))
+            .collect();
+        let iou: Vec<Option<f64>> = (0..NUM_CLASSES)
+            .map(|c| {
+                let union = row(c) + col(c) - self.counts[c][c];
+                (union > 0).then(|| self.counts[c][c] as f64 / union as f64)
+            })
+            .collect();
+        let mean = |v: &[Option<f64>]| {
+            let xs: Vec<f64> = v.iter().flatten().copied().collect();
+            if xs.is_empty() {
+                0.0
+            } else {
+                xs.iter().sum::<f64>() / xs.len() as f64
+            }
+        };
+        Metrics {
+            pixel_accuracy: if total > 0 {
+                diag as f64 / total as f64
+            } else {
+                0.0
+            },
+            mean_class_accuracy: mean(&class_accuracy),
+            mean_iou: mean(&iou),
+            class_accuracy,
+            iou,
+            pixels: total,
+        }
+    }
+
+    /// CSV: header `truth\predicted,<class names>`, one row per true class.
+    pub fn to_csv(&self) -> String {
+        let mut s = String::from("truth\\predicted");
+        for c in dataset::CLASSES.iter() {
+            write!(s, ",{}", c.name).unwrap();
+        }
+        s.push('\n');
+        for (t, c) in dataset::CLASSES.iter().enumerate() {
+            s.push_str(c.name);
+            for p in 0..NUM_CLASSES {
+                write!(s, ",{}", self.counts[t][p]).unwrap();
+            }
+            s.push('\n');
+        }
+        s
+    }
+}
+
+/// The thesis tables' class order: non-person, the left parts, then the right parts.
+pub const TABLE_ORDER: [u8; NUM_CLASSES] = [0, 1, 3, 5, 7, 9, 11, 2, 4, 6, 8, 10, 12];
+
+/// The per-class table in the layout of Tables 6.1–6.4 (class name, accuracy %), plus summary lines.
+pub fn table(m: &Metrics) -> String {
+    let mut s = String::new();
+    writeln!(s, "{:<18} {:>10} {:>8}", "Class", "Accuracy %", "IoU %").unwrap();
+    for &c in &TABLE_ORDER {
+        let f = |v: Option<f64>| {
+            v.map(|x| format!("{:.2}", 100.0 * x))
+                .unwrap_or_else(|| "-".into())
+        };
+        writeln!(
+            s,
+            "{:<18} {:>10} {:>8}",
+            display_name(c),
+            f(m.class_accuracy[c as usize]),
+            f(m.iou[c as usize])
+        )
+        .unwrap();
+    }
+    writeln!(
+        s,
+        "overall pixel accuracy  {:.2} %",
+        100.0 * m.pixel_accuracy
+    )
+    .unwrap();
+    writeln!(
+        s,
+        "mean class accuracy     {:.2} %",
+        100.0 * m.mean_class_accuracy
+    )
+    .unwrap();
+    writeln!(s, "mean IoU                {:.2} %", 100.0 * m.mean_iou).unwrap();
+    s
+}
+
+/// Writes `confusion.csv` and `confusion.json` (matrix and metrics) into `dir`.
+pub fn write_confusion(dir: &Path, cm: &ConfusionMatrix) -> Result<()> {
+    std::fs::create_dir_all(dir).map_err(Error::io(dir))?;
+    let csv = dir.join("confusion.csv");
+    std::fs::write(&csv, cm.to_csv()).map_err(Error::io(&csv))?;
+    let json = dir.join("confusion.json");
+    let names: Vec<&str> = dataset::CLASSES.iter().map(|c| c.name).collect();
+    let v = serde_json::json!({ "classes": names, "counts": cm.counts, "metrics": cm.metrics() });
+    std::fs::write(&json, serde_json::to_string_pretty(&v).unwrap()).map_err(Error::io(&json))?;
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn metrics_match_a_hand_computed_matrix() {
+        // truth: 0 0 0 0 1 1 2 2 ; pred: 0 0 0 1 1 0 2 2
+        let mut cm = ConfusionMatrix::default();
+        cm.add(&[0, 0, 0, 0, 1, 1, 2, 2], &[0, 0, 0, 1, 1, 0, 2, 2]);
+        assert_eq!(cm.counts[0][0], 3);
+        assert_eq!(cm.counts[0][1], 1);
+        assert_eq!(cm.counts[1][0], 1);
+        let m = cm.metrics();
+        assert_eq!(m.pixels, 8);
+        assert!((m.pixel_accuracy - 6.0 / 8.0).abs() < 1e-12);
+        // Per class: 3/4, 1/2, 2/2; classes 3..12 absent.
+        assert_eq!(m.class_accuracy[0], Some(0.75));
+        assert_eq!(m.class_accuracy[1], Some(0.5));
+        assert_eq!(m.class_accuracy[2], Some(1.0));
+        assert_eq!(m.class_accuracy[3], None);
+        assert!((m.mean_class_accuracy - 2.25 / 3.0).abs() < 1e-12);
+        // IoU: 0: 3/(4+4-3)=0.6, 1: 1/(2+2-1)=1/3, 2: 1.
+        assert!((m.iou[0].unwrap() - 0.6).abs() < 1e-12);
+        assert!((m.iou[1].unwrap() - 1.0 / 3.0).abs() < 1e-12);
+        assert!((m.mean_iou - (0.6 + 1.0 / 3.0 + 1.0) / 3.0).abs() < 1e-12);
+        let csv = cm.to_csv();
+        assert!(csv.starts_with("truth\\predicted,non_person,head_left"));
+        assert!(csv.lines().nth(1).unwrap().starts_with("non_person,3,1,0"));
+    }
+
+    #[test]
+    fn a_class_only_predicted_counts_in_iou_but_not_accuracy() {
+        let mut cm = ConfusionMatrix::default();
+        cm.add(&[0, 0], &[0, 5]);
+        let m = cm.metrics();
+        assert_eq!(m.class_accuracy[5], None);
+        assert_eq!(m.iou[5], Some(0.0));
+        assert!((m.mean_class_accuracy - 0.5).abs() < 1e-12);
+        assert!((m.mean_iou - 0.25).abs() < 1e-12);
+        let t = table(&m);
+        assert!(t.lines().nth(1).unwrap().starts_with("Non Person"));
+        assert!(t.lines().nth(2).unwrap().starts_with("Head Left"));
+        assert!(t.lines().nth(8).unwrap().starts_with("Head Right"));
+    }
+}
