@@ -18,7 +18,6 @@ use crate::error::{Error, Result};
 use crate::human::body::{BodySampler, PosedBody};
 use crate::human::shape::SHAPE_NAMES;
 use crate::human::HumanModel;
-use crate::render::render;
 use crate::scene::sets::{CameraDef, SetDef};
 use crate::scene::{compose, Placement};
 use dataset::{Compression, GroundTruth, Kind, Meta, Sample, Writer};
@@ -109,7 +108,9 @@ impl<'m> Generator<'m> {
             &cam,
             &mut rng,
         );
-        let frame = render(&scene, &cam);
+        // The sensor draws last, from the same stream, so nothing above depends on it.
+        let params = self.set.sensor_params.clone().unwrap_or_default();
+        let frame = crate::sensor::capture(&scene, &cam, self.set.sensor_kind(), &params, &mut rng)?;
         let m = placement.camera_from_body;
         let joints: Vec<[f32; 3]> = body
             .posed

@@ -11,6 +11,7 @@ pub mod human;
 pub mod preview;
 pub mod render;
 pub mod scene;
+pub mod sensor;
 pub mod truth;
 
 pub use error::{Error, Result};

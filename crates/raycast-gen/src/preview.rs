@@ -17,10 +17,13 @@ pub fn label_image(label: &[u8], width: usize, height: usize) -> RgbImage {
     })
 }
 
+/// Colour of pixels where the sensor gave no reading (depth 0): a flat grey no ramp colour uses.
+pub const NO_READING: [u8; 3] = [128, 128, 128];
+
 /// Depth as an RGB image: near warm, far cool (a turbo-like ramp over the scene's own range),
-/// background (>= max_depth) black.
+/// background (>= max_depth) black, no reading (depth 0, non-ideal sensors) grey.
 pub fn depth_image(depth: &[f32], width: usize, height: usize, max_depth: f32) -> RgbImage {
-    let hits = depth.iter().copied().filter(|&d| d < max_depth);
+    let hits = depth.iter().copied().filter(|&d| d > 0.0 && d < max_depth);
     let (lo, hi) = hits.fold((f32::INFINITY, f32::NEG_INFINITY), |(l, h), d| {
         (l.min(d), h.max(d))
     });
@@ -29,6 +32,9 @@ pub fn depth_image(depth: &[f32], width: usize, height: usize, max_depth: f32) -
         let d = depth[y as usize * width + x as usize];
         if d >= max_depth {
             return Rgb([0, 0, 0]);
+        }
+        if d <= 0.0 {
+            return Rgb(NO_READING);
         }
         let t = 1.0 - ((d - lo) / span).clamp(0.0, 1.0);
         Rgb(ramp(t))

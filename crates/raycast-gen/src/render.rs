@@ -26,6 +26,46 @@ pub struct Scene {
     pub triangle_label: Vec<u8>,
     /// Clutter and occluders; rendered with class 0.
     pub shapes: Vec<Shape>,
+    /// The room's bounding planes (floor, walls, ceiling), class 0. The camera is inside the
+    /// convex region they bound, so a ray's room hit is the nearest plane it leaves through:
+    /// computed per pixel in closed form, never put into the BVH (a floor would cover the whole
+    /// image and make every ray descend into it). Empty without a room.
+    pub planes: Vec<Plane>,
+}
+
+/// A bounding plane of a convex room: points with `normal · p + offset = 0`; the inside (where
+/// the camera is) has `normal · p + offset > 0`. `normal` is unit length and points inward.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Plane {
+    pub normal: Vec3,
+    pub offset: f32,
+}
+
+impl Plane {
+    /// Ray parameter where a ray from the camera (origin inside) along `dir` leaves through
+    /// this plane, or infinity if it runs parallel or away from it.
+    #[inline]
+    pub fn exit(&self, dir: Vec3A) -> f32 {
+        let nd = Vec3A::from(self.normal).dot(dir);
+        if nd < 0.0 {
+            self.offset / -nd
+        } else {
+            f32::INFINITY
+        }
+    }
+}
+
+/// Nearest exit through the room's planes along `dir` from the camera; infinity without a room.
+#[inline]
+fn room_exit(planes: &[Plane], dir: Vec3A) -> (f32, usize) {
+    let mut best = (f32::INFINITY, usize::MAX);
+    for (k, p) in planes.iter().enumerate() {
+        let t = p.exit(dir);
+        if t < best.0 {
+            best = (t, k);
+        }
+    }
+    best
 }
 
 /// A rendered frame.
@@ -100,6 +140,25 @@ impl Bvh {
             })
             .collect();
         Self { bvh, items }
+    }
+
+    /// Whether anything in the BVH blocks the open segment from `from` to `to` (a shadow ray).
+    ///
+    /// The BVH holds only the triangles that face the camera (see `faces_camera`), so a shadow
+    /// ray sees the body's camera-facing skin only. A ray that crosses a closed body crosses it
+    /// twice, entering and leaving; the leaving face points at the ray's target (the projector,
+    /// 7.5 cm from the camera), and it faces the camera too except in a thin rim along the
+    /// silhouette where the two viewpoints disagree. So bodies still cast their shadows; only
+    /// rays that graze the silhouette rim can slip through. Analytic shapes are never culled and
+    /// the room's planes never block (both ends lie inside the convex room).
+    pub fn occluded(&self, scene: &Scene, from: Vec3, to: Vec3) -> bool {
+        let ray = Ray::new(Vec3A::from(from), Vec3A::from(to - from), 1e-4, 1.0 - 1e-4);
+        let mut hit = RayHit::none();
+        self.bvh
+            .ray_traverse(ray, &mut hit, |r, slot| match &self.items[slot] {
+                Item::Tri(t, _) => t.intersect(r),
+                Item::Shape(k) => scene.shapes[*k as usize].intersect(r),
+            })
     }
 
     /// Number of primitives in the BVH (camera-facing triangles plus shapes).
@@ -246,6 +305,24 @@ pub fn render(scene: &Scene, cam: &CameraDef) -> Frame {
 
 /// Traces `pixels` of a frame through an already built `bvh` of `scene`.
 pub fn trace(scene: &Scene, cam: &CameraDef, bvh: &Bvh, pixels: Pixels) -> Frame {
+    trace_with(scene, cam, bvh, pixels, None)
+}
+
+/// As `trace`, also writing each pixel's unit surface normal (facing the camera; zero where
+/// nothing was hit) into `normals`, for sensor models that need the incidence angle.
+pub fn trace_normals(scene: &Scene, cam: &CameraDef, bvh: &Bvh) -> (Frame, Vec<Vec3>) {
+    let mut n = vec![Vec3::ZERO; cam.width * cam.height];
+    let f = trace_with(scene, cam, bvh, Pixels::Covered, Some(&mut n));
+    (f, n)
+}
+
+fn trace_with(
+    scene: &Scene,
+    cam: &CameraDef,
+    bvh: &Bvh,
+    pixels: Pixels,
+    mut normals: Option<&mut [Vec3]>,
+) -> Frame {
     let (w, h) = (cam.width, cam.height);
     let mut depth = vec![cam.max_depth; w * h];
     let mut label = vec![0u8; w * h];
@@ -258,29 +335,44 @@ pub fn trace(scene: &Scene, cam: &CameraDef, bvh: &Bvh, pixels: Pixels) -> Frame
     for y in 0..h {
         let dy = (y as f32 - cy) / fy;
         for x in 0..w {
-            if !mask[y * w + x] {
-                continue;
+            let dir = Vec3A::new((x as f32 - cx) / fx, dy, 1.0);
+            // Sets without a room have no planes: tmax stays max_depth, as it always was.
+            let (room_t, plane) = room_exit(&scene.planes, dir);
+            let tmax = room_t.min(cam.max_depth);
+            let mut found = false;
+            if mask[y * w + x] {
+                rays += 1;
+                let ray = Ray::new(Vec3A::ZERO, dir, 0.0, tmax);
+                let mut hit = RayHit::none();
+                found = bvh
+                    .bvh
+                    .ray_traverse(ray, &mut hit, |r, slot| match &bvh.items[slot] {
+                        Item::Tri(t, _) => t.intersect(r),
+                        Item::Shape(k) => scene.shapes[*k as usize].intersect(r),
+                    });
+                if found {
+                    depth[y * w + x] = hit.t.min(cam.max_depth);
+                    let item = &bvh.items[hit.primitive_id as usize];
+                    label[y * w + x] = match item {
+                        Item::Tri(_, l) => *l,
+                        Item::Shape(_) => 0,
+                    };
+                    if let Some(n) = normals.as_deref_mut() {
+                        let p = Vec3::from(dir * hit.t);
+                        let nn = match item {
+                            Item::Tri(t, _) => Vec3::from((t.v1 - t.v0).cross(t.v2 - t.v0)),
+                            Item::Shape(k) => scene.shapes[*k as usize].normal_at(p),
+                        }
+                        .normalize_or_zero();
+                        n[y * w + x] = if nn.dot(p) > 0.0 { -nn } else { nn };
+                    }
+                }
             }
-            rays += 1;
-            let ray = Ray::new(
-                Vec3A::ZERO,
-                Vec3A::new((x as f32 - cx) / fx, dy, 1.0),
-                0.0,
-                cam.max_depth,
-            );
-            let mut hit = RayHit::none();
-            let found = bvh
-                .bvh
-                .ray_traverse(ray, &mut hit, |r, slot| match &bvh.items[slot] {
-                    Item::Tri(t, _) => t.intersect(r),
-                    Item::Shape(k) => scene.shapes[*k as usize].intersect(r),
-                });
-            if found {
-                depth[y * w + x] = hit.t.min(cam.max_depth);
-                label[y * w + x] = match &bvh.items[hit.primitive_id as usize] {
-                    Item::Tri(_, l) => *l,
-                    Item::Shape(_) => 0,
-                };
+            if !found && room_t < cam.max_depth {
+                depth[y * w + x] = room_t;
+                if let Some(n) = normals.as_deref_mut() {
+                    n[y * w + x] = scene.planes[plane].normal;
+                }
             }
         }
     }

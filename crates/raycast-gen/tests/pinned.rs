@@ -63,3 +63,17 @@ fn presets_keep_their_bytes() {
     ];
     assert_eq!(got, pinned, "set 1–4 samples changed");
 }
+
+#[test]
+fn presets_keep_their_set_definition_json() {
+    // Taken before the room and sensor work: new SetDef fields must stay out of sets 1–4's JSON.
+    let pinned = [
+        r#"{"name":"set1","yaw_deg":[0.0,0.0],"pitch_deg":[0.0,0.0],"roll_deg":[0.0,0.0],"distance_m":[1.5,4.5],"clutter_count":[0,0],"cube_side_m":[0.1,0.6],"sphere_radius_m":[0.05,0.35],"cone_length_m":[0.15,0.8],"cone_radius_m":[0.0,0.25],"clutter_depth_spread_m":[-1.5,1.5],"occluder_fraction":null,"camera":{"width":640,"height":480,"fx":525.0,"fy":525.0,"cx":319.5,"cy":239.5,"max_depth":10.0}}"#,
+        r#"{"name":"set2","yaw_deg":[-15.0,15.0],"pitch_deg":[0.0,0.0],"roll_deg":[0.0,0.0],"distance_m":[1.5,4.5],"clutter_count":[3,5],"cube_side_m":[0.1,0.6],"sphere_radius_m":[0.05,0.35],"cone_length_m":[0.15,0.8],"cone_radius_m":[0.0,0.25],"clutter_depth_spread_m":[-1.5,1.5],"occluder_fraction":null,"camera":{"width":640,"height":480,"fx":525.0,"fy":525.0,"cx":319.5,"cy":239.5,"max_depth":10.0}}"#,
+        r#"{"name":"set3","yaw_deg":[-180.0,180.0],"pitch_deg":[-30.0,30.0],"roll_deg":[-20.0,20.0],"distance_m":[1.5,4.5],"clutter_count":[0,0],"cube_side_m":[0.1,0.6],"sphere_radius_m":[0.05,0.35],"cone_length_m":[0.15,0.8],"cone_radius_m":[0.0,0.25],"clutter_depth_spread_m":[-1.5,1.5],"occluder_fraction":[0.1,0.5],"camera":{"width":640,"height":480,"fx":525.0,"fy":525.0,"cx":319.5,"cy":239.5,"max_depth":10.0}}"#,
+        r#"{"name":"set4","yaw_deg":[-180.0,180.0],"pitch_deg":[-30.0,30.0],"roll_deg":[-20.0,20.0],"distance_m":[1.5,4.5],"clutter_count":[10,30],"cube_side_m":[0.1,0.6],"sphere_radius_m":[0.05,0.35],"cone_length_m":[0.15,0.8],"cone_radius_m":[0.0,0.25],"clutter_depth_spread_m":[-1.5,1.5],"occluder_fraction":null,"camera":{"width":640,"height":480,"fx":525.0,"fy":525.0,"cx":319.5,"cy":239.5,"max_depth":10.0}}"#,
+    ];
+    for (n, want) in (1..=4).zip(pinned) {
+        assert_eq!(SetDef::preset(n).unwrap().to_json(), want, "set {n}");
+    }
+}

@@ -105,9 +105,13 @@ struct HumanArgs {
 #[derive(Args)]
 struct GenerateArgs {
     /// Data-set preset: 1 (facing, no clutter), 2 (±15° yaw, 3–5 clutter objects),
-    /// 3 (global rotation + occluder), 4 (global rotation + 10–30 clutter objects).
-    #[arg(long, default_value_t = 1)]
-    set: u32,
+    /// 3 (global rotation + occluder), 4 (global rotation + 10–30 clutter objects),
+    /// room (standing in a furnished room, mounted Kinect v1), room-tof (the same, ToF sensor).
+    #[arg(long, default_value = "1")]
+    set: String,
+    /// Sensor model, overriding the set's: ideal, kinect-v1 or tof.
+    #[arg(long)]
+    sensor: Option<raycast_gen::sensor::SensorKind>,
     /// A custom set definition (TOML, same fields as the presets; see README). Overrides --set.
     #[arg(long)]
     config: Option<PathBuf>,
@@ -212,8 +216,11 @@ fn parse_range(s: &str) -> Result<std::ops::Range<usize>> {
 fn resolve_set(a: &GenerateArgs) -> Result<SetDef> {
     let mut set = match &a.config {
         Some(p) => SetDef::from_file(p)?,
-        None => SetDef::preset(a.set)?,
+        None => SetDef::preset_named(&a.set)?,
     };
+    if let Some(k) = a.sensor {
+        set.sensor = Some(k);
+    }
     if a.width.is_some() || a.height.is_some() {
         let w = a.width.unwrap_or(set.camera.width);
         let h = a.height.unwrap_or(set.camera.height);
@@ -449,6 +456,31 @@ fn bench(
         median(&mut ips),
         median(&mut mrays),
         median(&mut ms)
+    );
+    // The room preset (room, mount, Kinect v1) in the same run, for its ≥ 0.5× set-2 rule.
+    let mut room = SetDef::preset_named("room")?;
+    room.camera = room.camera.resized(width, height);
+    let gr = Generator::new(&model, room, 1)?;
+    let mut rips = Vec::new();
+    for r in 0..repeat {
+        let out = dir.join(format!("bench-room{r}.h5"));
+        let cfg = RunConfig {
+            out: out.clone(),
+            n,
+            shard: Shard::WHOLE,
+            threads,
+            force: true,
+            resume: false,
+            compression,
+        };
+        let s = run(&gr, &cfg, |_, _| {}, None)?;
+        rips.push(s.images_per_second());
+        let _ = std::fs::remove_file(&out);
+    }
+    let (base, roomr) = (median(&mut ips), median(&mut rips));
+    println!(
+        "room preset (room, mount, kinect-v1), whole samples, same settings: {roomr:.1} images/s (runs {rips:.1?}) = {:.2}× set {set}'s {base:.1}",
+        roomr / base
     );
     Ok(())
 }

@@ -1,6 +1,7 @@
 //! The scene of one sample: the posed body placed before the camera, clutter around it
 //! (thesis §3.1.2) and, for set 3, an occluding plate.
 
+pub mod room;
 pub mod sets;
 pub mod shapes;
 
@@ -30,6 +31,10 @@ pub struct Placement {
     pub occluder_fraction: Option<f32>,
     /// Posed body vertices in the camera frame.
     pub vertices: Vec<Vec3>,
+    /// The camera mount and floor, for sets with a `mount`.
+    pub mount: Option<room::Mounted>,
+    /// Furniture placed in the room (its shapes follow the clutter in `Scene::shapes`).
+    pub furniture: Vec<room::Furniture>,
 }
 
 /// Body axes (Y up, +Z front) to camera axes (y down, z forward), for a body facing the camera.
@@ -160,26 +165,16 @@ impl<'a> BodyHulls<'a> {
     }
 }
 
-/// Places the body and draws clutter and occluder for one sample.
-pub fn compose(
-    model: &HumanModel,
-    hull_candidates: &HullCandidates,
+/// Places a body floating before the camera (no mount): a drawn distance, raised until the
+/// whole body fits in frame, and a lateral offset that keeps it there. Returns camera <- body
+/// and the body centre's depth.
+fn place_free(
     body: &PosedBody,
+    global: Quat,
     set: &SetDef,
     cam: &CameraDef,
     rng: &mut impl Rng,
-) -> (Scene, Placement) {
-    let rot = Vec3::new(
-        uniform(rng, set.yaw_deg),
-        uniform(rng, set.pitch_deg),
-        uniform(rng, set.roll_deg),
-    );
-    let global = Quat::from_euler(
-        EulerRot::YXZ,
-        rot.x.to_radians(),
-        rot.y.to_radians(),
-        rot.z.to_radians(),
-    );
+) -> (Affine3A, f32) {
     let (lo, hi) = body.vertices.iter().fold(
         (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)),
         |(l, h), v| (l.min(*v), h.max(*v)),
@@ -232,7 +227,43 @@ pub fn compose(
     } else {
         0.0
     };
-    let camera_from_body = Affine3A::from_translation(Vec3::new(px, py, d)) * orient;
+    (Affine3A::from_translation(Vec3::new(px, py, d)) * orient, d)
+}
+
+/// Places the body and draws room, clutter and occluder for one sample.
+pub fn compose(
+    model: &HumanModel,
+    hull_candidates: &HullCandidates,
+    body: &PosedBody,
+    set: &SetDef,
+    cam: &CameraDef,
+    rng: &mut impl Rng,
+) -> (Scene, Placement) {
+    let rot = Vec3::new(
+        uniform(rng, set.yaw_deg),
+        uniform(rng, set.pitch_deg),
+        uniform(rng, set.roll_deg),
+    );
+    let global = Quat::from_euler(
+        EulerRot::YXZ,
+        rot.x.to_radians(),
+        rot.y.to_radians(),
+        rot.z.to_radians(),
+    );
+    // Placement: today's floating body (sets 1–4), or standing on the floor before a mount.
+    let (camera_from_body, d, mount) = match &set.mount {
+        None => {
+            let (a, d) = place_free(body, global, set, cam, rng);
+            (a, d, None)
+        }
+        Some(m) => {
+            let (a, mounted) = room::place_mounted(&body.vertices, global, m, cam, rng);
+            let d = mounted.distance_m;
+            (a, d, Some(mounted))
+        }
+    };
+    let (w, h) = (cam.width as f32, cam.height as f32);
+    let (fx, fy, cx, cy) = (cam.fx as f32, cam.fy as f32, cam.cx as f32, cam.cy as f32);
     let vertices: Vec<Vec3> = body
         .vertices
         .iter()
@@ -254,7 +285,18 @@ pub fn compose(
             .collect(),
         triangle_label: model.triangle_part.clone(),
         shapes: Vec::new(),
+        planes: Vec::new(),
     };
+
+    // Room: floor, walls and furniture around the standing body.
+    let mut furniture = Vec::new();
+    if let (Some(r), Some(m)) = (&set.room, &mount) {
+        let hulls = BodyHulls::new(hull_candidates, &vertices);
+        let f = room::furnish(r, m, &vertices, &hulls, rng);
+        scene.planes = f.planes;
+        scene.shapes = f.shapes;
+        furniture = f.furniture;
+    }
 
     // Clutter: drawn anywhere in view at about the body's depth, never overlapping the body.
     let mut clutter = Vec::new();
@@ -357,6 +399,8 @@ pub fn compose(
             clutter,
             occluder_fraction,
             vertices,
+            mount,
+            furniture,
         },
     )
 }

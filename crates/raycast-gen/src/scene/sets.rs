@@ -9,6 +9,7 @@ use std::path::Path;
 use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
+use crate::sensor::{SensorKind, SensorParams};
 
 /// A closed range [lo, hi].
 pub type Range = (f32, f32);
@@ -49,6 +50,76 @@ pub struct SetDef {
     pub occluder_fraction: Option<Range>,
     #[serde(default)]
     pub camera: CameraDef,
+    /// Floor, walls, ceiling and furniture around the person (needs a `mount`); None: the void
+    /// of thesis §3.2. New fields stay out of the JSON when unset, so sets 1–4 keep theirs.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub room: Option<RoomDef>,
+    /// Where the camera is mounted relative to the floor the person stands on; None: the
+    /// person floats before a camera at its own height (sets 1–4).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mount: Option<MountDef>,
+    /// What the depth sensor delivers (`ideal` when unset).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sensor: Option<SensorKind>,
+    /// Overrides of the sensor model's defaults (see `crate::sensor`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sensor_params: Option<SensorParams>,
+}
+
+/// A room around the person: a floor under the feet, a back wall behind the person, optional
+/// side walls and ceiling, and furniture standing on the floor. Everything is class 0.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RoomDef {
+    /// Gap between the person's rearmost point and the back wall, metres.
+    pub back_wall_gap_m: Range,
+    /// Share of samples with side walls.
+    #[serde(default)]
+    pub side_wall_share: f32,
+    /// Gap between each side wall and the outermost of camera and person, metres.
+    #[serde(default = "default_side_gap")]
+    pub side_wall_gap_m: Range,
+    /// Share of samples with a ceiling.
+    #[serde(default)]
+    pub ceiling_share: f32,
+    /// Ceiling height above the floor, metres (raised above the camera and the person).
+    #[serde(default = "default_ceiling")]
+    pub ceiling_height_m: Range,
+    /// Turn of the room about the vertical relative to the camera's heading, degrees.
+    #[serde(default)]
+    pub yaw_deg: Range,
+    /// Furniture pieces (tables, chairs, cabinets, boxes, poles), inclusive.
+    #[serde(default)]
+    pub furniture_count: (u32, u32),
+    /// Share of furniture placed within 1.5 m of the person.
+    #[serde(default)]
+    pub near_share: f32,
+}
+
+fn default_side_gap() -> Range {
+    (0.3, 3.0)
+}
+fn default_ceiling() -> Range {
+    (2.4, 3.2)
+}
+
+/// Camera mount: height and tilt above the floor the person stands on.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MountDef {
+    /// Camera height above the floor, metres.
+    pub height_m: Range,
+    /// Tilt of the optical axis above the horizon, degrees (negative: looking down).
+    pub pitch_deg: Range,
+    /// Roll about the optical axis, degrees.
+    #[serde(default)]
+    pub roll_deg: Range,
+    /// Horizontal distance from the camera to the person, metres.
+    pub distance_m: Range,
+    /// Share of samples where the person is cut by the image edge (the rest are moved until
+    /// the whole body is in frame).
+    #[serde(default)]
+    pub cut_share: f32,
 }
 
 fn default_cube() -> Range {
@@ -144,6 +215,10 @@ impl SetDef {
             clutter_depth_spread_m: default_spread(),
             occluder_fraction: None,
             camera: CameraDef::default(),
+            room: None,
+            mount: None,
+            sensor: None,
+            sensor_params: None,
         };
         let free = |s: SetDef| SetDef {
             yaw_deg: (-180.0, 180.0),
@@ -174,6 +249,66 @@ impl SetDef {
                 "unknown set {n}: the presets are 1, 2, 3 and 4 (or pass --config my-set.toml)"
             ))),
         }
+    }
+
+    /// A preset by number ("1".."4") or name ("set1".."set4", "room", "room-tof").
+    pub fn preset_named(name: &str) -> Result<Self> {
+        let n = name.strip_prefix("set").unwrap_or(name);
+        if let Ok(k) = n.parse::<u32>() {
+            return Self::preset(k);
+        }
+        match name {
+            "room" => Ok(Self::room(SensorKind::KinectV1, "room")),
+            "room-tof" => Ok(Self::room(SensorKind::Tof, "room-tof")),
+            _ => Err(Error::Invalid(format!(
+                "unknown set '{name}': the presets are 1, 2, 3, 4, room and room-tof (or pass --config my-set.toml)"
+            ))),
+        }
+    }
+
+    /// One person standing in a furnished room, seen from a mounted camera through `sensor`.
+    fn room(sensor: SensorKind, name: &str) -> Self {
+        SetDef {
+            name: name.into(),
+            // Standing people face any way and lean a little; the floor is under their feet.
+            yaw_deg: (-180.0, 180.0),
+            pitch_deg: (-5.0, 5.0),
+            roll_deg: (-5.0, 5.0),
+            // Unused with a mount (the mount's distance applies); kept valid.
+            distance_m: (1.5, 4.5),
+            clutter_count: (0, 0),
+            cube_side_m: default_cube(),
+            sphere_radius_m: default_sphere(),
+            cone_length_m: default_cone_len(),
+            cone_radius_m: default_cone_radius(),
+            clutter_depth_spread_m: default_spread(),
+            occluder_fraction: None,
+            camera: CameraDef::default(),
+            room: Some(RoomDef {
+                back_wall_gap_m: (0.3, 4.0),
+                side_wall_share: 0.7,
+                side_wall_gap_m: default_side_gap(),
+                ceiling_share: 0.6,
+                ceiling_height_m: default_ceiling(),
+                yaw_deg: (-30.0, 30.0),
+                furniture_count: (2, 8),
+                near_share: 0.4,
+            }),
+            mount: Some(MountDef {
+                height_m: (0.5, 2.2),
+                pitch_deg: (-35.0, 10.0),
+                roll_deg: (-3.0, 3.0),
+                distance_m: (0.8, 6.0),
+                cut_share: 0.25,
+            }),
+            sensor: Some(sensor),
+            sensor_params: None,
+        }
+    }
+
+    /// The sensor this set is seen through.
+    pub fn sensor_kind(&self) -> SensorKind {
+        self.sensor.unwrap_or(SensorKind::Ideal)
     }
 
     /// Reads a custom set from TOML (the same fields as the presets; see the README).
@@ -225,6 +360,71 @@ impl SetDef {
             if !(0.0..=1.0).contains(&lo) || !(0.0..=1.0).contains(&hi) || lo > hi {
                 return Err("occluder_fraction must be an ordered range within [0, 1]".into());
             }
+        }
+        let share = |name: &str, v: f32| {
+            if (0.0..=1.0).contains(&v) {
+                Ok(())
+            } else {
+                Err(format!("{name} must lie in [0, 1], got {v}"))
+            }
+        };
+        let ordered = |name: &str, (lo, hi): Range| {
+            if !lo.is_finite() || !hi.is_finite() || lo > hi {
+                Err(format!("{name}: [{lo}, {hi}] is not an ordered finite range"))
+            } else {
+                Ok(())
+            }
+        };
+        if let Some(m) = &self.mount {
+            ordered("mount.height_m", m.height_m)?;
+            ordered("mount.pitch_deg", m.pitch_deg)?;
+            ordered("mount.roll_deg", m.roll_deg)?;
+            ordered("mount.distance_m", m.distance_m)?;
+            share("mount.cut_share", m.cut_share)?;
+            if m.height_m.0 <= 0.0 {
+                return Err("mount.height_m must be above the floor (positive)".into());
+            }
+            if m.distance_m.0 <= 0.3 {
+                return Err("mount.distance_m must start beyond 0.3 m".into());
+            }
+            if m.pitch_deg.0 < -89.0 || m.pitch_deg.1 > 89.0 {
+                return Err("mount.pitch_deg must stay within ±89°".into());
+            }
+        }
+        if let Some(r) = &self.room {
+            let Some(m) = &self.mount else {
+                return Err("a room needs a mount (camera height above its floor)".into());
+            };
+            ordered("room.back_wall_gap_m", r.back_wall_gap_m)?;
+            ordered("room.side_wall_gap_m", r.side_wall_gap_m)?;
+            ordered("room.ceiling_height_m", r.ceiling_height_m)?;
+            ordered("room.yaw_deg", r.yaw_deg)?;
+            share("room.side_wall_share", r.side_wall_share)?;
+            share("room.ceiling_share", r.ceiling_share)?;
+            share("room.near_share", r.near_share)?;
+            if r.back_wall_gap_m.0 < 0.0 || r.side_wall_gap_m.0 < 0.0 {
+                return Err("room wall gaps must not be negative".into());
+            }
+            if r.furniture_count.0 > r.furniture_count.1 {
+                return Err("room.furniture_count: min above max".into());
+            }
+            // The ceiling is raised above the camera where needed; a range wholly below the
+            // highest mount means the room cannot hold the camera as asked.
+            if r.ceiling_share > 0.0 && r.ceiling_height_m.1 < m.height_m.1 + 0.1 {
+                return Err(format!(
+                    "room too small for the camera: ceiling_height_m tops out at {} m but the camera is mounted up to {} m",
+                    r.ceiling_height_m.1, m.height_m.1
+                ));
+            }
+            if r.side_wall_share > 0.0 && r.side_wall_gap_m.0 < 0.1 {
+                return Err(format!(
+                    "room too small for the camera: side walls {} m from the camera leave no room for it (at least 0.1 m)",
+                    r.side_wall_gap_m.0
+                ));
+            }
+        }
+        if let Some(p) = &self.sensor_params {
+            p.validate()?;
         }
         let c = &self.camera;
         if c.width == 0

@@ -142,6 +142,50 @@ impl Shape {
         }
     }
 
+    /// Outward unit normal at a surface point `p` (camera frame), for sensor incidence angles.
+    pub fn normal_at(&self, p: Vec3) -> Vec3 {
+        match self {
+            Shape::Sphere { centre, .. } => (p - *centre).normalize_or_zero(),
+            Shape::Cuboid {
+                pose,
+                to_local,
+                half,
+            } => {
+                // The face whose plane the point is nearest (relative to the half extent).
+                let l = to_local.transform_point3(p) / half.max(Vec3::splat(1e-9));
+                let a = l.abs();
+                let n = if a.x >= a.y && a.x >= a.z {
+                    Vec3::X * l.x.signum()
+                } else if a.y >= a.z {
+                    Vec3::Y * l.y.signum()
+                } else {
+                    Vec3::Z * l.z.signum()
+                };
+                pose.transform_vector3(n).normalize_or_zero()
+            }
+            Shape::Cone {
+                pose,
+                to_local,
+                r0,
+                r1,
+                length,
+            } => {
+                let l = to_local.transform_point3(p);
+                let eps = 1e-4 * length.max(1e-3);
+                let n = if l.z <= eps {
+                    -Vec3::Z
+                } else if l.z >= length - eps {
+                    Vec3::Z
+                } else {
+                    // Lateral surface: radial direction tilted by the cone's slope.
+                    let radial = Vec3::new(l.x, l.y, 0.0).normalize_or_zero();
+                    radial - Vec3::Z * ((r1 - r0) / length)
+                };
+                pose.transform_vector3(n).normalize_or_zero()
+            }
+        }
+    }
+
     /// Ray parameter of the first hit in (ray.tmin, ray.tmax), or infinity.
     pub fn intersect(&self, ray: &Ray) -> f32 {
         let (o, d) = (Vec3::from(ray.origin), Vec3::from(ray.direction));
