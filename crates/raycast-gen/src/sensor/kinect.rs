@@ -104,21 +104,27 @@ pub fn apply(
     // right, and passes pixel u' at depth 1 / (1/z + (u' − u)/(f b)). So a point is shadowed
     // iff some pixel u' > u in its row shows a surface nearer than that, i.e. iff
     // max over u' > u of (D(u') − u') exceeds D(u) − u, with D = f b / z the disparity in
-    // pixels. A right-to-left scan finds the candidates (with a pixel of slack); each is
-    // confirmed by a real shadow ray through the BVH, which is what decides.
+    // pixels. A right-to-left scan finds the candidates; each is confirmed by a real shadow
+    // ray through the BVH, which is what decides. Pixel sampling can misplace an occluder's
+    // left edge by up to a pixel, so keys from pixels just right of a depth step (their left
+    // neighbour much farther or empty) get a pixel of slack. Along one plane D is affine in u,
+    // so a plane facing the projector never becomes a candidate, and a floor costs no rays.
+    // Occluders thinner than a pixel or outside the image are missed by the scan.
     let mut lit = vec![true; w * h];
     if p.shadows.unwrap() {
         let fb = fx * b;
         let proj = Vec3::new(b, 0.0, 0.0);
+        let disp = |i: usize| if hit(i) { fb / ideal[i] } else { 0.0 };
         for y in 0..h {
-            let mut best = f32::NEG_INFINITY;
+            let (mut best, mut best_edge) = (f32::NEG_INFINITY, f32::NEG_INFINITY);
             for x in (0..w).rev() {
                 let i = y * w + x;
                 if !hit(i) {
                     continue;
                 }
-                let key = fb / ideal[i] - x as f32;
-                if best > key - 1.0 {
+                let di = disp(i);
+                let key = di - x as f32;
+                if best > key - 0.05 || best_edge > key - 1.0 {
                     let z = ideal[i];
                     let pt = Vec3::new((x as f32 - cx) / fx * z, (y as f32 - cy) / fy * z, z);
                     // Off the surface by a millimetre per metre so the ray cannot hit its start.
@@ -126,6 +132,9 @@ pub fn apply(
                     lit[i] = !bvh.occluded(scene, from, proj);
                 }
                 best = best.max(key);
+                if x > 0 && di - disp(i - 1) > 0.5 {
+                    best_edge = best_edge.max(key);
+                }
             }
         }
     }
