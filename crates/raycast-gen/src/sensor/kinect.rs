@@ -62,7 +62,8 @@ pub fn quantise(z: f32, b: f32, f: f32, step: f32) -> f32 {
     if step <= 0.0 {
         return z;
     }
-    let d = (b * f / z / step).round().max(1.0) * step;
+    // Round half up by truncation (the value is positive): f32::round is a libm call here.
+    let d = ((b * f / z / step + 0.5) as i64).max(1) as f32 * step;
     b * f / d
 }
 
@@ -146,25 +147,35 @@ pub fn apply(
         p.grazing_start_deg.unwrap(),
         p.grazing_end_deg.unwrap(),
     );
-    let mut src = vec![0usize; w * h];
+    // Integer thresholds on 16-bit words: below `lo16` steps −1, at or above `hi16` steps +1.
+    let lo16 = (pj * 65536.0) as u64;
+    let hi16 = 65536 - lo16;
+    let jitter = |bits: u64, at: usize, n: usize| -> usize {
+        let b = bits & 0xFFFF;
+        if b < lo16 && at > 0 {
+            at - 1
+        } else if b >= hi16 && at + 1 < n {
+            at + 1
+        } else {
+            at
+        }
+    };
+    let mut src = vec![0u32; w * h];
+    let mut jz = vec![0.0f32; w * h];
     for y in 0..h {
         for x in 0..w {
             let i = y * w + x;
             let r = words[2 * i + 1];
-            let step = |u: f32, at: usize, n: usize| -> usize {
-                if u < pj && at > 0 {
-                    at - 1
-                } else if u > 1.0 - pj && at + 1 < n {
-                    at + 1
-                } else {
-                    at
-                }
+            let j = if lo16 == 0 {
+                i
+            } else {
+                jitter(r >> 16, y, h) * w + jitter(r, x, w)
             };
-            let (sx, sy) = (step(unit16(r), x, w), step(unit16(r >> 16), y, h));
-            src[i] = sy * w + sx;
+            src[i] = j as u32;
+            jz[i] = ideal[j];
         }
     }
-    let jz: Vec<f32> = src.iter().map(|&j| ideal[j]).collect();
+    let cos2_start = cos_start * cos_start;
 
     let fnative = fx * p.native_width.unwrap() / w as f32;
     let step = p.disparity_step_px.unwrap();
@@ -174,15 +185,22 @@ pub fn apply(
     for y in 0..h {
         for x in 0..w {
             let i = y * w + x;
-            let j = src[i];
+            let j = src[i] as usize;
             let z = jz[i];
             if !hit(j) || !lit[j] || z < near || z > far {
                 continue;
             }
             let r = words[2 * i + 1];
-            let c = cos_incidence(cam, j % w, j / w, normals[j]);
-            if c < cos_start && unit16(r >> 32) < grazing_loss(c, start, end) {
-                continue;
+            // Incidence: squared cosine against the ramp's start first (no sqrt or acos on
+            // the common path).
+            let (jx, jy) = (j % w, j / w);
+            let d = Vec3::new((jx as f32 - cx) / fx, (jy as f32 - cy) / fy, 1.0);
+            let nd = normals[j].dot(d);
+            if nd * nd < cos2_start * d.length_squared() {
+                let c = cos_incidence(cam, jx, jy, normals[j]);
+                if unit16(r >> 32) < grazing_loss(c, start, end) {
+                    continue;
+                }
             }
             // Depth edges: the correlation window straddles two surfaces.
             let edge = [(x > 0, i.wrapping_sub(1)), (x + 1 < w, i + 1), (y > 0, i.wrapping_sub(w)), (y + 1 < h, i + w)]

@@ -111,7 +111,8 @@ pub fn apply(
                 }
             }
             let zn = z + scale * axial_sigma(z) * normal(words[2 * i]);
-            out[i] = (zn * 1000.0).round().max(1.0) / 1000.0;
+            // Whole millimetres (truncating z + 0.5 mm: f32::round is a libm call).
+            out[i] = ((zn * 1000.0 + 0.5) as i64).max(1) as f32 / 1000.0;
         }
     }
     f.depth = out;
