@@ -246,7 +246,7 @@ impl SetDef {
                 ..base
             })),
             _ => Err(Error::Invalid(format!(
-                "unknown set {n}: the presets are 1, 2, 3 and 4 (or pass --config my-set.toml)"
+                "unknown set {n}: the presets are 1, 2, 3, 4, room and room-tof (or pass --config my-set.toml)"
             ))),
         }
     }
