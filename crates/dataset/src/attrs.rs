@@ -73,11 +73,8 @@ pub(crate) fn not_inherited(file: &hdf5::File) {
     // SAFETY: a valid open file id and out pointer. For the default sec2 driver the handle
     // points to the int descriptor; fcntl on a valid descriptor only changes its flags.
     hdf5::sync::sync(|| unsafe {
-        let rc = hdf5_sys::h5f::H5Fget_vfd_handle(
-            file.id(),
-            hdf5_sys::h5p::H5P_DEFAULT,
-            &mut handle,
-        );
+        let rc =
+            hdf5_sys::h5f::H5Fget_vfd_handle(file.id(), hdf5_sys::h5p::H5P_DEFAULT, &mut handle);
         if rc >= 0 && !handle.is_null() {
             let fd = *(handle as *const libc::c_int);
             let flags = libc::fcntl(fd, libc::F_GETFD);

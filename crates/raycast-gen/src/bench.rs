@@ -23,6 +23,9 @@ use dataset::{Compression, Durability};
 #[derive(Debug, Clone)]
 pub struct BenchOptions {
     pub set: SetDef,
+    /// A second set whose whole-sample rate is measured in the same run, for the ratio (the
+    /// `room` preset's rule: at least 0.5× set 2).
+    pub versus: Option<SetDef>,
     /// Samples per generation run.
     pub n: usize,
     pub threads: usize,
@@ -181,27 +184,43 @@ fn stages(g: &Generator, compression: Compression, out: &mut dyn Write) -> Resul
     Ok(())
 }
 
-/// Whole-sample generation into HDF5 on all threads, for each durability order. The orders
-/// take turns within each repetition so that a change in machine load hits all of them alike.
+/// Whole-sample generation into HDF5 on all threads: the set under each durability order, and
+/// the `versus` set under the default one. The runs take turns within each repetition so that
+/// a change in machine load hits all of them alike.
 fn generation(g: &Generator, o: &BenchOptions, out: &mut dyn Write) -> Result<()> {
-    let orders = [
+    let versus = o
+        .versus
+        .as_ref()
+        .map(|s| Generator::new(g.model, s.clone(), 1))
+        .transpose()?;
+    let mut runs: Vec<(String, &Generator, Durability)> = vec![
         (
-            "ordered commits + fsync (default)",
+            format!("{}, ordered commits + fsync (default)", g.set.name),
+            g,
             Durability::Ordered { fsync: true },
         ),
         (
-            "ordered commits, no fsync",
+            format!("{}, ordered commits, no fsync", g.set.name),
+            g,
             Durability::Ordered { fsync: false },
         ),
         (
-            "unordered (before 0.2; unsafe on a kill)",
+            format!("{}, unordered (before 0.2; unsafe on a kill)", g.set.name),
+            g,
             Durability::Unordered,
         ),
     ];
+    if let Some(v) = &versus {
+        runs.push((
+            format!("{}, ordered commits + fsync", v.set.name),
+            v,
+            Durability::default(),
+        ));
+    }
     let dir = Scratch::new()?;
-    let mut ips = vec![Vec::new(); orders.len()];
+    let mut ips = vec![Vec::new(); runs.len()];
     for r in 0..o.repeat {
-        for (k, (name, durability)) in orders.iter().enumerate() {
+        for (k, (name, g, durability)) in runs.iter().enumerate() {
             let path = dir.file(&format!("bench{r}-{k}.h5"));
             let cfg = RunConfig {
                 out: path.clone(),
@@ -228,18 +247,18 @@ fn generation(g: &Generator, o: &BenchOptions, out: &mut dyn Write) -> Result<()
         }
     }
     let c = &o.set.camera;
-    let base = median(&mut ips[2].clone());
+    let base = median(&mut ips[0].clone());
     writeln!(
         out,
-        "generation (pose, skin, checks, clutter, BVH, cast, HDF5 write), {}×{}, {} threads:",
+        "generation (pose, skin, checks, scene, BVH, cast, sensor, HDF5 write), {}×{}, {} threads, medians; ratios against the first line:",
         c.width, c.height, o.threads
     )
     .map_err(out_err)?;
-    for (k, (name, _)) in orders.iter().enumerate() {
+    for (k, (name, _, _)) in runs.iter().enumerate() {
         let m = median(&mut ips[k]);
         writeln!(
             out,
-            "  {name:42} {m:7.1} images/s, {:.2} ms/image wall-clock, {:.3}× unordered",
+            "  {name:58} {m:7.1} images/s, {:6.2} ms/image, {:.3}×",
             1e3 / m,
             m / base
         )

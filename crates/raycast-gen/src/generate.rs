@@ -19,8 +19,7 @@ use crate::error::{Error, Result};
 use crate::human::body::{BodySampler, PosedBody};
 use crate::human::shape::SHAPE_NAMES;
 use crate::human::HumanModel;
-use crate::render::render;
-use crate::scene::sets::{CameraDef, SetDef};
+use crate::scene::sets::{Camera, SetDef};
 use crate::scene::{compose, Placement};
 use dataset::{Compression, Durability, GroundTruth, Kind, Meta, Sample, Writer};
 
@@ -73,7 +72,7 @@ impl<'m> Generator<'m> {
         })
     }
 
-    pub fn camera(&self) -> &CameraDef {
+    pub fn camera(&self) -> &Camera {
         &self.set.camera
     }
 
@@ -110,7 +109,10 @@ impl<'m> Generator<'m> {
             &cam,
             &mut rng,
         );
-        let frame = render(&scene, &cam);
+        // The sensor draws last, from the same stream, so nothing above depends on it.
+        let params = self.set.sensor_params.clone().unwrap_or_default();
+        let frame =
+            crate::sensor::capture(&scene, &cam, self.set.sensor_kind(), &params, &mut rng)?;
         let m = placement.camera_from_body;
         let joints: Vec<[f32; 3]> = body
             .posed

@@ -15,7 +15,7 @@ use obvhs::ray::{Ray, RayHit};
 use obvhs::triangle::Triangle;
 use obvhs::{Boundable, BvhBuildParams};
 
-use crate::scene::sets::CameraDef;
+use crate::scene::sets::Camera;
 use crate::scene::shapes::Shape;
 
 /// Everything to render, in the camera frame (OpenCV axes, metres).
@@ -26,6 +26,46 @@ pub struct Scene {
     pub triangle_label: Vec<u8>,
     /// Clutter and occluders; rendered with class 0.
     pub shapes: Vec<Shape>,
+    /// The room's bounding planes (floor, walls, ceiling), class 0. The camera is inside the
+    /// convex region they bound, so a ray's room hit is the nearest plane it leaves through:
+    /// computed per pixel in closed form, never put into the BVH (a floor would cover the whole
+    /// image and make every ray descend into it). Empty without a room.
+    pub planes: Vec<Plane>,
+}
+
+/// A bounding plane of a convex room: points with `normal · p + offset = 0`; the inside (where
+/// the camera is) has `normal · p + offset > 0`. `normal` is unit length and points inward.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Plane {
+    pub normal: Vec3,
+    pub offset: f32,
+}
+
+impl Plane {
+    /// Ray parameter where a ray from the camera (origin inside) along `dir` leaves through
+    /// this plane, or infinity if it runs parallel or away from it.
+    #[inline]
+    pub fn exit(&self, dir: Vec3A) -> f32 {
+        let nd = Vec3A::from(self.normal).dot(dir);
+        if nd < 0.0 {
+            self.offset / -nd
+        } else {
+            f32::INFINITY
+        }
+    }
+}
+
+/// Nearest exit through the room's planes along `dir` from the camera; infinity without a room.
+#[inline]
+fn room_exit(planes: &[Plane], dir: Vec3A) -> (f32, usize) {
+    let mut best = (f32::INFINITY, usize::MAX);
+    for (k, p) in planes.iter().enumerate() {
+        let t = p.exit(dir);
+        if t < best.0 {
+            best = (t, k);
+        }
+    }
+    best
 }
 
 /// A rendered frame.
@@ -102,6 +142,25 @@ impl Bvh {
         Self { bvh, items }
     }
 
+    /// Whether anything in the BVH blocks the open segment from `from` to `to` (a shadow ray).
+    ///
+    /// The BVH holds only the triangles that face the camera (see `faces_camera`), so a shadow
+    /// ray sees the body's camera-facing skin only. A ray that crosses a closed body crosses it
+    /// twice, entering and leaving; the leaving face points at the ray's target (the projector,
+    /// 7.5 cm from the camera), and it faces the camera too except in a thin rim along the
+    /// silhouette where the two viewpoints disagree. So bodies still cast their shadows; only
+    /// rays that graze the silhouette rim can slip through. Analytic shapes are never culled and
+    /// the room's planes never block (both ends lie inside the convex room).
+    pub fn occluded(&self, scene: &Scene, from: Vec3, to: Vec3) -> bool {
+        let ray = Ray::new(Vec3A::from(from), Vec3A::from(to - from), 1e-4, 1.0 - 1e-4);
+        let mut hit = RayHit::none();
+        self.bvh
+            .ray_traverse(ray, &mut hit, |r, slot| match &self.items[slot] {
+                Item::Tri(t, _) => t.intersect(r),
+                Item::Shape(k) => scene.shapes[*k as usize].intersect(r),
+            })
+    }
+
     /// Number of primitives in the BVH (camera-facing triangles plus shapes).
     pub fn len(&self) -> usize {
         self.items.len()
@@ -114,7 +173,7 @@ impl Bvh {
 
 /// Pixel rectangle a shape can cover: from its hull points where they all lie in front of the
 /// camera (much tighter than its world box for a rotated cube or cone), else from its box.
-fn project_shape(s: &Shape, cam: &CameraDef) -> Option<(usize, usize, usize, usize)> {
+fn project_shape(s: &Shape, cam: &Camera) -> Option<(usize, usize, usize, usize)> {
     let pts = s.hull_points(16);
     if pts.is_empty() || pts.iter().any(|p| p.z <= 1e-3) {
         return project_box(&s.aabb(), cam);
@@ -124,7 +183,7 @@ fn project_shape(s: &Shape, cam: &CameraDef) -> Option<(usize, usize, usize, usi
 
 /// Pixel rectangle [x0, x1) × [y0, y1) whose pixel centres may see any point of the convex hull
 /// of `pts` (all in front of the camera), with a one-pixel margin.
-fn project_points(pts: &[Vec3], cam: &CameraDef) -> Option<(usize, usize, usize, usize)> {
+fn project_points(pts: &[Vec3], cam: &Camera) -> Option<(usize, usize, usize, usize)> {
     let (mut u0, mut u1, mut v0, mut v1) = (
         f64::INFINITY,
         f64::NEG_INFINITY,
@@ -152,7 +211,7 @@ fn project_points(pts: &[Vec3], cam: &CameraDef) -> Option<(usize, usize, usize,
 }
 
 /// Pixel rectangle that an axis-aligned box can cover.
-fn project_box(a: &Aabb, cam: &CameraDef) -> Option<(usize, usize, usize, usize)> {
+fn project_box(a: &Aabb, cam: &Camera) -> Option<(usize, usize, usize, usize)> {
     let (lo, hi) = (Vec3::from(a.min), Vec3::from(a.max));
     if !lo.is_finite() || !hi.is_finite() || hi.z <= 0.0 {
         return None;
@@ -177,7 +236,7 @@ fn project_box(a: &Aabb, cam: &CameraDef) -> Option<(usize, usize, usize, usize)
 /// Marks the pixels a ray could hit: every pixel centre inside the projected bounding box of a
 /// camera-facing triangle or of a shape. Only these pixels get a ray; the rest are background
 /// without touching the BVH.
-pub fn coverage(scene: &Scene, cam: &CameraDef) -> Vec<bool> {
+pub fn coverage(scene: &Scene, cam: &Camera) -> Vec<bool> {
     let (w, h) = (cam.width, cam.height);
     let mut mask = vec![false; w * h];
     let (fx, fy, cx, cy) = (cam.fx as f32, cam.fy as f32, cam.cx as f32, cam.cy as f32);
@@ -240,12 +299,30 @@ pub enum Pixels {
 /// Casts one ray per pixel centre through a BVH built for this scene. Depth is z (not ray
 /// length): rays have direction ((u - cx)/fx, (v - cy)/fy, 1), so the hit parameter t is the
 /// depth itself.
-pub fn render(scene: &Scene, cam: &CameraDef) -> Frame {
+pub fn render(scene: &Scene, cam: &Camera) -> Frame {
     trace(scene, cam, &Bvh::build(scene), Pixels::Covered)
 }
 
 /// Traces `pixels` of a frame through an already built `bvh` of `scene`.
-pub fn trace(scene: &Scene, cam: &CameraDef, bvh: &Bvh, pixels: Pixels) -> Frame {
+pub fn trace(scene: &Scene, cam: &Camera, bvh: &Bvh, pixels: Pixels) -> Frame {
+    trace_with(scene, cam, bvh, pixels, None)
+}
+
+/// As `trace`, also writing each pixel's unit surface normal (facing the camera; zero where
+/// nothing was hit) into `normals`, for sensor models that need the incidence angle.
+pub fn trace_normals(scene: &Scene, cam: &Camera, bvh: &Bvh) -> (Frame, Vec<Vec3>) {
+    let mut n = vec![Vec3::ZERO; cam.width * cam.height];
+    let f = trace_with(scene, cam, bvh, Pixels::Covered, Some(&mut n));
+    (f, n)
+}
+
+fn trace_with(
+    scene: &Scene,
+    cam: &Camera,
+    bvh: &Bvh,
+    pixels: Pixels,
+    mut normals: Option<&mut [Vec3]>,
+) -> Frame {
     let (w, h) = (cam.width, cam.height);
     let mut depth = vec![cam.max_depth; w * h];
     let mut label = vec![0u8; w * h];
@@ -258,29 +335,44 @@ pub fn trace(scene: &Scene, cam: &CameraDef, bvh: &Bvh, pixels: Pixels) -> Frame
     for y in 0..h {
         let dy = (y as f32 - cy) / fy;
         for x in 0..w {
-            if !mask[y * w + x] {
-                continue;
+            let dir = Vec3A::new((x as f32 - cx) / fx, dy, 1.0);
+            // Sets without a room have no planes: tmax stays max_depth, as it always was.
+            let (room_t, plane) = room_exit(&scene.planes, dir);
+            let tmax = room_t.min(cam.max_depth);
+            let mut found = false;
+            if mask[y * w + x] {
+                rays += 1;
+                let ray = Ray::new(Vec3A::ZERO, dir, 0.0, tmax);
+                let mut hit = RayHit::none();
+                found = bvh
+                    .bvh
+                    .ray_traverse(ray, &mut hit, |r, slot| match &bvh.items[slot] {
+                        Item::Tri(t, _) => t.intersect(r),
+                        Item::Shape(k) => scene.shapes[*k as usize].intersect(r),
+                    });
+                if found {
+                    depth[y * w + x] = hit.t.min(cam.max_depth);
+                    let item = &bvh.items[hit.primitive_id as usize];
+                    label[y * w + x] = match item {
+                        Item::Tri(_, l) => *l,
+                        Item::Shape(_) => 0,
+                    };
+                    if let Some(n) = normals.as_deref_mut() {
+                        let p = Vec3::from(dir * hit.t);
+                        let nn = match item {
+                            Item::Tri(t, _) => Vec3::from((t.v1 - t.v0).cross(t.v2 - t.v0)),
+                            Item::Shape(k) => scene.shapes[*k as usize].normal_at(p),
+                        }
+                        .normalize_or_zero();
+                        n[y * w + x] = if nn.dot(p) > 0.0 { -nn } else { nn };
+                    }
+                }
             }
-            rays += 1;
-            let ray = Ray::new(
-                Vec3A::ZERO,
-                Vec3A::new((x as f32 - cx) / fx, dy, 1.0),
-                0.0,
-                cam.max_depth,
-            );
-            let mut hit = RayHit::none();
-            let found = bvh
-                .bvh
-                .ray_traverse(ray, &mut hit, |r, slot| match &bvh.items[slot] {
-                    Item::Tri(t, _) => t.intersect(r),
-                    Item::Shape(k) => scene.shapes[*k as usize].intersect(r),
-                });
-            if found {
-                depth[y * w + x] = hit.t.min(cam.max_depth);
-                label[y * w + x] = match &bvh.items[hit.primitive_id as usize] {
-                    Item::Tri(_, l) => *l,
-                    Item::Shape(_) => 0,
-                };
+            if !found && room_t < cam.max_depth {
+                depth[y * w + x] = room_t;
+                if let Some(n) = normals.as_deref_mut() {
+                    n[y * w + x] = scene.planes[plane].normal;
+                }
             }
         }
     }

@@ -4,7 +4,7 @@ use glam::{Quat, Vec3};
 use raycast_gen::generate::{run, Generator, RunConfig, Shard};
 use raycast_gen::human::HumanModel;
 use raycast_gen::render::{render, Scene};
-use raycast_gen::scene::sets::{CameraDef, SetDef};
+use raycast_gen::scene::sets::{Camera, SetDef};
 use raycast_gen::scene::shapes::Shape;
 
 use dataset::test_util::assert_same_samples;
@@ -22,7 +22,7 @@ fn small(set: u32, w: usize, h: usize) -> SetDef {
 
 #[test]
 fn a_sphere_renders_at_its_analytic_depth() {
-    let cam = CameraDef::default().resized(160, 120);
+    let cam = Camera::default().resized(160, 120);
     let (c, r) = (Vec3::new(0.1, -0.05, 3.0), 0.5f32);
     let scene = Scene {
         shapes: vec![Shape::sphere(c, r)],
@@ -65,7 +65,7 @@ fn a_sphere_renders_at_its_analytic_depth() {
         )],
         ..Default::default()
     };
-    let f = render(&cube, &CameraDef::default().resized(81, 61));
+    let f = render(&cube, &Camera::default().resized(81, 61));
     assert!((f.depth[30 * 81 + 40] - 1.75).abs() < 1e-5);
     let cone = Scene {
         shapes: vec![Shape::cone(
@@ -77,7 +77,7 @@ fn a_sphere_renders_at_its_analytic_depth() {
         )],
         ..Default::default()
     };
-    let f = render(&cone, &CameraDef::default().resized(81, 61));
+    let f = render(&cone, &Camera::default().resized(81, 61));
     assert!(
         (f.depth[30 * 81 + 40] - 1.7).abs() < 1e-5,
         "cone cap at 1.7 m, got {}",

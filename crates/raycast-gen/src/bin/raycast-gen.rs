@@ -75,8 +75,12 @@ enum Command {
     /// Release-mode benchmark: poses/s (sample + skin + intersection check) and whole-sample
     /// generation (images/s, Mrays/s) with HDF5 writing, at 640×480 by default.
     Bench {
-        #[arg(long, default_value_t = 2)]
-        set: u32,
+        /// The set to measure (1–4 or a preset name).
+        #[arg(long, default_value = "2")]
+        set: String,
+        /// A second preset measured in the same run, for the ratio (none: "-").
+        #[arg(long, default_value = "room")]
+        versus: String,
         #[arg(long, default_value_t = 300)]
         n: usize,
         #[arg(long, default_value_t = 640)]
@@ -114,9 +118,13 @@ struct HumanArgs {
 #[derive(Args)]
 struct GenerateArgs {
     /// Data-set preset: 1 (facing, no clutter), 2 (±15° yaw, 3–5 clutter objects),
-    /// 3 (global rotation + occluder), 4 (global rotation + 10–30 clutter objects).
-    #[arg(long, default_value_t = 1)]
-    set: u32,
+    /// 3 (global rotation + occluder), 4 (global rotation + 10–30 clutter objects),
+    /// room (standing in a furnished room, mounted Kinect v1), room-tof (the same, ToF sensor).
+    #[arg(long, default_value = "1")]
+    set: String,
+    /// Sensor model, overriding the set's: ideal, kinect-v1 or tof.
+    #[arg(long)]
+    sensor: Option<raycast_gen::sensor::SensorKind>,
     /// A custom set definition (TOML, same fields as the presets; see README). Overrides --set.
     #[arg(long)]
     config: Option<PathBuf>,
@@ -189,8 +197,11 @@ fn parse_range(s: &str) -> Result<std::ops::Range<usize>> {
 fn resolve_set(a: &GenerateArgs) -> Result<SetDef> {
     let mut set = match &a.config {
         Some(p) => SetDef::from_file(p)?,
-        None => SetDef::preset(a.set)?,
+        None => SetDef::preset_named(&a.set)?,
     };
+    if let Some(k) = a.sensor {
+        set.sensor = Some(k);
+    }
     if a.width.is_some() || a.height.is_some() {
         let w = a.width.unwrap_or(set.camera.width);
         let h = a.height.unwrap_or(set.camera.height);
@@ -475,25 +486,32 @@ fn main() {
         }) => body(n, seed, &pose, &out, &human),
         Some(Command::Bench {
             set,
+            versus,
             n,
             width,
             height,
             threads,
             compression,
             repeat,
-        }) => SetDef::preset(set).map_err(Into::into).and_then(|mut s| {
-            s.camera = s.camera.resized(width, height);
-            let o = raycast_gen::bench::BenchOptions {
-                set: s,
-                n,
-                threads: threads.unwrap_or_else(default_threads),
-                compression,
-                repeat: repeat.max(1),
-            };
-            let model = HumanModel::default_human()?;
-            raycast_gen::bench::bench(&model, &o, &mut std::io::stdout().lock())?;
-            Ok(())
-        }),
+        }) => SetDef::preset_named(&set)
+            .map_err(Into::into)
+            .and_then(|s| {
+                let versus = match versus.as_str() {
+                    "-" => None,
+                    v => Some(SetDef::preset_named(v)?.resized(width, height)),
+                };
+                let o = raycast_gen::bench::BenchOptions {
+                    set: s.resized(width, height),
+                    versus,
+                    n,
+                    threads: threads.unwrap_or_else(default_threads),
+                    compression,
+                    repeat: repeat.max(1),
+                };
+                let model = HumanModel::default_human()?;
+                raycast_gen::bench::bench(&model, &o, &mut std::io::stdout().lock())?;
+                Ok(())
+            }),
         Some(Command::Verify { files }) => verify(&files),
     };
     if let Err(e) = r {
