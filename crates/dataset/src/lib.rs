@@ -30,6 +30,7 @@
 //! attribute is 1; readers refuse anything else.
 
 mod attrs;
+mod camera;
 pub mod classes;
 mod error;
 mod merge;
@@ -46,7 +47,8 @@ mod writer;
 pub use classes::{label_image, ClassInfo, BACKGROUND, CLASSES, NUM_CLASSES, NUM_PARTS};
 pub use error::{Error, Result};
 pub use merge::merge;
-pub use meta::{Camera, Compression, Intrinsics, Kind, Meta, FORMAT};
+pub use camera::{Camera, Intrinsics};
+pub use meta::{Compression, Kind, Meta, FORMAT};
 pub use pack::{pack, Packed};
 pub use reader::Reader;
 pub use records::{GroundTruth, Sample};

@@ -1,0 +1,124 @@
+//! The one camera type of every stage: pinhole intrinsics, image size and the depth cap.
+
+use serde::{Deserialize, Serialize};
+
+/// Pinhole intrinsics in pixels (OpenCV convention, pixel centres at integer coordinates).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Intrinsics {
+    pub fx: f64,
+    pub fy: f64,
+    pub cx: f64,
+    pub cy: f64,
+}
+
+impl Intrinsics {
+    /// Kinect-like intrinsics (fx = fy = 525 at 640×480), scaled to `width`×`height`.
+    pub fn kinect(width: usize, height: usize) -> Self {
+        let s = width as f64 / 640.0;
+        let t = height as f64 / 480.0;
+        Self {
+            fx: 525.0 * s,
+            fy: 525.0 * t,
+            cx: (width as f64 - 1.0) / 2.0,
+            cy: (height as f64 - 1.0) / 2.0,
+        }
+    }
+
+    /// The same camera at another resolution (pixel centres stay consistent).
+    pub fn scaled(&self, from: (usize, usize), to: (usize, usize)) -> Self {
+        let sx = to.0 as f64 / from.0 as f64;
+        let sy = to.1 as f64 / from.1 as f64;
+        Self {
+            fx: self.fx * sx,
+            fy: self.fy * sy,
+            cx: (self.cx + 0.5) * sx - 0.5,
+            cy: (self.cy + 0.5) * sy - 0.5,
+        }
+    }
+
+    pub fn as_array(&self) -> [f64; 4] {
+        [self.fx, self.fy, self.cx, self.cy]
+    }
+
+    /// Direction of the ray through pixel (`u` = column, `v` = row), scaled to z = 1.
+    #[inline]
+    pub fn ray(&self, u: f64, v: f64) -> [f64; 3] {
+        [(u - self.cx) / self.fx, (v - self.cy) / self.fy, 1.0]
+    }
+
+    /// The camera-frame point pixel (u, v) sees at depth `z` (metres).
+    #[inline]
+    pub fn back_project(&self, u: f64, v: f64, z: f64) -> [f64; 3] {
+        let [x, y, _] = self.ray(u, v);
+        [x * z, y * z, z]
+    }
+
+    /// Pixel (u, v) of a camera-frame point; `None` at or behind the camera plane.
+    #[inline]
+    pub fn project(&self, p: [f64; 3]) -> Option<[f64; 2]> {
+        (p[2] > 1e-9).then(|| {
+            [
+                self.fx * p[0] / p[2] + self.cx,
+                self.fy * p[1] / p[2] + self.cy,
+            ]
+        })
+    }
+}
+
+/// The one camera type of every stage: image size, pinhole intrinsics and the depth cap.
+/// Serialised flat (`width`, `height`, `fx`, `fy`, `cx`, `cy`, `max_depth`), as set files
+/// write it.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Camera {
+    pub width: usize,
+    pub height: usize,
+    pub fx: f64,
+    pub fy: f64,
+    pub cx: f64,
+    pub cy: f64,
+    /// Ideal depth where nothing is hit, and the cap for anything farther (thesis §3.2).
+    pub max_depth: f32,
+}
+
+impl Default for Camera {
+    /// Kinect v1: 640×480, fx = fy = 525, principal point at the image centre, 10 m cap.
+    fn default() -> Self {
+        Self::new(640, 480, Intrinsics::kinect(640, 480), 10.0)
+    }
+}
+
+impl Camera {
+    pub fn new(width: usize, height: usize, k: Intrinsics, max_depth: f32) -> Self {
+        Self {
+            width,
+            height,
+            fx: k.fx,
+            fy: k.fy,
+            cx: k.cx,
+            cy: k.cy,
+            max_depth,
+        }
+    }
+
+    pub fn intrinsics(&self) -> Intrinsics {
+        Intrinsics {
+            fx: self.fx,
+            fy: self.fy,
+            cx: self.cx,
+            cy: self.cy,
+        }
+    }
+
+    /// The same camera at another resolution (field of view kept).
+    pub fn resized(&self, width: usize, height: usize) -> Self {
+        let k = self
+            .intrinsics()
+            .scaled((self.width, self.height), (width, height));
+        Self::new(width, height, k, self.max_depth)
+    }
+
+    pub fn pixels(&self) -> usize {
+        self.width * self.height
+    }
+}
