@@ -108,9 +108,15 @@ pub(crate) fn read_meta(path: &Path) -> Result<Meta> {
 pub(crate) fn meta_of(file: &hdf5::File, path: &Path) -> Result<Meta> {
     let format = get_str(file, path, A_FORMAT)?;
     if format != FORMAT {
+        let why = match crate::meta::OLDER_FORMATS.iter().find(|(f, _)| *f == format) {
+            Some((f, what)) => format!(
+                "format '{f}' is an older version of this contract ({what}); this build reads '{FORMAT}': regenerate the file"
+            ),
+            None => format!("format '{format}', this build reads '{FORMAT}'"),
+        };
         return Err(Error::Format {
             path: path.into(),
-            why: format!("format '{format}', this build reads '{FORMAT}'"),
+            why,
         });
     }
     let kind_s = get_str(file, path, A_KIND)?;
@@ -131,12 +137,16 @@ pub(crate) fn meta_of(file: &hdf5::File, path: &Path) -> Result<Meta> {
             why: "attribute 'intrinsics' must hold fx, fy, cx, cy".into(),
         });
     }
-    let label = file.dataset(LABEL).map_err(|_| Error::Dataset {
-        path: path.into(),
-        dataset: LABEL.into(),
-        why: "missing".into(),
-    })?;
-    let shape = label.shape();
+    // The image dataset every kind has gives N.
+    let images = if kind == Kind::Frames { DEPTH } else { LABEL };
+    let shape = file
+        .dataset(images)
+        .map_err(|_| Error::Dataset {
+            path: path.into(),
+            dataset: images.into(),
+            why: "missing".into(),
+        })?
+        .shape();
     let meta = Meta {
         kind,
         len: shape.first().copied().unwrap_or(0),
@@ -151,6 +161,7 @@ pub(crate) fn meta_of(file: &hdf5::File, path: &Path) -> Result<Meta> {
         max_depth: get(file, path, A_MAX_DEPTH)?,
         joint_names: get_strs(file, path, A_JOINT_NAMES)?,
         shape_names: get_strs(file, path, A_SHAPE_NAMES)?,
+        max_people: get::<u64>(file, path, A_MAX_PEOPLE)? as usize,
         set_json: get_str(file, path, A_SET)?,
         generator: get_str(file, path, A_GENERATOR)?,
         global_seed: get(file, path, A_GLOBAL_SEED)?,
@@ -159,7 +170,7 @@ pub(crate) fn meta_of(file: &hdf5::File, path: &Path) -> Result<Meta> {
     if shape != [meta.len, meta.height, meta.width] {
         return Err(Error::Dataset {
             path: path.into(),
-            dataset: LABEL.into(),
+            dataset: images.into(),
             why: format!(
                 "shape {shape:?} does not match width {} × height {}",
                 meta.width, meta.height
@@ -202,6 +213,10 @@ pub(crate) fn write_attrs(file: &hdf5::File, m: &Meta) -> hdf5::Result<()> {
         .write_raw(&colours)?;
     str_list_attr(file, A_JOINT_NAMES, &m.joint_names)?;
     str_list_attr(file, A_SHAPE_NAMES, &m.shape_names)?;
+    file.new_attr::<u64>()
+        .shape(())
+        .create(A_MAX_PEOPLE)?
+        .write_scalar(&(m.max_people as u64))?;
     str_attr(file, A_SET, &m.set_json)?;
     str_attr(file, A_GENERATOR, &m.generator)?;
     file.new_attr::<u64>()

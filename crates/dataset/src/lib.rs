@@ -4,23 +4,30 @@
 //! both. Nothing else in the workspace touches HDF5. The layout is documented once, here and in
 //! the README ("Data contract"):
 //!
+//! Format `depthseg-2`. N samples of H×W pixels, at most P people each (attribute
+//! `max_people`), J joints, S shape parameters:
+//!
 //! | dataset            | dtype   | shape      | meaning                                              |
 //! |--------------------|---------|------------|------------------------------------------------------|
-//! | `depth`            | f32     | [N,H,W]    | z in metres, camera frame; `max_depth` where nothing |
-//! | `label`            | u8      | [N,H,W]    | class id 0..=12 (see [`CLASSES`])                    |
-//! | `joints`           | f32     | [N,J,3]    | joint (bone head) positions, camera frame, metres    |
-//! | `part_centre`      | f32     | [N,12,3]   | centroid of each part's posed surface, camera frame  |
-//! | `part_axis`        | f32     | [N,12,3]   | unit principal axis of each part, camera frame       |
-//! | `camera_from_body` | f32     | [N,4,4]    | row-major transform body (rest) frame -> camera      |
-//! | `shape`            | f32     | [N,S]      | body-shape parameters (attribute `shape_names`)      |
-//! | `pose`             | f32     | [N,J,3]    | per-bone XYZ Euler angles in radians                 |
+//! | `depth`            | f32     | [N,H,W]    | z in metres, camera frame; 0 = no reading (a sensor's hole); `max_depth` where an ideal sensor sees nothing |
+//! | `label`            | u8      | [N,H,W]    | class id 0..=12 (see [`CLASSES`]) of what each ray hits, reading or not |
+//! | `instance`         | u8      | [N,H,W]    | 0 = no person, k = person k (1-based, the order of the per-person rows) |
+//! | `people`           | u8      | [N]        | persons in sample i (rows 0..people of the per-person datasets; later rows are 0) |
+//! | `joints`           | f32     | [N,P,J,3]  | joint (bone head) positions, camera frame, metres    |
+//! | `part_centre`      | f32     | [N,P,12,3] | centroid of each part's posed surface, camera frame  |
+//! | `part_axis`        | f32     | [N,P,12,3] | unit principal axis of each part, camera frame       |
+//! | `camera_from_body` | f32     | [N,P,4,4]  | row-major transform body (rest) frame -> camera      |
+//! | `shape`            | f32     | [N,P,S]    | body-shape parameters (attribute `shape_names`)      |
+//! | `pose`             | f32     | [N,P,J,3]  | per-bone XYZ Euler angles in radians                 |
 //! | `seed`             | u64     | [N]        | the seed sample i was generated from                 |
 //! | `index`            | u64     | [N]        | the sample's global index in its set                 |
-//! | `digest`           | u64     | [N]        | XXH3-64 of sample i's depth (f32 LE) + label bytes    |
+//! | `digest`           | u64     | [N]        | XXH3-64 of sample i's images (see [`digest`])        |
 //! | `done`             | u8      | [N]        | 1 once sample i is durably written (for `--resume`)  |
 //!
-//! Prediction files (`kind = "predictions"`) hold `label`, `index` and `done` only, plus optional
-//! `prob` u8 [N,13,H,W] (probability × 255).
+//! Prediction files (`kind = "predictions"`) hold `label`, `index`, `digest` and `done`, plus
+//! optional `prob` u8 [N,13,H,W] (probability × 255). Frame files (`kind = "frames"`: depth
+//! from a real camera, no ground truth) hold `depth`, `index`, `digest` and `done`.
+//! Files of format `depthseg-1` (one person, no instance map) are refused with a message.
 //!
 //! Beside the contract, the crate holds what every stage shares and must agree on: the class
 //! table and its colours, label pictures, PLY output, the median and SplitMix64 ([`stats`]).
@@ -44,14 +51,14 @@ pub mod test_util;
 mod verify;
 mod writer;
 
+pub use camera::{Camera, Intrinsics};
 pub use classes::{label_image, ClassInfo, BACKGROUND, CLASSES, NUM_CLASSES, NUM_PARTS};
 pub use error::{Error, Result};
 pub use merge::merge;
-pub use camera::{Camera, Intrinsics};
-pub use meta::{Compression, Kind, Meta, FORMAT};
+pub use meta::{Compression, Kind, Meta, FORMAT, OLDER_FORMATS};
 pub use pack::{pack, Packed};
 pub use reader::Reader;
-pub use records::{GroundTruth, Sample};
+pub use records::{GroundTruth, PersonTruth, Sample};
 pub use verify::{digest, verify, BadSample, VerifyReport};
 pub use writer::{Durability, Writer};
 
@@ -70,6 +77,8 @@ pub mod names {
     pub const INDEX: &str = "index";
     pub const DONE: &str = "done";
     pub const DIGEST: &str = "digest";
+    pub const INSTANCE: &str = "instance";
+    pub const PEOPLE: &str = "people";
 
     pub const A_FORMAT: &str = "format";
     pub const A_KIND: &str = "kind";
@@ -82,6 +91,7 @@ pub mod names {
     pub const A_CLASS_COLOURS: &str = "class_colours";
     pub const A_JOINT_NAMES: &str = "joint_names";
     pub const A_SHAPE_NAMES: &str = "shape_names";
+    pub const A_MAX_PEOPLE: &str = "max_people";
     pub const A_SET: &str = "set_definition";
     pub const A_GENERATOR: &str = "generator";
     pub const A_GLOBAL_SEED: &str = "global_seed";
@@ -215,9 +225,88 @@ mod tests {
         let r = verify(&p).unwrap();
         assert_eq!(r.bad.iter().map(|b| b.slot).collect::<Vec<_>>(), vec![1, 2]);
         assert!(
-            r.bad[0].why.contains("no depth or label chunk"),
+            r.bad[0].why.contains("no depth or label or instance chunk"),
             "{}",
             r.bad[0].why
+        );
+    }
+
+    #[test]
+    fn several_people_and_bare_frames_round_trip() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("crowd.h5");
+        let mut m = test_util::meta(2, 16, 12);
+        m.max_people = 3;
+        let mut s = test_util::sample(&m, 0);
+        let mut second = s.truth.people[0].clone();
+        second.part_centre[4] = [1.0, 2.0, 3.0];
+        second.joints[1] = [0.5, 0.5, 4.0];
+        s.truth.people.push(second);
+        s.instance[0] = 2;
+        let mut w = Writer::create(&p, &m, Compression::Gzip1, false).unwrap();
+        w.write_sample(0, &s).unwrap();
+        w.write_sample(1, &test_util::sample(&m, 1)).unwrap();
+        let mut four = s.clone();
+        four.truth.people = vec![s.truth.people[0].clone(); 4];
+        assert!(
+            w.write_sample(1, &four).is_err(),
+            "more people than the file holds"
+        );
+        w.finish().unwrap();
+        let r = Reader::open_samples(&p).unwrap();
+        assert_eq!(r.truth(0).unwrap(), s.truth);
+        assert_eq!(r.truth(1).unwrap().people.len(), 1);
+        assert_eq!(r.instance(0).unwrap(), s.instance);
+        assert!(verify(&p).unwrap().is_ok());
+
+        let f = dir.path().join("frames.h5");
+        let fm = Meta {
+            kind: Kind::Frames,
+            max_people: 0,
+            joint_names: vec![],
+            shape_names: vec![],
+            ..test_util::meta(2, 16, 12)
+        };
+        let mut w = Writer::create(&f, &fm, Compression::Gzip1, false).unwrap();
+        let depth: Vec<f32> = (0..16 * 12).map(|k| (k % 7) as f32 * 0.5).collect();
+        w.write_frame(0, 10, &depth).unwrap();
+        w.write_frame(1, 11, &depth).unwrap();
+        assert!(
+            w.write_sample(0, &s).is_err(),
+            "a frames file holds no samples"
+        );
+        w.finish().unwrap();
+        let r = Reader::open(&f).unwrap();
+        assert_eq!(r.depth(1).unwrap(), depth);
+        assert_eq!(r.indices().unwrap(), vec![10, 11]);
+        assert!(r
+            .truth(0)
+            .unwrap_err()
+            .to_string()
+            .contains("frames file holds no ground truth"));
+        assert!(Reader::open_samples(&f).is_err());
+        assert!(verify(&f).unwrap().is_ok());
+    }
+
+    #[test]
+    fn files_of_the_older_format_are_refused_by_name() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("old.h5");
+        test_util::write_file(&p, 1, 8, 6).unwrap();
+        let f = hdf5::File::open_rw(&p).unwrap();
+        f.delete_attr(names::A_FORMAT).unwrap();
+        let v: hdf5::types::VarLenUnicode = "depthseg-1".parse().unwrap();
+        f.new_attr::<hdf5::types::VarLenUnicode>()
+            .shape(())
+            .create(names::A_FORMAT)
+            .unwrap()
+            .write_scalar(&v)
+            .unwrap();
+        drop(f);
+        let e = Reader::open(&p).err().unwrap().to_string();
+        assert!(
+            e.contains("depthseg-1") && e.contains("older version") && e.contains("regenerate"),
+            "{e}"
         );
     }
 

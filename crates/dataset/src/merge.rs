@@ -34,7 +34,8 @@ pub fn merge(
             && m.set_json == first.set_json
             && m.global_seed == first.global_seed
             && m.joint_names == first.joint_names
-            && m.shape_names == first.shape_names;
+            && m.shape_names == first.shape_names
+            && m.max_people == first.max_people;
         if !same {
             return Err(Error::Format {
                 path: r.path().into(),
@@ -72,11 +73,12 @@ pub fn merge(
             let sample = Sample {
                 depth: r.depth(i)?,
                 label: r.label(i)?,
+                instance: r.instance(i)?,
                 truth,
             };
             // A damaged shard must not become a merged file that looks whole.
             if let Some(d) = &digests {
-                if crate::digest(Some(&sample.depth), &sample.label) != d[i] {
+                if crate::verify::sample_digest(&sample) != d[i] {
                     return Err(Error::Dataset {
                         path: r.path().into(),
                         dataset: crate::names::DEPTH.into(),

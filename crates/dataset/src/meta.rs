@@ -5,7 +5,12 @@ use serde::{Deserialize, Serialize};
 pub use crate::camera::{Camera, Intrinsics};
 
 /// Value of the `format` attribute; bumped whenever the layout changes.
-pub const FORMAT: &str = "depthseg-1";
+pub const FORMAT: &str = "depthseg-2";
+/// Earlier formats this build recognises, to name them when it refuses them.
+pub const OLDER_FORMATS: [(&str, &str); 1] = [(
+    "depthseg-1",
+    "one person per sample, no instance map; written before version 0.2",
+)];
 
 /// What a file holds.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -14,6 +19,8 @@ pub enum Kind {
     Samples,
     /// Predicted labels for the samples of another file.
     Predictions,
+    /// Depth frames from a real camera: depth only, no labels and no ground truth.
+    Frames,
 }
 
 impl Kind {
@@ -21,12 +28,14 @@ impl Kind {
         match self {
             Kind::Samples => "samples",
             Kind::Predictions => "predictions",
+            Kind::Frames => "frames",
         }
     }
     pub fn parse(s: &str) -> Option<Self> {
         match s {
             "samples" => Some(Kind::Samples),
             "predictions" => Some(Kind::Predictions),
+            "frames" => Some(Kind::Frames),
             _ => None,
         }
     }
@@ -69,6 +78,8 @@ pub struct Meta {
     pub max_depth: f32,
     pub joint_names: Vec<String>,
     pub shape_names: Vec<String>,
+    /// Most people one sample can hold (the `P` of the per-person datasets); 1 for sets 1–4.
+    pub max_people: usize,
     /// The set definition that generated the samples, as JSON.
     pub set_json: String,
     /// Generator name and version, e.g. "raycast-gen 0.1.0".

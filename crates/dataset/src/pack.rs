@@ -12,6 +12,7 @@ use crate::records::{GroundTruth, Sample};
 pub struct Packed {
     pub(crate) depth: Vec<u8>,
     pub(crate) label: Vec<u8>,
+    pub(crate) instance: Vec<u8>,
     pub(crate) pixels: usize,
     pub(crate) compression: Compression,
     pub(crate) digest: u64,
@@ -44,18 +45,23 @@ fn deflate1(bytes: &[u8]) -> Vec<u8> {
 /// chunks only HDF5 itself compresses here.
 pub fn pack(sample: &Sample, compression: Compression) -> Option<Packed> {
     let depth: Vec<u8> = sample.depth.iter().flat_map(|d| d.to_le_bytes()).collect();
-    let (depth, label) = match compression {
-        Compression::None => (depth, sample.label.clone()),
+    let (depth, label, instance) = match compression {
+        Compression::None => (depth, sample.label.clone(), sample.instance.clone()),
         // Shuffle of 1-byte elements is the identity.
-        Compression::Gzip1 => (deflate1(&shuffle(&depth, 4)), deflate1(&sample.label)),
+        Compression::Gzip1 => (
+            deflate1(&shuffle(&depth, 4)),
+            deflate1(&sample.label),
+            deflate1(&sample.instance),
+        ),
         Compression::Lzf => return None,
     };
     Some(Packed {
         depth,
         label,
+        instance,
         pixels: sample.depth.len(),
         compression,
-        digest: crate::verify::digest(Some(&sample.depth), &sample.label),
+        digest: crate::verify::sample_digest(sample),
         truth: sample.truth.clone(),
     })
 }

@@ -9,7 +9,7 @@ use crate::attrs::{get, meta_of, open_file};
 use crate::error::{Context, Error, Result};
 use crate::meta::{Kind, Meta};
 use crate::names::*;
-use crate::records::GroundTruth;
+use crate::records::{GroundTruth, PersonTruth};
 use crate::{NUM_CLASSES, NUM_PARTS};
 
 /// The element type a dataset must hold.
@@ -43,26 +43,33 @@ impl Elem {
 /// and its exact shape, so no later read can index past what is stored.
 pub(crate) fn check_layout(file: &hdf5::File, path: &Path, m: &Meta) -> Result<()> {
     let (n, h, w) = (m.len, m.height, m.width);
-    let j = m.joint_names.len().max(1);
+    let (pp, j) = (m.max_people.max(1), m.joint_names.len().max(1));
     let sdim = m.shape_names.len().max(1);
     let mut want: Vec<(&str, Elem, Vec<usize>, bool)> = vec![
-        (LABEL, Elem::U8, vec![n, h, w], true),
         (INDEX, Elem::U64, vec![n], true),
         (DONE, Elem::U8, vec![n], true),
         (DIGEST, Elem::U64, vec![n], false),
     ];
+    if m.kind != Kind::Predictions {
+        want.push((DEPTH, Elem::F32, vec![n, h, w], true));
+    }
+    if m.kind != Kind::Frames {
+        want.push((LABEL, Elem::U8, vec![n, h, w], true));
+    }
     match m.kind {
         Kind::Samples => want.extend([
-            (DEPTH, Elem::F32, vec![n, h, w], true),
-            (JOINTS, Elem::F32, vec![n, j, 3], true),
-            (PART_CENTRE, Elem::F32, vec![n, NUM_PARTS, 3], true),
-            (PART_AXIS, Elem::F32, vec![n, NUM_PARTS, 3], true),
-            (CAMERA_FROM_BODY, Elem::F32, vec![n, 4, 4], true),
-            (SHAPE, Elem::F32, vec![n, sdim], true),
-            (POSE, Elem::F32, vec![n, j, 3], true),
+            (INSTANCE, Elem::U8, vec![n, h, w], true),
+            (PEOPLE, Elem::U8, vec![n], true),
+            (JOINTS, Elem::F32, vec![n, pp, j, 3], true),
+            (PART_CENTRE, Elem::F32, vec![n, pp, NUM_PARTS, 3], true),
+            (PART_AXIS, Elem::F32, vec![n, pp, NUM_PARTS, 3], true),
+            (CAMERA_FROM_BODY, Elem::F32, vec![n, pp, 4, 4], true),
+            (SHAPE, Elem::F32, vec![n, pp, sdim], true),
+            (POSE, Elem::F32, vec![n, pp, j, 3], true),
             (SEED, Elem::U64, vec![n], true),
         ]),
         Kind::Predictions => want.push((PROB, Elem::U8, vec![n, NUM_CLASSES, h, w], false)),
+        Kind::Frames => {}
     }
     for (name, elem, shape, required) in want {
         let bad = |why: String| Error::Dataset {
@@ -124,8 +131,9 @@ impl Reader {
         // Cheap check that a complete file holds every image: a file cut short or written by a
         // killed older version can say complete while chunks are missing (they read as zeros).
         let images: &[&str] = match meta.kind {
-            Kind::Samples => &[DEPTH, LABEL],
+            Kind::Samples => &[DEPTH, LABEL, INSTANCE],
             Kind::Predictions => &[LABEL],
+            Kind::Frames => &[DEPTH],
         };
         for &name in images {
             let ds = file.dataset(name).map_err(|_| Error::Dataset {
@@ -157,7 +165,13 @@ impl Reader {
     pub fn open_samples(path: impl AsRef<Path>) -> Result<Self> {
         let r = Self::open(path)?;
         if r.meta.kind != Kind::Samples {
-            return Err(Error::Format { path: r.path, why: "a predictions file, where a samples file (with depth and ground truth) is needed".into() });
+            return Err(Error::Format {
+                path: r.path,
+                why: format!(
+                    "a {} file, where a samples file (with depth, labels and ground truth) is needed",
+                    r.meta.kind.as_str()
+                ),
+            });
         }
         Ok(r)
     }
@@ -175,7 +189,7 @@ impl Reader {
         self.meta.len == 0
     }
     pub fn has_depth(&self) -> bool {
-        self.meta.kind == Kind::Samples
+        self.meta.kind != Kind::Predictions
     }
 
     fn check(&self, r: &Range<usize>) -> Result<()> {
@@ -253,6 +267,30 @@ impl Reader {
         self.label_range(i..i + 1)
     }
 
+    /// Person instance map of sample `i` (0 = no person, k = person k), [H, W] flattened.
+    pub fn instance(&self, i: usize) -> Result<Vec<u8>> {
+        self.check(&(i..i + 1))?;
+        let v = self
+            .ds(INSTANCE)?
+            .read_slice::<u8, _, ndarray::Ix2>(s![i, .., ..])
+            .at(&self.path)?
+            .as_standard_layout()
+            .iter()
+            .copied()
+            .collect::<Vec<u8>>();
+        if let Some(k) = v.iter().position(|&p| p as usize > self.meta.max_people) {
+            return Err(Error::Dataset {
+                path: self.path.clone(),
+                dataset: INSTANCE.into(),
+                why: format!(
+                    "sample {i} pixel {k} names person {}; the file holds at most {}",
+                    v[k], self.meta.max_people
+                ),
+            });
+        }
+        Ok(v)
+    }
+
     /// Per-sample digests (see [`crate::digest`]); `None` for files written before they existed.
     pub fn digests(&self) -> Result<Option<Vec<u64>>> {
         match self.file.dataset(DIGEST) {
@@ -272,62 +310,73 @@ impl Reader {
         if self.meta.kind != Kind::Samples {
             return Err(Error::Format {
                 path: self.path.clone(),
-                why: "a predictions file holds no ground truth".into(),
+                why: format!("a {} file holds no ground truth", self.meta.kind.as_str()),
             });
         }
-        let rows = |name: &str| -> Result<Vec<[f32; 3]>> {
-            let a = self
-                .ds(name)?
-                .read_slice::<f32, _, ndarray::Ix2>(s![i, .., ..])
-                .at(&self.path)?;
-            Ok(a.as_slice()
-                .unwrap()
-                .chunks(3)
-                .map(|c| [c[0], c[1], c[2]])
-                .collect())
-        };
-        let mut joints = rows(JOINTS)?;
-        let mut pose = rows(POSE)?;
-        joints.truncate(self.meta.joint_names.len());
-        pose.truncate(self.meta.joint_names.len());
-        let to12 = |v: Vec<[f32; 3]>| -> [[f32; 3]; NUM_PARTS] {
-            let mut out = [[0.0; 3]; NUM_PARTS];
-            out.copy_from_slice(&v[..NUM_PARTS]);
-            out
-        };
-        let m = self
-            .ds(CAMERA_FROM_BODY)?
-            .read_slice::<f32, _, ndarray::Ix2>(s![i, .., ..])
-            .at(&self.path)?;
-        let mut camera_from_body = [[0.0; 4]; 4];
-        for (r, row) in camera_from_body.iter_mut().enumerate() {
-            for (c, v) in row.iter_mut().enumerate() {
-                *v = m[[r, c]];
-            }
+        let pp = self.meta.max_people.max(1);
+        let people = self
+            .ds(PEOPLE)?
+            .read_slice_1d::<u8, _>(s![i..i + 1])
+            .at(&self.path)?[0] as usize;
+        if people == 0 || people > pp {
+            return Err(Error::Dataset {
+                path: self.path.clone(),
+                dataset: PEOPLE.into(),
+                why: format!("sample {i} says {people} people; the file holds 1 to {pp}"),
+            });
         }
-        let mut shape = self
-            .ds(SHAPE)?
-            .read_slice_1d::<f32, _>(s![i, ..])
-            .at(&self.path)?
-            .to_vec();
-        shape.truncate(self.meta.shape_names.len());
-        let seed = self
-            .ds(SEED)?
-            .read_slice_1d::<u64, _>(s![i..i + 1])
-            .at(&self.path)?[0];
-        let index = self
-            .ds(INDEX)?
-            .read_slice_1d::<u64, _>(s![i..i + 1])
-            .at(&self.path)?[0];
+        let read = |name: &str| -> Result<Vec<f32>> {
+            let ds = self.ds(name)?;
+            let shape = ds.shape();
+            let sel: Vec<ndarray::SliceInfoElem> = std::iter::once(i.into())
+                .chain((1..shape.len()).map(|_| (..).into()))
+                .collect();
+            let sel = ndarray::SliceInfo::<_, ndarray::IxDyn, ndarray::IxDyn>::try_from(sel)
+                .expect("one selector per dimension");
+            let a = ds
+                .read_slice::<f32, _, ndarray::IxDyn>(sel)
+                .at(&self.path)?;
+            Ok(a.as_standard_layout().iter().copied().collect())
+        };
+        let (joints, pose) = (read(JOINTS)?, read(POSE)?);
+        let (centre, axis) = (read(PART_CENTRE)?, read(PART_AXIS)?);
+        let (cfb, shape) = (read(CAMERA_FROM_BODY)?, read(SHAPE)?);
+        let (j, jn) = (
+            self.meta.joint_names.len().max(1),
+            self.meta.joint_names.len(),
+        );
+        let sdim = self.meta.shape_names.len().max(1);
+        let triples = |v: &[f32]| -> Vec<[f32; 3]> {
+            v.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect()
+        };
+        let parts = |v: &[f32]| -> [[f32; 3]; NUM_PARTS] {
+            std::array::from_fn(|k| [v[3 * k], v[3 * k + 1], v[3 * k + 2]])
+        };
+        let people = (0..people)
+            .map(|k| {
+                let m = &cfb[16 * k..16 * (k + 1)];
+                PersonTruth {
+                    joints: triples(&joints[k * j * 3..][..jn * 3]),
+                    pose: triples(&pose[k * j * 3..][..jn * 3]),
+                    part_centre: parts(&centre[k * NUM_PARTS * 3..]),
+                    part_axis: parts(&axis[k * NUM_PARTS * 3..]),
+                    camera_from_body: std::array::from_fn(|r| {
+                        std::array::from_fn(|c| m[4 * r + c])
+                    }),
+                    shape: shape[k * sdim..][..self.meta.shape_names.len()].to_vec(),
+                }
+            })
+            .collect();
+        let one = |name: &str| -> Result<u64> {
+            Ok(self
+                .ds(name)?
+                .read_slice_1d::<u64, _>(s![i..i + 1])
+                .at(&self.path)?[0])
+        };
         Ok(GroundTruth {
-            joints,
-            part_centre: to12(rows(PART_CENTRE)?),
-            part_axis: to12(rows(PART_AXIS)?),
-            camera_from_body,
-            shape,
-            pose,
-            seed,
-            index,
+            people,
+            seed: one(SEED)?,
+            index: one(INDEX)?,
         })
     }
 

@@ -2,9 +2,9 @@
 
 use crate::NUM_PARTS;
 
-/// Per-sample ground truth, all in the camera frame and metres unless noted.
+/// One person's ground truth, in the camera frame and metres unless noted.
 #[derive(Debug, Clone, PartialEq, Default)]
-pub struct GroundTruth {
+pub struct PersonTruth {
     /// Bone head positions, one per joint of `Meta::joint_names`.
     pub joints: Vec<[f32; 3]>,
     /// Centroid of each part's posed surface (parts 1..=12 at indices 0..12).
@@ -17,16 +17,32 @@ pub struct GroundTruth {
     pub shape: Vec<f32>,
     /// Per-bone XYZ Euler angles in radians, one per joint.
     pub pose: Vec<[f32; 3]>,
+}
+
+/// Per-sample ground truth: every person in the image, in instance order (person k has
+/// instance id k + 1 in the `instance` map).
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct GroundTruth {
+    pub people: Vec<PersonTruth>,
     /// The seed this sample was generated from.
     pub seed: u64,
     /// The sample's global index in its set.
     pub index: u64,
 }
 
-/// One generated sample: a depth image, its labels and its ground truth.
+impl GroundTruth {
+    /// The first person (every generated sample has at least one).
+    pub fn person(&self) -> &PersonTruth {
+        &self.people[0]
+    }
+}
+
+/// One generated sample: a depth image, its labels, its person instances and ground truth.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Sample {
     pub depth: Vec<f32>,
     pub label: Vec<u8>,
+    /// Per pixel: 0 where no person is seen, k + 1 where person k of `truth.people` is.
+    pub instance: Vec<u8>,
     pub truth: GroundTruth,
 }

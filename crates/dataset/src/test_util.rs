@@ -3,7 +3,8 @@
 use std::path::Path;
 
 use crate::{
-    Compression, GroundTruth, Intrinsics, Kind, Meta, Reader, Result, Sample, Writer, NUM_PARTS,
+    Compression, GroundTruth, Intrinsics, Kind, Meta, PersonTruth, Reader, Result, Sample, Writer,
+    NUM_PARTS,
 };
 
 /// Metadata of a small synthetic samples file.
@@ -17,6 +18,7 @@ pub fn meta(len: usize, width: usize, height: usize) -> Meta {
         max_depth: 10.0,
         joint_names: vec!["root".into(), "head".into()],
         shape_names: vec!["height".into()],
+        max_people: 1,
         set_json: "{\"name\":\"test\"}".into(),
         generator: "test_util".into(),
         global_seed: 7,
@@ -36,7 +38,8 @@ pub fn sample(m: &Meta, index: usize) -> Sample {
             label[y * w + x] = class;
         }
     }
-    let truth = GroundTruth {
+    let instance: Vec<u8> = label.iter().map(|&l| (l > 0) as u8).collect();
+    let person = PersonTruth {
         joints: vec![[0.0, 0.0, 2.0]; m.joint_names.len()],
         part_centre: [[0.1, 0.2, 2.0]; NUM_PARTS],
         part_axis: [[0.0, 1.0, 0.0]; NUM_PARTS],
@@ -48,12 +51,16 @@ pub fn sample(m: &Meta, index: usize) -> Sample {
         ],
         shape: vec![1.7; m.shape_names.len()],
         pose: vec![[0.0; 3]; m.joint_names.len()],
+    };
+    let truth = GroundTruth {
+        people: vec![person],
         seed: 1000 + index as u64,
         index: index as u64,
     };
     Sample {
         depth,
         label,
+        instance,
         truth,
     }
 }

@@ -1,8 +1,8 @@
 //! Per-sample digests and the check that a file's done samples hold the data they claim.
 //!
 //! A sample's digest is XXH3-64 over its depth as little-endian f32 bytes followed by its label
-//! bytes (label alone in prediction files). It is computed from the values, not the stored
-//! chunks, so it does not depend on the compression.
+//! and instance bytes (labels alone in prediction files, depth alone in frame files). It is
+//! computed from the values, not the stored chunks, so it does not depend on the compression.
 
 use std::path::{Path, PathBuf};
 
@@ -13,8 +13,8 @@ use crate::error::{Context, Error, Result};
 use crate::meta::Kind;
 use crate::names::*;
 
-/// The digest of one sample's images.
-pub fn digest(depth: Option<&[f32]>, label: &[u8]) -> u64 {
+/// The digest of one sample's images: `depth` (if the kind has it), then each byte image.
+pub fn digest(depth: Option<&[f32]>, images: &[&[u8]]) -> u64 {
     let mut h = Xxh3::new();
     if let Some(depth) = depth {
         // Little-endian bytes, in blocks, without one big copy.
@@ -26,8 +26,15 @@ pub fn digest(depth: Option<&[f32]>, label: &[u8]) -> u64 {
             h.update(&buf[..block.len() * 4]);
         }
     }
-    h.update(label);
+    for im in images {
+        h.update(im);
+    }
     h.digest()
+}
+
+/// The digest of a generated sample (depth, label, instance).
+pub fn sample_digest(s: &crate::Sample) -> u64 {
+    digest(Some(&s.depth), &[&s.label, &s.instance])
 }
 
 /// One sample marked done whose data does not check out.
@@ -107,15 +114,23 @@ pub fn verify(path: &Path) -> Result<VerifyReport> {
         Ok(d) => Some(d.read_raw().at(path)?),
         Err(_) => None,
     };
-    let depth = (meta.kind == Kind::Samples)
+    // The images each kind stores, depth first.
+    let depth = (meta.kind != Kind::Predictions)
         .then(|| ds(DEPTH))
         .transpose()?;
-    let label = ds(LABEL)?;
+    let bytes: Vec<(&str, hdf5::Dataset)> = match meta.kind {
+        Kind::Samples => vec![(LABEL, ds(LABEL)?), (INSTANCE, ds(INSTANCE)?)],
+        Kind::Predictions => vec![(LABEL, ds(LABEL)?)],
+        Kind::Frames => vec![],
+    };
     let mut bad = Vec::new();
     for slot in (0..meta.len).filter(|&i| done[i] == 1) {
-        let missing: Vec<&str> = [(DEPTH, depth.as_ref()), (LABEL, Some(&label))]
-            .into_iter()
-            .filter_map(|(n, d)| d.filter(|d| !chunk_stored(d, slot)).map(|_| n))
+        let missing: Vec<&str> = depth
+            .iter()
+            .map(|d| (DEPTH, d))
+            .chain(bytes.iter().map(|(n, d)| (*n, d)))
+            .filter(|(_, d)| !chunk_stored(d, slot))
+            .map(|(n, _)| n)
             .collect();
         if !missing.is_empty() {
             bad.push(BadSample {
@@ -129,23 +144,35 @@ pub fn verify(path: &Path) -> Result<VerifyReport> {
         }
         let Some(digests) = &digests else { continue };
         let read = || -> hdf5::Result<u64> {
-            let l = label.read_slice::<u8, _, ndarray::Ix2>(s![slot, .., ..])?;
             let d = match &depth {
-                Some(d) => Some(d.read_slice::<f32, _, ndarray::Ix2>(s![slot, .., ..])?),
+                Some(d) => Some(
+                    d.read_slice::<f32, _, ndarray::Ix2>(s![slot, .., ..])?
+                        .as_standard_layout()
+                        .into_owned(),
+                ),
                 None => None,
             };
-            let l = l.as_standard_layout();
-            let d = d.as_ref().map(|d| d.as_standard_layout());
+            let b: Vec<ndarray::Array2<u8>> = bytes
+                .iter()
+                .map(|(_, ds)| {
+                    ds.read_slice::<u8, _, ndarray::Ix2>(s![slot, .., ..])
+                        .map(|a| a.as_standard_layout().into_owned())
+                })
+                .collect::<hdf5::Result<_>>()?;
+            let b: Vec<&[u8]> = b
+                .iter()
+                .map(|a| a.as_slice().expect("standard layout"))
+                .collect();
             Ok(digest(
                 d.as_ref().map(|d| d.as_slice().expect("standard layout")),
-                l.as_slice().expect("standard layout"),
+                &b,
             ))
         };
         match read() {
             Ok(h) if h == digests.get(slot).copied().unwrap_or(!h) => {}
             Ok(_) => bad.push(BadSample {
                 slot,
-                why: "its depth or labels do not match the stored digest".into(),
+                why: "its images do not match the stored digest".into(),
             }),
             Err(e) => bad.push(BadSample {
                 slot,

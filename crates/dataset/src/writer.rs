@@ -4,7 +4,7 @@
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
-use ndarray::{s, ArrayView1, ArrayView2, ArrayView3};
+use ndarray::{s, ArrayView1, ArrayView2};
 
 use crate::error::{Context, Error, Result};
 use crate::meta::{Compression, Kind, Meta};
@@ -133,7 +133,12 @@ impl Writer {
             .at(path)?;
         file.flush().at(path)?;
         // The file's own filters say how its chunks are compressed.
-        let filters = file.dataset(LABEL).at(path)?.filters();
+        let images = if meta.kind == Kind::Predictions {
+            LABEL
+        } else {
+            DEPTH
+        };
+        let filters = file.dataset(images).at(path)?.filters();
         let compression = if filters
             .iter()
             .any(|f| matches!(f, hdf5::filters::Filter::Deflate(_)))
@@ -178,48 +183,54 @@ impl Writer {
         };
         // Small per-sample records: chunks of many samples, no filter.
         let rows = n.min(1024);
-        if m.kind == Kind::Samples {
+        if m.kind != Kind::Predictions {
             image(file.new_dataset_builder())
                 .chunk((1, h, w))
                 .empty::<f32>()
                 .shape((n, h, w))
                 .create(DEPTH)?;
-            let j = m.joint_names.len().max(1);
+        }
+        if m.kind != Kind::Frames {
+            image(file.new_dataset_builder())
+                .chunk((1, h, w))
+                .empty::<u8>()
+                .shape((n, h, w))
+                .create(LABEL)?;
+        }
+        if m.kind == Kind::Samples {
+            image(file.new_dataset_builder())
+                .chunk((1, h, w))
+                .empty::<u8>()
+                .shape((n, h, w))
+                .create(INSTANCE)?;
+            file.new_dataset::<u8>()
+                .chunk(rows)
+                .shape(n)
+                .create(PEOPLE)?;
+            let (pp, j) = (m.max_people.max(1), m.joint_names.len().max(1));
             let sdim = m.shape_names.len().max(1);
-            file.new_dataset::<f32>()
-                .chunk((rows, j, 3))
-                .shape((n, j, 3))
-                .create(JOINTS)?;
-            file.new_dataset::<f32>()
-                .chunk((rows, NUM_PARTS, 3))
-                .shape((n, NUM_PARTS, 3))
-                .create(PART_CENTRE)?;
-            file.new_dataset::<f32>()
-                .chunk((rows, NUM_PARTS, 3))
-                .shape((n, NUM_PARTS, 3))
-                .create(PART_AXIS)?;
-            file.new_dataset::<f32>()
-                .chunk((rows, 4, 4))
-                .shape((n, 4, 4))
-                .create(CAMERA_FROM_BODY)?;
-            file.new_dataset::<f32>()
-                .chunk((rows, sdim))
-                .shape((n, sdim))
-                .create(SHAPE)?;
-            file.new_dataset::<f32>()
-                .chunk((rows, j, 3))
-                .shape((n, j, 3))
-                .create(POSE)?;
+            let per_person: [(&str, Vec<usize>); 6] = [
+                (JOINTS, vec![j, 3]),
+                (PART_CENTRE, vec![NUM_PARTS, 3]),
+                (PART_AXIS, vec![NUM_PARTS, 3]),
+                (CAMERA_FROM_BODY, vec![4, 4]),
+                (SHAPE, vec![sdim]),
+                (POSE, vec![j, 3]),
+            ];
+            for (name, tail) in per_person {
+                let shape: Vec<usize> = [n, pp].into_iter().chain(tail).collect();
+                let mut chunk = shape.clone();
+                chunk[0] = rows;
+                file.new_dataset::<f32>()
+                    .chunk(chunk)
+                    .shape(shape)
+                    .create(name)?;
+            }
             file.new_dataset::<u64>()
                 .chunk(rows)
                 .shape(n)
                 .create(SEED)?;
         }
-        image(file.new_dataset_builder())
-            .chunk((1, h, w))
-            .empty::<u8>()
-            .shape((n, h, w))
-            .create(LABEL)?;
         file.new_dataset::<u64>()
             .chunk(rows)
             .shape(n)
@@ -271,12 +282,52 @@ impl Writer {
         Ok(())
     }
 
+    /// Writes one whole, already filtered chunk of image dataset `name` for `slot`.
+    fn write_chunk(&self, name: &str, slot: usize, bytes: &[u8]) -> Result<()> {
+        let ds = self.file.dataset(name).at(&self.path)?;
+        let offset: [u64; 3] = [slot as u64, 0, 0];
+        // SAFETY: the dataset is open and chunked one image per chunk; `bytes` is one whole
+        // chunk filtered by the dataset's own pipeline (filter mask 0 = all applied).
+        let rc = hdf5::sync::sync(|| unsafe {
+            hdf5_sys::h5d::H5Dwrite_chunk(
+                ds.id(),
+                hdf5_sys::h5p::H5P_DEFAULT,
+                0,
+                offset.as_ptr(),
+                bytes.len(),
+                bytes.as_ptr().cast(),
+            )
+        });
+        if rc < 0 {
+            return Err(Error::Dataset {
+                path: self.path.clone(),
+                dataset: name.into(),
+                why: format!("direct chunk write of sample {slot} failed"),
+            });
+        }
+        Ok(())
+    }
+
+    /// Writes image `slot` of dataset `name` through HDF5's own filters.
+    fn write_image<T: hdf5::H5Type>(&self, name: &str, slot: usize, v: &[T]) -> Result<()> {
+        let (h, w, p) = (self.meta.height, self.meta.width, &self.path);
+        let view = ArrayView2::from_shape((h, w), v).map_err(|e| Error::Dataset {
+            path: p.clone(),
+            dataset: name.into(),
+            why: e.to_string(),
+        })?;
+        self.file
+            .dataset(name)
+            .at(p)?
+            .write_slice(view, s![slot, .., ..])
+            .at(p)
+    }
+
     /// Writes a [`pack`]ed sample: its chunks go to the file as they are.
     pub fn write_packed(&mut self, slot: usize, p: &Packed) -> Result<()> {
-        let path = self.path.clone();
         if p.compression != self.compression {
             return Err(Error::Format {
-                path,
+                path: self.path.clone(),
                 why: format!(
                     "sample packed for {:?}, the file uses {:?}",
                     p.compression, self.compression
@@ -284,28 +335,12 @@ impl Writer {
             });
         }
         self.check_sample(slot, p.pixels, &p.truth)?;
-        for (name, bytes) in [(DEPTH, &p.depth), (LABEL, &p.label)] {
-            let ds = self.file.dataset(name).at(&path)?;
-            let offset: [u64; 3] = [slot as u64, 0, 0];
-            // SAFETY: the dataset is open and chunked one image per chunk; `bytes` is one
-            // whole chunk filtered by the dataset's own pipeline (filter mask 0 = all applied).
-            let rc = hdf5::sync::sync(|| unsafe {
-                hdf5_sys::h5d::H5Dwrite_chunk(
-                    ds.id(),
-                    hdf5_sys::h5p::H5P_DEFAULT,
-                    0,
-                    offset.as_ptr(),
-                    bytes.len(),
-                    bytes.as_ptr().cast(),
-                )
-            });
-            if rc < 0 {
-                return Err(Error::Dataset {
-                    path,
-                    dataset: name.into(),
-                    why: format!("direct chunk write of sample {slot} failed"),
-                });
-            }
+        for (name, bytes) in [
+            (DEPTH, &p.depth),
+            (LABEL, &p.label),
+            (INSTANCE, &p.instance),
+        ] {
+            self.write_chunk(name, slot, bytes)?;
         }
         self.write_truth(slot, &p.truth, p.digest)
     }
@@ -313,106 +348,137 @@ impl Writer {
     /// Writes sample `slot` (0-based position in this file).
     pub fn write_sample(&mut self, slot: usize, sample: &Sample) -> Result<()> {
         self.check_slot(slot, sample.label.len(), LABEL)?;
+        self.check_slot(slot, sample.instance.len(), INSTANCE)?;
         match pack(sample, self.compression) {
             Some(packed) => self.write_packed(slot, &packed),
             None => {
                 self.check_sample(slot, sample.depth.len(), &sample.truth)?;
-                let (h, w, p) = (self.meta.height, self.meta.width, self.path.clone());
-                let f = &self.file;
-                f.dataset(DEPTH)
-                    .at(&p)?
-                    .write_slice(
-                        ArrayView2::from_shape((h, w), &sample.depth).unwrap(),
-                        s![slot, .., ..],
-                    )
-                    .at(&p)?;
-                f.dataset(LABEL)
-                    .at(&p)?
-                    .write_slice(
-                        ArrayView2::from_shape((h, w), &sample.label).unwrap(),
-                        s![slot, .., ..],
-                    )
-                    .at(&p)?;
-                let digest = crate::verify::digest(Some(&sample.depth), &sample.label);
+                self.write_image(DEPTH, slot, &sample.depth)?;
+                self.write_image(LABEL, slot, &sample.label)?;
+                self.write_image(INSTANCE, slot, &sample.instance)?;
+                let digest = crate::verify::sample_digest(sample);
                 self.write_truth(slot, &sample.truth, digest)
             }
         }
     }
 
-    /// Refuses a sample that does not fit this file: wrong kind, size or skeleton.
+    /// Writes depth frame `slot` of a frames file (a real camera's depth, 0 = no reading).
+    pub fn write_frame(&mut self, slot: usize, index: u64, depth: &[f32]) -> Result<()> {
+        if self.meta.kind != Kind::Frames {
+            return Err(Error::Format {
+                path: self.path.clone(),
+                why: format!("a {} file holds no bare frames", self.meta.kind.as_str()),
+            });
+        }
+        self.check_slot(slot, depth.len(), DEPTH)?;
+        self.write_image(DEPTH, slot, depth)?;
+        self.mark_done(slot, index, crate::verify::digest(Some(depth), &[]))
+    }
+
+    /// Refuses a sample that does not fit this file: wrong kind, size, skeleton or head count.
     fn check_sample(&self, slot: usize, pixels: usize, t: &GroundTruth) -> Result<()> {
         let p = self.path.clone();
         if self.meta.kind != Kind::Samples {
             return Err(Error::Format {
                 path: p,
-                why: "a predictions file holds no samples".into(),
+                why: format!("a {} file holds no samples", self.meta.kind.as_str()),
             });
         }
         self.check_slot(slot, pixels, DEPTH)?;
-        if t.joints.len() != self.meta.joint_names.len()
-            || t.pose.len() != self.meta.joint_names.len()
-        {
+        if t.people.is_empty() || t.people.len() > self.meta.max_people {
             return Err(Error::Dataset {
                 path: p,
-                dataset: JOINTS.into(),
+                dataset: PEOPLE.into(),
                 why: format!(
-                    "{} joints given, the file names {}",
-                    t.joints.len(),
-                    self.meta.joint_names.len()
+                    "{} people given, the file holds 1 to {} per sample",
+                    t.people.len(),
+                    self.meta.max_people
                 ),
             });
         }
-        if t.shape.len() != self.meta.shape_names.len() {
-            return Err(Error::Dataset {
-                path: p,
-                dataset: SHAPE.into(),
-                why: format!(
-                    "{} shape values given, the file names {}",
-                    t.shape.len(),
-                    self.meta.shape_names.len()
-                ),
-            });
+        let joints = self.meta.joint_names.len();
+        for person in &t.people {
+            if person.joints.len() != joints || person.pose.len() != joints {
+                return Err(Error::Dataset {
+                    path: p,
+                    dataset: JOINTS.into(),
+                    why: format!(
+                        "{} joints given, the file names {joints}",
+                        person.joints.len()
+                    ),
+                });
+            }
+            if person.shape.len() != self.meta.shape_names.len() {
+                return Err(Error::Dataset {
+                    path: p,
+                    dataset: SHAPE.into(),
+                    why: format!(
+                        "{} shape values given, the file names {}",
+                        person.shape.len(),
+                        self.meta.shape_names.len()
+                    ),
+                });
+            }
         }
         Ok(())
     }
 
     fn write_truth(&mut self, slot: usize, t: &GroundTruth, digest: u64) -> Result<()> {
         let p = self.path.clone();
-        let j = self.meta.joint_names.len().max(1);
-        let f = &self.file;
-        let flat = |v: &[[f32; 3]]| v.iter().flatten().copied().collect::<Vec<f32>>();
-        let mut joints = flat(&t.joints);
-        let mut pose = flat(&t.pose);
-        joints.resize(j * 3, 0.0);
-        pose.resize(j * 3, 0.0);
-        let mut shape = t.shape.clone();
-        shape.resize(self.meta.shape_names.len().max(1), 0.0);
-        let rows3 = |name: &str, v: &[f32], r: usize| -> Result<()> {
-            f.dataset(name)
-                .at(&p)?
-                .write_slice(
-                    ArrayView3::from_shape((1, r, 3), v).unwrap(),
-                    s![slot..slot + 1, .., ..],
-                )
-                .at(&p)
+        let (pp, j) = (
+            self.meta.max_people.max(1),
+            self.meta.joint_names.len().max(1),
+        );
+        let sdim = self.meta.shape_names.len().max(1);
+        // Rows of every person slot, flattened; slots past `people` stay zero.
+        let rows = |per: usize, f: &dyn Fn(&crate::PersonTruth) -> Vec<f32>| -> Vec<f32> {
+            let mut v = vec![0f32; pp * per];
+            for (k, person) in t.people.iter().enumerate() {
+                let x = f(person);
+                v[k * per..k * per + x.len().min(per)].copy_from_slice(&x[..x.len().min(per)]);
+            }
+            v
         };
-        rows3(JOINTS, &joints, j)?;
-        rows3(POSE, &pose, j)?;
-        rows3(PART_CENTRE, &flat(&t.part_centre), NUM_PARTS)?;
-        rows3(PART_AXIS, &flat(&t.part_axis), NUM_PARTS)?;
-        let m: Vec<f32> = t.camera_from_body.iter().flatten().copied().collect();
-        f.dataset(CAMERA_FROM_BODY)
+        let flat = |v: &[[f32; 3]]| v.iter().flatten().copied().collect::<Vec<f32>>();
+        let put = |name: &str, tail: &[usize], v: Vec<f32>| -> Result<()> {
+            let shape: Vec<usize> = [1, pp].iter().chain(tail).copied().collect();
+            let a = ndarray::ArrayViewD::from_shape(shape, &v).map_err(|e| Error::Dataset {
+                path: p.clone(),
+                dataset: name.into(),
+                why: e.to_string(),
+            })?;
+            let ds = self.file.dataset(name).at(&p)?;
+            let sel: Vec<ndarray::SliceInfoElem> = std::iter::once((slot..slot + 1).into())
+                .chain((0..tail.len() + 1).map(|_| (..).into()))
+                .collect();
+            let sel = ndarray::SliceInfo::<_, ndarray::IxDyn, ndarray::IxDyn>::try_from(sel)
+                .expect("one selector per dimension");
+            ds.write_slice(&a, sel).at(&p)
+        };
+        put(JOINTS, &[j, 3], rows(j * 3, &|q| flat(&q.joints)))?;
+        put(POSE, &[j, 3], rows(j * 3, &|q| flat(&q.pose)))?;
+        put(
+            PART_CENTRE,
+            &[NUM_PARTS, 3],
+            rows(NUM_PARTS * 3, &|q| flat(&q.part_centre)),
+        )?;
+        put(
+            PART_AXIS,
+            &[NUM_PARTS, 3],
+            rows(NUM_PARTS * 3, &|q| flat(&q.part_axis)),
+        )?;
+        put(
+            CAMERA_FROM_BODY,
+            &[4, 4],
+            rows(16, &|q| q.camera_from_body.concat()),
+        )?;
+        put(SHAPE, &[sdim], rows(sdim, &|q| q.shape.clone()))?;
+        let f = &self.file;
+        f.dataset(PEOPLE)
             .at(&p)?
             .write_slice(
-                ArrayView3::from_shape((1, 4, 4), &m).unwrap(),
-                s![slot..slot + 1, .., ..],
-            )
-            .at(&p)?;
-        f.dataset(SHAPE)
-            .at(&p)?
-            .write_slice(
-                ArrayView2::from_shape((1, shape.len()), &shape).unwrap(),
-                s![slot..slot + 1, ..],
+                ArrayView1::from(&[t.people.len() as u8][..]),
+                s![slot..slot + 1],
             )
             .at(&p)?;
         f.dataset(SEED)
@@ -431,16 +497,15 @@ impl Writer {
         prob: Option<&[u8]>,
     ) -> Result<()> {
         let p = self.path.clone();
+        if self.meta.kind != Kind::Predictions {
+            return Err(Error::Format {
+                path: p,
+                why: format!("a {} file holds no predictions", self.meta.kind.as_str()),
+            });
+        }
         self.check_slot(slot, label.len(), LABEL)?;
         let (h, w) = (self.meta.height, self.meta.width);
-        self.file
-            .dataset(LABEL)
-            .at(&p)?
-            .write_slice(
-                ArrayView2::from_shape((h, w), label).unwrap(),
-                s![slot, .., ..],
-            )
-            .at(&p)?;
+        self.write_image(LABEL, slot, label)?;
         if let Some(prob) = prob {
             let ds = match self.file.dataset(PROB) {
                 Ok(ds) => ds,
@@ -464,7 +529,7 @@ impl Writer {
             })?;
             ds.write_slice(view, s![slot, .., .., ..]).at(&p)?;
         }
-        self.mark_done(slot, index, crate::verify::digest(None, label))
+        self.mark_done(slot, index, crate::verify::digest(None, &[label]))
     }
 
     fn mark_done(&mut self, slot: usize, index: u64, digest: u64) -> Result<()> {

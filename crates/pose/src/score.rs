@@ -7,7 +7,7 @@
 use std::fmt;
 use std::path::Path;
 
-use dataset::{GroundTruth, CLASSES, NUM_PARTS};
+use dataset::{PersonTruth, CLASSES, NUM_PARTS};
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
 
@@ -41,8 +41,8 @@ pub struct PartError {
     pub axis_deg: Option<f64>,
 }
 
-/// Compares a skeleton with the ground truth of its sample.
-pub fn score_skeleton(skel: &Skeleton, truth: &GroundTruth) -> Vec<PartError> {
+/// Compares a skeleton with the ground truth of its person.
+pub fn score_skeleton(skel: &Skeleton, truth: &PersonTruth) -> Vec<PartError> {
     (0..NUM_PARTS)
         .map(|k| {
             let p = &skel.parts[k];
@@ -171,7 +171,7 @@ pub fn score_file(data: &Path, pred: Option<&Path>, opts: &Options) -> Result<Sc
     let src = Source::open(data, pred)?;
     let mut errors = Vec::new();
     for_each_frame(&src, opts, |fr, skel| {
-        errors.push(score_skeleton(&skel, &fr.truth));
+        errors.push(score_skeleton(&skel, fr.truth.person()));
         Ok(())
     })?;
     Ok(ScoreReport::from_errors(
@@ -267,7 +267,7 @@ mod tests {
 
     #[test]
     fn summaries_skip_and_count_missing_parts() {
-        let mut truth = GroundTruth::default();
+        let mut truth = PersonTruth::default();
         truth.part_centre = [[0.0, 0.0, 2.0]; NUM_PARTS];
         truth.part_axis = [[0.0, 1.0, 0.0]; NUM_PARTS];
         let mut parts: Vec<PartPose> = (1..=12).map(|c| PartPose::new(c, 0, None)).collect();

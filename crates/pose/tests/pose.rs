@@ -405,8 +405,8 @@ fn figure_file(path: &Path) -> dataset::Meta {
     s.depth = depth;
     s.label = label;
     for t in &tubes {
-        s.truth.part_centre[t.class as usize - 1] = t.centre.as_vec3().to_array();
-        s.truth.part_axis[t.class as usize - 1] = t.axis.as_vec3().to_array();
+        s.truth.people[0].part_centre[t.class as usize - 1] = t.centre.as_vec3().to_array();
+        s.truth.people[0].part_axis[t.class as usize - 1] = t.axis.as_vec3().to_array();
     }
     let mut w = Writer::create(path, &m, Compression::Gzip1, true).unwrap();
     w.write_sample(0, &s).unwrap();

@@ -120,7 +120,14 @@ fn stages(g: &Generator, compression: Compression, out: &mut dyn Write) -> Resul
         let t0 = Instant::now();
         let body = g.bodies.sample(&mut rng, i)?;
         let t1 = Instant::now();
-        let (scene, placement) = compose(g.model, &g.bodies.hulls, &body, &g.set, &cam, &mut rng);
+        let (scene, placement) = compose(
+            g.model,
+            &g.bodies.hulls,
+            std::slice::from_ref(&body),
+            &g.set,
+            &cam,
+            &mut rng,
+        );
         let t2 = Instant::now();
         let bvh = Bvh::build(&scene);
         let t3 = Instant::now();
@@ -129,7 +136,7 @@ fn stages(g: &Generator, compression: Compression, out: &mut dyn Write) -> Resul
         let _full = trace(&scene, &cam, &bvh, Pixels::All);
         let t5 = Instant::now();
         let _ = crate::truth::part_frames(
-            &placement.vertices,
+            &placement.people[0].vertices,
             &g.model.triangles,
             &g.model.triangle_part,
         );

@@ -11,7 +11,7 @@ use std::sync::Arc;
 use std::time::Instant;
 
 use glam::Vec3;
-use rand::SeedableRng;
+use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 
@@ -21,7 +21,7 @@ use crate::human::shape::SHAPE_NAMES;
 use crate::human::HumanModel;
 use crate::scene::sets::{Camera, SetDef};
 use crate::scene::{compose, Placement};
-use dataset::{Compression, Durability, GroundTruth, Kind, Meta, Sample, Writer};
+use dataset::{Compression, Durability, GroundTruth, Kind, Meta, PersonTruth, Sample, Writer};
 
 pub const GENERATOR: &str = concat!("raycast-gen ", env!("CARGO_PKG_VERSION"));
 
@@ -55,7 +55,10 @@ pub struct Generator<'m> {
 /// One generated sample with its intermediate products, for tests and previews.
 pub struct Generated {
     pub sample: Sample,
-    pub body: PosedBody,
+    /// The scene as composed and rendered.
+    pub scene: crate::render::Scene,
+    /// The posed bodies, one per placed person.
+    pub bodies: Vec<PosedBody>,
     pub placement: Placement,
     pub stats: SampleStats,
 }
@@ -88,6 +91,7 @@ impl<'m> Generator<'m> {
             max_depth: c.max_depth,
             joint_names: self.model.joint_names.clone(),
             shape_names: SHAPE_NAMES.iter().map(|s| s.to_string()).collect(),
+            max_people: self.set.people_range().1 as usize,
             set_json: self.set.to_json(),
             generator: GENERATOR.into(),
             global_seed: self.seed,
@@ -99,12 +103,20 @@ impl<'m> Generator<'m> {
     pub fn generate(&self, i: u64) -> Result<Generated> {
         let seed = sample_seed(self.seed, i);
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
-        let body = self.bodies.sample(&mut rng, i)?;
+        let mut bodies = vec![self.bodies.sample(&mut rng, i)?];
+        // More people only where the set asks for them, so one-person sets keep their streams.
+        let (p0, p1) = self.set.people_range();
+        if p1 > 1 {
+            let k = rng.random_range(p0..=p1);
+            for _ in 1..k {
+                bodies.push(self.bodies.sample(&mut rng, i)?);
+            }
+        }
         let cam = *self.camera();
         let (scene, placement) = compose(
             self.model,
             &self.bodies.hulls,
-            &body,
+            &bodies,
             &self.set,
             &cam,
             &mut rng,
@@ -113,38 +125,14 @@ impl<'m> Generator<'m> {
         let params = self.set.sensor_params.clone().unwrap_or_default();
         let frame =
             crate::sensor::capture(&scene, &cam, self.set.sensor_kind(), &params, &mut rng)?;
-        let m = placement.camera_from_body;
-        let joints: Vec<[f32; 3]> = body
-            .posed
-            .joint_heads()
+        let people: Vec<PersonTruth> = placement
+            .people
             .iter()
-            .map(|p| m.transform_point3(*p).to_array())
+            .zip(&bodies)
+            .map(|(p, body)| self.person_truth(p, body))
             .collect();
-        let (part_centre, part_axis) = crate::truth::part_frames(
-            &placement.vertices,
-            &self.model.triangles,
-            &self.model.triangle_part,
-        );
-        let m4 = glam::Mat4::from(m);
-        let camera_from_body: [[f32; 4]; 4] =
-            std::array::from_fn(|r| std::array::from_fn(|c| m4.col(c)[r]));
-        let truth = GroundTruth {
-            joints,
-            part_centre,
-            part_axis,
-            camera_from_body,
-            shape: body.phenotype.to_vec(),
-            pose: body
-                .pose
-                .euler
-                .iter()
-                .map(|e: &Vec3| e.to_array())
-                .collect(),
-            seed,
-            index: i,
-        };
         let stats = SampleStats {
-            pose_tries: body.tries,
+            pose_tries: bodies.iter().map(|b| b.tries).sum(),
             rays: frame.rays,
             clutter: placement.clutter.len(),
             occluder_fraction: placement.occluder_fraction,
@@ -152,14 +140,51 @@ impl<'m> Generator<'m> {
         let sample = Sample {
             depth: frame.depth,
             label: frame.label,
-            truth,
+            instance: frame.instance,
+            truth: GroundTruth {
+                people,
+                seed,
+                index: i,
+            },
         };
+        bodies.truncate(placement.people.len());
         Ok(Generated {
             sample,
-            body,
+            scene,
+            bodies,
             placement,
             stats,
         })
+    }
+
+    /// One placed person's ground truth in the camera frame.
+    fn person_truth(&self, p: &crate::scene::Placed, body: &PosedBody) -> PersonTruth {
+        let m = p.camera_from_body;
+        let joints: Vec<[f32; 3]> = body
+            .posed
+            .joint_heads()
+            .iter()
+            .map(|j| m.transform_point3(*j).to_array())
+            .collect();
+        let (part_centre, part_axis) = crate::truth::part_frames(
+            &p.vertices,
+            &self.model.triangles,
+            &self.model.triangle_part,
+        );
+        let m4 = glam::Mat4::from(m);
+        PersonTruth {
+            joints,
+            part_centre,
+            part_axis,
+            camera_from_body: std::array::from_fn(|r| std::array::from_fn(|c| m4.col(c)[r])),
+            shape: body.phenotype.to_vec(),
+            pose: body
+                .pose
+                .euler
+                .iter()
+                .map(|e: &Vec3| e.to_array())
+                .collect(),
+        }
     }
 }
 

@@ -1,19 +1,33 @@
-//! Pictures a person looks at: labels in Table 3.1's colours beside colour-mapped depth, and PLY
-//! meshes coloured by part.
+//! Pictures a person looks at: labels in Table 3.1's colours, colour-mapped depth with the
+//! sensor's holes marked, and the person instance map, side by side; posed bodies as PNG and
+//! PLY meshes coloured by part.
 
-use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use glam::Vec3;
 use image::{Rgb, RgbImage};
+use rand::SeedableRng;
 
 use crate::error::{Error, Result};
-use dataset::classes::colour;
+use crate::human::body::PoseChoice;
+use crate::human::HumanModel;
+pub use dataset::label_image;
 
-/// Labels as an RGB image in Table 3.1's colours.
-pub fn label_image(label: &[u8], width: usize, height: usize) -> RgbImage {
+/// Person instances (0 = none) in distinct colours: one per person, black elsewhere.
+pub fn instance_image(instance: &[u8], width: usize, height: usize) -> RgbImage {
+    const PEOPLE: [[u8; 3]; 6] = [
+        [230, 159, 0],
+        [86, 180, 233],
+        [0, 158, 115],
+        [240, 228, 66],
+        [204, 121, 167],
+        [213, 94, 0],
+    ];
     RgbImage::from_fn(width as u32, height as u32, |x, y| {
-        Rgb(colour(label[y as usize * width + x as usize]))
+        match instance[y as usize * width + x as usize] {
+            0 => Rgb([0, 0, 0]),
+            k => Rgb(PEOPLE[(k as usize - 1) % PEOPLE.len()]),
+        }
     })
 }
 
@@ -56,16 +70,18 @@ fn ramp(t: f32) -> [u8; 3] {
     std::array::from_fn(|c| (stops[i][c] * (1.0 - f) + stops[i + 1][c] * f) as u8)
 }
 
-/// Two images side by side with a 4-pixel white gutter.
-pub fn side_by_side(a: &RgbImage, b: &RgbImage) -> RgbImage {
+/// Images side by side with 4-pixel white gutters.
+pub fn side_by_side(images: &[&RgbImage]) -> RgbImage {
     let gap = 4;
-    let mut out = RgbImage::from_pixel(
-        a.width() + gap + b.width(),
-        a.height().max(b.height()),
-        Rgb([255, 255, 255]),
-    );
-    image::imageops::replace(&mut out, a, 0, 0);
-    image::imageops::replace(&mut out, b, (a.width() + gap) as i64, 0);
+    let width = images.iter().map(|i| i.width()).sum::<u32>()
+        + gap * (images.len() as u32).saturating_sub(1);
+    let height = images.iter().map(|i| i.height()).max().unwrap_or(0);
+    let mut out = RgbImage::from_pixel(width, height, Rgb([255, 255, 255]));
+    let mut x = 0i64;
+    for im in images {
+        image::imageops::replace(&mut out, *im, x, 0);
+        x += (im.width() + gap) as i64;
+    }
     out
 }
 
@@ -82,7 +98,8 @@ pub fn save(img: &RgbImage, path: &Path) -> Result<()> {
     })
 }
 
-/// Writes `sample_NNNNNN.png` (labels | depth) for samples `range` of an HDF5 file.
+/// Writes `sample_NNNNNN.png` (labels | depth, holes grey | person instances) for samples
+/// `range` of an HDF5 file.
 pub fn preview_file(
     data: &Path,
     range: std::ops::Range<usize>,
@@ -102,10 +119,12 @@ pub fn preview_file(
     for i in range.start..range.end.min(r.len()) {
         let depth = r.depth(i)?;
         let label = r.label(i)?;
-        let img = side_by_side(
+        let instance = r.instance(i)?;
+        let img = side_by_side(&[
             &label_image(&label, m.width, m.height),
             &depth_image(&depth, m.width, m.height, m.max_depth),
-        );
+            &instance_image(&instance, m.width, m.height),
+        ]);
         let p = out.join(format!("sample_{i:06}.png"));
         save(&img, &p)?;
         written.push(p);
@@ -120,26 +139,82 @@ pub fn write_ply(
     triangles: &[[u32; 3]],
     vertex_part: &[u8],
 ) -> Result<()> {
-    let io = |source| Error::Io {
+    let v: Vec<[f32; 3]> = vertices.iter().map(|p| p.to_array()).collect();
+    dataset::ply::Ply {
+        comment: "raycast-gen posed body, colours = Table 3.1 parts",
+        vertices: &v,
+        class: vertex_part,
+        edges: &[],
+        triangles,
+        binary: false,
+    }
+    .write(path)
+    .map_err(|source| Error::Io {
         path: path.into(),
         source,
-    };
-    let mut f = std::io::BufWriter::new(std::fs::File::create(path).map_err(io)?);
-    let mut s = format!(
-        "ply\nformat ascii 1.0\ncomment raycast-gen posed body, colours = Table 3.1 parts\nelement vertex {}\nproperty float x\nproperty float y\nproperty float z\nproperty uchar red\nproperty uchar green\nproperty uchar blue\nelement face {}\nproperty list uchar int vertex_indices\nend_header\n",
-        vertices.len(),
-        triangles.len()
-    );
-    for (v, &p) in vertices.iter().zip(vertex_part) {
-        let c = colour(p);
-        s.push_str(&format!(
-            "{} {} {} {} {} {}\n",
-            v.x, v.y, v.z, c[0], c[1], c[2]
-        ));
+    })
+}
+
+/// One posed body written by [`body_pictures`].
+#[derive(Debug, Clone)]
+pub struct BodyPicture {
+    pub png: PathBuf,
+    pub ply: PathBuf,
+    pub stature_m: f32,
+    pub gender: f32,
+    pub age: f32,
+    /// Poses drawn until one was free of self-intersection (1 for a given pose).
+    pub pose_draws: usize,
+}
+
+/// Shapes and poses `n` bodies (seeded like samples) and writes `body_NNN.png` (labels |
+/// depth, seen from the front by set 1's camera at 320×240) and `body_NNN.ply` for each.
+pub fn body_pictures(
+    model: &HumanModel,
+    n: usize,
+    seed: u64,
+    pose: &PoseChoice,
+    out: &Path,
+) -> Result<Vec<BodyPicture>> {
+    use crate::human::shape;
+    let set = crate::scene::sets::SetDef::preset(1)?.resized(320, 240);
+    let sampler = crate::human::body::BodySampler::new(model);
+    std::fs::create_dir_all(out).map_err(|source| Error::Io {
+        path: out.into(),
+        source,
+    })?;
+    let mut pictures = Vec::with_capacity(n);
+    for i in 0..n as u64 {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(crate::generate::sample_seed(seed, i));
+        let b = sampler.sample_with(&mut rng, i, pose)?;
+        let (scene, _) = crate::scene::compose(
+            model,
+            &sampler.hulls,
+            std::slice::from_ref(&b),
+            &set,
+            &set.camera,
+            &mut rng,
+        );
+        let f = crate::render::render(&scene, &set.camera);
+        let png = out.join(format!("body_{i:03}.png"));
+        save(
+            &side_by_side(&[
+                &label_image(&f.label, f.width, f.height),
+                &depth_image(&f.depth, f.width, f.height, set.camera.max_depth),
+            ]),
+            &png,
+        )?;
+        let ply = out.join(format!("body_{i:03}.ply"));
+        write_ply(&ply, &b.vertices, &model.triangles, &model.vertex_part)?;
+        let shaped = shape::apply(model, &b.phenotype.target_weights(model));
+        pictures.push(BodyPicture {
+            png,
+            ply,
+            stature_m: shape::stature(&shaped.positions),
+            gender: b.phenotype.gender,
+            age: b.phenotype.age,
+            pose_draws: b.tries,
+        });
     }
-    for t in triangles {
-        s.push_str(&format!("3 {} {} {}\n", t[0], t[1], t[2]));
-    }
-    f.write_all(s.as_bytes()).map_err(io)?;
-    f.flush().map_err(io)
+    Ok(pictures)
 }

@@ -22,7 +22,8 @@ use crate::scene::shapes::Shape;
 #[derive(Debug, Clone, Default)]
 pub struct Scene {
     pub triangles: Vec<Triangle>,
-    /// Class id of each triangle.
+    /// Class id of each triangle in the low 4 bits, its person's instance id (1-based; 0 for
+    /// none) in the high 4 bits.
     pub triangle_label: Vec<u8>,
     /// Clutter and occluders; rendered with class 0.
     pub shapes: Vec<Shape>,
@@ -76,6 +77,8 @@ pub struct Frame {
     /// z in metres; `max_depth` where nothing was hit or beyond.
     pub depth: Vec<f32>,
     pub label: Vec<u8>,
+    /// Which person each pixel sees: 0 for none, k for the scene's person k (1-based).
+    pub instance: Vec<u8>,
     /// Rays actually traced (pixels inside the scene's projected bounds).
     pub rays: usize,
 }
@@ -376,11 +379,15 @@ fn trace_with(
             }
         }
     }
+    // Split the traced byte into class and person.
+    let instance = label.iter().map(|&l| l >> 4).collect();
+    label.iter_mut().for_each(|l| *l &= 0x0f);
     Frame {
         width: w,
         height: h,
         depth,
         label,
+        instance,
         rays,
     }
 }

@@ -37,7 +37,11 @@ fn generates_previews_and_merges_from_any_folder() {
     let o = run(&["preview", "a.h5", "--index", "0..2", "--out", "prev"], d);
     assert!(o.status.success(), "{}", stderr(&o));
     let png = image::open(d.join("prev/sample_000001.png")).unwrap();
-    assert_eq!((png.width(), png.height()), (80 * 2 + 4, 60));
+    assert_eq!(
+        (png.width(), png.height()),
+        (80 * 3 + 2 * 4, 60),
+        "labels | depth | instances"
+    );
 
     for (i, name) in ["s0.h5", "s1.h5"].iter().enumerate() {
         let shard = format!("{i}/2");

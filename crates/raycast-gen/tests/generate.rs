@@ -149,12 +149,22 @@ fn set2_clutter_counts_stay_in_range_and_never_cut_the_body() {
                 raycast_gen::generate::sample_seed(5, i),
             );
             let body = g.bodies.sample(&mut rng, i).unwrap();
-            raycast_gen::scene::compose(&m, &g.bodies.hulls, &body, &g.set, g.camera(), &mut rng)
+            raycast_gen::scene::compose(
+                &m,
+                &g.bodies.hulls,
+                std::slice::from_ref(&body),
+                &g.set,
+                g.camera(),
+                &mut rng,
+            )
         };
         assert_eq!(scene.shapes.len(), n);
         for shape in &scene.shapes {
             assert!(
-                !s.placement.vertices.iter().any(|v| shape.contains(*v)),
+                !s.placement.people[0]
+                    .vertices
+                    .iter()
+                    .any(|v| shape.contains(*v)),
                 "sample {i}: clutter cuts the body"
             );
         }
@@ -304,10 +314,10 @@ fn ground_truth_is_consistent_with_the_image() {
     let g = Generator::new(&m, small(1, 160, 120), 4).unwrap();
     let s = g.generate(0).unwrap();
     let t = &s.sample.truth;
-    assert_eq!(t.joints.len(), 53);
+    assert_eq!(t.person().joints.len(), 53);
     let cam = g.camera();
     // The head joint projects onto a head-labelled pixel's neighbourhood, in front of the camera.
-    let head = t.joints[m.joint_index("head").unwrap()];
+    let head = t.person().joints[m.joint_index("head").unwrap()];
     assert!(head[2] > 1.0);
     let (u, v) = (
         (cam.fx * head[0] as f64 / head[2] as f64 + cam.cx) as usize,
@@ -323,12 +333,12 @@ fn ground_truth_is_consistent_with_the_image() {
         "head joint projects near head pixels"
     );
     for k in 0..12 {
-        let a = glam::Vec3::from(t.part_axis[k]);
+        let a = glam::Vec3::from(t.person().part_axis[k]);
         assert!((a.length() - 1.0).abs() < 1e-4);
-        assert!(t.part_centre[k][2] > 0.5);
+        assert!(t.person().part_centre[k][2] > 0.5);
     }
     // camera_from_body maps the body's bind-pose pelvis near the image.
-    let mm = glam::Mat4::from_cols_array_2d(&t.camera_from_body).transpose();
+    let mm = glam::Mat4::from_cols_array_2d(&t.person().camera_from_body).transpose();
     let pelvis = m.joint_heads()[m.joint_index("pelvis").unwrap()];
     assert!(mm.transform_point3(pelvis).z > 1.0);
 }
@@ -346,7 +356,14 @@ fn tracing_only_covered_pixels_gives_the_every_pixel_image() {
             let mut rng =
                 rand_chacha::ChaCha8Rng::seed_from_u64(raycast_gen::generate::sample_seed(3, i));
             let body = g.bodies.sample(&mut rng, i).unwrap();
-            let (scene, _) = compose(&m, &g.bodies.hulls, &body, &g.set, &cam, &mut rng);
+            let (scene, _) = compose(
+                &m,
+                &g.bodies.hulls,
+                std::slice::from_ref(&body),
+                &g.set,
+                &cam,
+                &mut rng,
+            );
             let bvh = Bvh::build(&scene);
             let covered = trace(&scene, &cam, &bvh, Pixels::Covered);
             let all = trace(&scene, &cam, &bvh, Pixels::All);

@@ -18,7 +18,8 @@ fn content_digest(path: &std::path::Path) -> String {
             h.update(d.to_le_bytes());
         }
         h.update(r.label(i).unwrap());
-        let t = r.truth(i).unwrap();
+        let tr = r.truth(i).unwrap();
+        let t = tr.person();
         let f = |h: &mut Sha256, v: &[f32]| v.iter().for_each(|x| h.update(x.to_le_bytes()));
         f(&mut h, &t.joints.concat());
         f(&mut h, &t.part_centre.concat());
@@ -26,8 +27,8 @@ fn content_digest(path: &std::path::Path) -> String {
         f(&mut h, &t.camera_from_body.concat());
         f(&mut h, &t.shape);
         f(&mut h, &t.pose.concat());
-        h.update(t.seed.to_le_bytes());
-        h.update(t.index.to_le_bytes());
+        h.update(tr.seed.to_le_bytes());
+        h.update(tr.index.to_le_bytes());
     }
     h.finalize().iter().map(|b| format!("{b:02x}")).collect()
 }

@@ -5,7 +5,7 @@
 use glam::{Quat, Vec3};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
-use raycast_gen::generate::{run, sample_seed, Generator, RunConfig, Shard};
+use raycast_gen::generate::{run, Generator, RunConfig, Shard};
 use raycast_gen::human::HumanModel;
 use raycast_gen::render::{Plane, Scene};
 use raycast_gen::scene::sets::{Camera, SetDef};
@@ -54,8 +54,7 @@ fn the_floor_touches_the_feet_and_nothing_cuts_the_body() {
         let s = g.generate(i).unwrap();
         let mount = s.placement.mount.as_ref().expect("room preset has a mount");
         let f = mount.floor;
-        let lowest = s
-            .placement
+        let lowest = s.placement.people[0]
             .vertices
             .iter()
             .map(|v| f.normal.dot(*v) + f.offset)
@@ -71,16 +70,11 @@ fn the_floor_touches_the_feet_and_nothing_cuts_the_body() {
         );
         furniture += s.placement.furniture.len();
         cut += mount.cut as usize;
-        // The scene again, exactly as composed.
-        let mut rng = ChaCha8Rng::seed_from_u64(sample_seed(3, i));
-        let body = g.bodies.sample(&mut rng, i).unwrap();
-        let (scene, _) =
-            raycast_gen::scene::compose(&m, &g.bodies.hulls, &body, &g.set, g.camera(), &mut rng);
+        let scene = &s.scene;
         assert!(scene.planes.len() >= 2, "floor and back wall");
         for p in &scene.planes {
             assert!(p.offset > 0.0, "sample {i}: camera outside the room");
-            let worst = s
-                .placement
+            let worst = s.placement.people[0]
                 .vertices
                 .iter()
                 .map(|v| p.normal.dot(*v) + p.offset)
@@ -92,7 +86,10 @@ fn the_floor_touches_the_feet_and_nothing_cuts_the_body() {
         }
         for shape in &scene.shapes {
             assert!(
-                !s.placement.vertices.iter().any(|v| shape.contains(*v)),
+                !s.placement.people[0]
+                    .vertices
+                    .iter()
+                    .any(|v| shape.contains(*v)),
                 "sample {i}: furniture cuts the body"
             );
         }
@@ -305,7 +302,7 @@ fn room_presets_do_not_depend_on_threads_shards_or_resume() {
     use dataset::test_util::assert_same_samples;
     let m = model();
     let dir = tempfile::tempdir().unwrap();
-    for preset in ["room", "room-tof"] {
+    for preset in ["room", "room-tof", "room-people"] {
         let g = Generator::new(&m, small(preset, 80, 60), 21).unwrap();
         let gen = |name: &str, shard: Shard, threads: usize, stop: Option<usize>, resume: bool| {
             let out = dir.path().join(format!("{preset}-{name}.h5"));
@@ -326,7 +323,11 @@ fn room_presets_do_not_depend_on_threads_shards_or_resume() {
         let one = gen("t1", Shard::WHOLE, 1, None, false);
         let two = gen("t2", Shard::WHOLE, 2, None, false);
         assert_same_samples(&one, &two);
-        let sensor = if preset == "room" { "kinect-v1" } else { "tof" };
+        let sensor = if preset == "room-tof" {
+            "tof"
+        } else {
+            "kinect-v1"
+        };
         assert!(Reader::open(&one).unwrap().meta().set_json.contains(sensor));
         let s0 = gen("s0", Shard { index: 0, count: 2 }, 2, None, false);
         let s1 = gen("s1", Shard { index: 1, count: 2 }, 2, None, false);
@@ -458,4 +459,79 @@ fn preview_marks_no_reading_pixels() {
     for x in 1..3 {
         assert_ne!(img.get_pixel(x, 0).0, raycast_gen::preview::NO_READING);
     }
+}
+
+#[test]
+fn several_people_stand_on_the_floor_apart_labelled_and_in_the_instance_map() {
+    let m = model();
+    let g = Generator::new(&m, small("room-people", 160, 120), 8).unwrap();
+    let (mut crowds, mut seen_two) = (0, 0);
+    for i in 0..10 {
+        let s = g.generate(i).unwrap();
+        let people = &s.placement.people;
+        assert_eq!(s.sample.truth.people.len(), people.len());
+        assert!((1..=4).contains(&people.len()));
+        crowds += (people.len() > 1) as usize;
+        let mount = s.placement.mount.as_ref().unwrap();
+        let f = mount.floor;
+        let world = mount.camera_from_world.inverse();
+        let mut footprints = Vec::new();
+        for (k, p) in people.iter().enumerate() {
+            let lowest = p
+                .vertices
+                .iter()
+                .map(|v| f.normal.dot(*v) + f.offset)
+                .fold(f32::INFINITY, f32::min);
+            assert!(
+                lowest.abs() < 0.01,
+                "sample {i} person {k}: {lowest} m above the floor"
+            );
+            for plane in &s.scene.planes {
+                let worst = p
+                    .vertices
+                    .iter()
+                    .map(|v| plane.normal.dot(*v) + plane.offset)
+                    .fold(f32::INFINITY, f32::min);
+                assert!(worst > -1e-3, "sample {i} person {k}: a wall cuts the body");
+            }
+            for shape in &s.scene.shapes {
+                assert!(
+                    !p.vertices.iter().any(|v| shape.contains(*v)),
+                    "sample {i} person {k}: furniture cuts the body"
+                );
+            }
+            // Floor footprint in the world frame: disjoint footprints cannot interpenetrate.
+            let (mut x0, mut x1, mut z0, mut z1) = (f32::MAX, f32::MIN, f32::MAX, f32::MIN);
+            for v in &p.vertices {
+                let w = world.transform_point3(*v);
+                (x0, x1, z0, z1) = (x0.min(w.x), x1.max(w.x), z0.min(w.z), z1.max(w.z));
+            }
+            for (k2, &(a0, a1, b0, b1)) in footprints.iter().enumerate() {
+                let overlap = x0 < a1 && a0 < x1 && z0 < b1 && b0 < z1;
+                assert!(
+                    !overlap,
+                    "sample {i}: persons {k2} and {k} overlap on the floor"
+                );
+            }
+            footprints.push((x0, x1, z0, z1));
+        }
+        // Person pixels and instance pixels are the same pixels; ids name placed people.
+        let (label, inst) = (&s.sample.label, &s.sample.instance);
+        for (l, p) in label.iter().zip(inst) {
+            assert_eq!(*l > 0, *p > 0, "sample {i}: label {l} with instance {p}");
+            assert!((*p as usize) <= people.len());
+        }
+        let visible = (1..=people.len() as u8)
+            .filter(|k| inst.contains(k))
+            .count();
+        seen_two += (visible >= 2) as usize;
+    }
+    assert!(
+        crowds >= 5,
+        "only {crowds} of 10 samples hold several people"
+    );
+    assert!(
+        seen_two >= 3,
+        "only {seen_two} of 10 samples show two people"
+    );
 }

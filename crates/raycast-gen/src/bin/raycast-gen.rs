@@ -386,64 +386,22 @@ fn verify(files: &[PathBuf]) -> Result<()> {
 }
 
 fn body(n: usize, seed: u64, pose: &str, out: &Path, human: &HumanArgs) -> Result<()> {
-    use rand::SeedableRng;
-    use raycast_gen::human::body::BodySampler;
-    use raycast_gen::human::{shape, skeleton, Pose};
+    use raycast_gen::human::{body::PoseChoice, Pose};
     let model = load_human(human)?;
-    let sampler = BodySampler::new(&model);
-    std::fs::create_dir_all(out)
-        .with_context(|| format!("{}: cannot create folder", out.display()))?;
-    let mut tries = 0;
-    let mut set = SetDef::preset(1)?;
-    set.camera = set.camera.resized(320, 240);
-    for i in 0..n {
-        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(raycast_gen::generate::sample_seed(
-            seed, i as u64,
-        ));
-        let b = if pose == "random" {
-            sampler.sample(&mut rng, i as u64)?
-        } else {
-            let p = match pose {
-                "t-pose" => Pose::t_pose(&model)?,
-                "rest" => Pose::rest(&model),
-                file => Pose::load(&model, Path::new(file))?,
-            };
-            let phenotype = sampler.sample_phenotype(&mut rng);
-            let shaped = shape::apply(&model, &phenotype.target_weights(&model));
-            let posed = sampler.check(&shaped, &p).map_err(|c| {
-                anyhow::anyhow!("pose {pose} is self-intersecting: {} through {}", c.a, c.b)
-            })?;
-            let vertices = skeleton::skin(&model, &shaped, &posed);
-            raycast_gen::human::body::PosedBody {
-                phenotype,
-                pose: p,
-                posed,
-                vertices,
-                tries: 1,
-            }
-        };
-        tries += b.tries;
-        let (scene, _) =
-            raycast_gen::scene::compose(&model, &sampler.hulls, &b, &set, &set.camera, &mut rng);
-        let f = raycast_gen::render::render(&scene, &set.camera);
-        let img = raycast_gen::preview::side_by_side(
-            &raycast_gen::preview::label_image(&f.label, f.width, f.height),
-            &raycast_gen::preview::depth_image(&f.depth, f.width, f.height, set.camera.max_depth),
-        );
-        raycast_gen::preview::save(&img, &out.join(format!("body_{i:03}.png")))?;
-        raycast_gen::preview::write_ply(
-            &out.join(format!("body_{i:03}.ply")),
-            &b.vertices,
-            &model.triangles,
-            &model.vertex_part,
-        )?;
-        let st =
-            shape::stature(&shape::apply(&model, &b.phenotype.target_weights(&model)).positions);
+    let choice = match pose {
+        "random" => PoseChoice::Random,
+        "t-pose" => PoseChoice::Given(Pose::t_pose(&model)?),
+        "rest" => PoseChoice::Given(Pose::rest(&model)),
+        file => PoseChoice::Given(Pose::load(&model, Path::new(file))?),
+    };
+    let pictures = raycast_gen::preview::body_pictures(&model, n, seed, &choice, out)?;
+    for (i, b) in pictures.iter().enumerate() {
         println!(
-            "body {i}: stature {st:.2} m, gender {:.2}, age {:.2}, {} pose draws",
-            b.phenotype.gender, b.phenotype.age, b.tries
+            "body {i}: stature {:.2} m, gender {:.2}, age {:.2}, {} pose draws",
+            b.stature_m, b.gender, b.age, b.pose_draws
         );
     }
+    let tries: usize = pictures.iter().map(|b| b.pose_draws).sum();
     println!(
         "{n} bodies, {tries} poses drawn, rejection rate {:.1} % -> {}",
         100.0 * (tries - n) as f64 / tries.max(1) as f64,

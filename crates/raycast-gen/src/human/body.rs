@@ -11,6 +11,15 @@ use super::shape::{self, Phenotype, Shaped, AGE_CHILD};
 use super::skeleton::{forward, skin, Pose, Posed};
 use crate::error::{Error, Result};
 
+/// Which pose a body takes.
+#[derive(Debug, Clone)]
+pub enum PoseChoice {
+    /// Drawn within the joint limits, re-drawn until free of self-intersection.
+    Random,
+    /// This pose (a T-pose, the rest pose, or one loaded from a file).
+    Given(Pose),
+}
+
 /// A posed, shaped, skinned body in its own (rest) frame.
 #[derive(Debug, Clone)]
 pub struct PosedBody {
@@ -136,6 +145,36 @@ impl<'m> BodySampler<'m> {
         Err(Error::NoValidPose {
             index,
             tries: self.max_tries,
+        })
+    }
+
+    /// A body with a drawn shape and the chosen pose: drawn (as [`Self::sample`]) or given,
+    /// in which case it must be free of self-intersection on the drawn shape.
+    pub fn sample_with(
+        &self,
+        rng: &mut impl Rng,
+        index: u64,
+        choice: &PoseChoice,
+    ) -> Result<PosedBody> {
+        let pose = match choice {
+            PoseChoice::Random => return self.sample(rng, index),
+            PoseChoice::Given(p) => p,
+        };
+        let phenotype = self.sample_phenotype(rng);
+        let shaped = shape::apply(self.model, &phenotype.target_weights(self.model));
+        let posed = self.check(&shaped, pose).map_err(|c| {
+            Error::Invalid(format!(
+                "the pose is self-intersecting on body {index}: {} through {}",
+                c.a, c.b
+            ))
+        })?;
+        let vertices = skin(self.model, &shaped, &posed);
+        Ok(PosedBody {
+            phenotype,
+            pose: pose.clone(),
+            posed,
+            vertices,
+            tries: 1,
         })
     }
 

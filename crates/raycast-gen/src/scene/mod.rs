@@ -19,18 +19,26 @@ use crate::render::Scene;
 use sets::{Camera, SetDef};
 use shapes::{Kind, Shape};
 
+/// One placed person.
+#[derive(Debug, Clone)]
+pub struct Placed {
+    /// Body (rest) frame -> camera frame.
+    pub camera_from_body: Affine3A,
+    /// Posed body vertices in the camera frame.
+    pub vertices: Vec<Vec3>,
+}
+
 /// What was placed, for ground truth and statistics.
 #[derive(Debug, Clone)]
 pub struct Placement {
-    /// Body (rest) frame -> camera frame.
-    pub camera_from_body: Affine3A,
-    /// Global rotation drawn (yaw, pitch, roll), degrees.
+    /// Everyone in the scene, in instance order (person k has instance id k + 1). The first is
+    /// always there; others that found no free spot on the floor are left out.
+    pub people: Vec<Placed>,
+    /// Global rotation drawn for the first person (yaw, pitch, roll), degrees.
     pub rotation_deg: Vec3,
     pub clutter: Vec<Kind>,
     /// Fraction of image columns or rows the occluder covers, if any.
     pub occluder_fraction: Option<f32>,
-    /// Posed body vertices in the camera frame.
-    pub vertices: Vec<Vec3>,
     /// The camera mount and floor, for sets with a `mount`.
     pub mount: Option<room::Mounted>,
     /// Furniture placed in the room (its shapes follow the clutter in `Scene::shapes`).
@@ -230,26 +238,34 @@ fn place_free(
     (Affine3A::from_translation(Vec3::new(px, py, d)) * orient, d)
 }
 
-/// Places the body and draws room, clutter and occluder for one sample.
-pub fn compose(
-    model: &HumanModel,
-    hull_candidates: &HullCandidates,
-    body: &PosedBody,
-    set: &SetDef,
-    cam: &Camera,
-    rng: &mut impl Rng,
-) -> (Scene, Placement) {
+/// The rotation of a standing or floating body drawn from the set's ranges.
+fn draw_rotation(set: &SetDef, rng: &mut impl Rng) -> (Vec3, Quat) {
     let rot = Vec3::new(
         uniform(rng, set.yaw_deg),
         uniform(rng, set.pitch_deg),
         uniform(rng, set.roll_deg),
     );
-    let global = Quat::from_euler(
+    let q = Quat::from_euler(
         EulerRot::YXZ,
         rot.x.to_radians(),
         rot.y.to_radians(),
         rot.z.to_radians(),
     );
+    (rot, q)
+}
+
+/// Places the bodies and draws room, clutter and occluder for one sample. `bodies[0]` is
+/// placed as in every set; the others (sets with `people`) stand beside it on the floor.
+pub fn compose(
+    model: &HumanModel,
+    hull_candidates: &HullCandidates,
+    bodies: &[PosedBody],
+    set: &SetDef,
+    cam: &Camera,
+    rng: &mut impl Rng,
+) -> (Scene, Placement) {
+    let body = &bodies[0];
+    let (rot, global) = draw_rotation(set, rng);
     // Placement: today's floating body (sets 1–4), or standing on the floor before a mount.
     let (camera_from_body, d, mount) = match &set.mount {
         None => {
@@ -269,30 +285,63 @@ pub fn compose(
         .iter()
         .map(|v| camera_from_body.transform_point3(*v))
         .collect();
-
-    let mut scene = Scene {
-        triangles: model
-            .triangles
-            .iter()
-            .map(|t| {
-                let [a, b, c] = t.map(|i| Vec3A::from(vertices[i as usize]));
-                Triangle {
-                    v0: a,
-                    v1: b,
-                    v2: c,
+    let mut people = vec![Placed {
+        camera_from_body,
+        vertices,
+    }];
+    // Others on the same floor, each where no one stands yet (only sets with several people
+    // draw here, so sets 1–4 and `room` keep their random streams).
+    if let (Some(m), Some(mount_def)) = (&mount, &set.mount) {
+        if bodies.len() > 1 {
+            let world_from_camera = m.camera_from_world.inverse();
+            let mut taken = vec![room::footprint(
+                &body.vertices,
+                &(world_from_camera * camera_from_body),
+                0.05,
+            )];
+            for b in &bodies[1..] {
+                let (_, q) = draw_rotation(set, rng);
+                if let Some((a, fp)) =
+                    room::place_beside(&b.vertices, q, m, mount_def, &taken, cam, rng)
+                {
+                    taken.push(fp);
+                    people.push(Placed {
+                        camera_from_body: a,
+                        vertices: b.vertices.iter().map(|v| a.transform_point3(*v)).collect(),
+                    });
                 }
-            })
-            .collect(),
-        triangle_label: model.triangle_part.clone(),
-        shapes: Vec::new(),
-        planes: Vec::new(),
-    };
+            }
+        }
+    }
 
-    // Room: floor, walls and furniture around the standing body.
+    // Every person's triangles; the label byte carries the instance in its high bits until
+    // `render` splits it (classes fit in 4 bits).
+    let mut scene = Scene::default();
+    for (k, p) in people.iter().enumerate() {
+        scene.triangles.extend(model.triangles.iter().map(|t| {
+            let [a, b, c] = t.map(|i| Vec3A::from(p.vertices[i as usize]));
+            Triangle {
+                v0: a,
+                v1: b,
+                v2: c,
+            }
+        }));
+        let tag = ((k + 1) as u8) << 4;
+        scene
+            .triangle_label
+            .extend(model.triangle_part.iter().map(|&l| l | tag));
+    }
+    let hulls: Vec<BodyHulls> = people
+        .iter()
+        .map(|p| BodyHulls::new(hull_candidates, &p.vertices))
+        .collect();
+    let vertices = &people[0].vertices;
+
+    // Room: floor, walls and furniture around the standing people.
     let mut furniture = Vec::new();
     if let (Some(r), Some(m)) = (&set.room, &mount) {
-        let hulls = BodyHulls::new(hull_candidates, &vertices);
-        let f = room::furnish(r, m, &vertices, &hulls, rng);
+        let all: Vec<&[Vec3]> = people.iter().map(|p| p.vertices.as_slice()).collect();
+        let f = room::furnish(r, m, &all, &hulls, rng);
         scene.planes = f.planes;
         scene.shapes = f.shapes;
         furniture = f.furniture;
@@ -306,7 +355,6 @@ pub fn compose(
         0
     };
     if count > 0 {
-        let hulls = BodyHulls::new(hull_candidates, &vertices);
         let mut attempts = 0;
         while clutter.len() < count as usize && attempts < 100 * count as usize {
             attempts += 1;
@@ -336,7 +384,7 @@ pub fn compose(
                 }
             };
             let near = Vec3::from(shape.aabb().min).z;
-            if near < 0.3 || hulls.overlaps(&shape) {
+            if near < 0.3 || hulls.iter().any(|h| h.overlaps(&shape)) {
                 continue;
             }
             scene.shapes.push(shape);
@@ -394,13 +442,12 @@ pub fn compose(
     (
         scene,
         Placement {
-            camera_from_body,
             rotation_deg: rot,
             clutter,
             occluder_fraction,
-            vertices,
             mount,
             furniture,
+            people,
         },
     )
 }

@@ -172,6 +172,82 @@ pub fn place_mounted(
     )
 }
 
+/// A standing body's footprint on the floor: its world-frame x and z extent.
+pub(super) type Footprint = (f32, f32, f32, f32);
+
+/// The floor footprint of a body placed by `world_from_body`, grown by `margin`.
+pub(super) fn footprint(vertices: &[Vec3], world_from_body: &Affine3A, margin: f32) -> Footprint {
+    let (mut x0, mut x1, mut z0, mut z1) = (
+        f32::INFINITY,
+        f32::NEG_INFINITY,
+        f32::INFINITY,
+        f32::NEG_INFINITY,
+    );
+    for v in vertices.iter().step_by(3) {
+        let p = world_from_body.transform_point3(*v);
+        (x0, x1, z0, z1) = (x0.min(p.x), x1.max(p.x), z0.min(p.z), z1.max(p.z));
+    }
+    (x0 - margin, x1 + margin, z0 - margin, z1 + margin)
+}
+
+fn footprints_overlap(a: Footprint, b: Footprint) -> bool {
+    a.0 < b.1 && b.0 < a.1 && a.2 < b.3 && b.2 < a.3
+}
+
+/// Stands another person on the floor of an already mounted camera: a drawn distance and
+/// direction within the field of view, turned by `global`, never where its footprint meets
+/// one of `taken` (so bodies cannot interpenetrate), and at least a fifth of it in frame.
+/// Returns camera <- body and its footprint, or None when no free spot turned up.
+pub(super) fn place_beside(
+    vertices: &[Vec3],
+    global: Quat,
+    mount: &Mounted,
+    m: &MountDef,
+    taken: &[Footprint],
+    cam: &Camera,
+    rng: &mut impl Rng,
+) -> Option<(Affine3A, Footprint)> {
+    let (lo, hi) = vertices.iter().fold(
+        (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)),
+        |(l, h), v| (l.min(*v), h.max(*v)),
+    );
+    let centre = (lo + hi) * 0.5;
+    let turn = Affine3A::from_quat(global) * Affine3A::from_translation(-centre);
+    let foot = vertices
+        .iter()
+        .map(|v| turn.transform_point3(*v).y)
+        .fold(f32::INFINITY, f32::min);
+    let sub: Vec<Vec3> = vertices.iter().step_by(5).copied().collect();
+    let half_fov = (cam.cx as f32 / cam.fx as f32)
+        .min((cam.width as f32 - 1.0 - cam.cx as f32) / cam.fx as f32)
+        .atan();
+    // The camera's heading on the floor: people stand along the view, not behind it.
+    let world_from_camera = mount.camera_from_world.inverse();
+    let ahead = world_from_camera.transform_vector3(Vec3::Z);
+    let heading = ahead.x.atan2(-ahead.z);
+    let eye = Vec3::from(world_from_camera.translation);
+    for _ in 0..40 {
+        let d = uniform(rng, m.distance_m);
+        let az = heading + uniform(rng, (-1.1, 1.1)) * half_fov;
+        let place = Affine3A::from_translation(Vec3::new(
+            eye.x + d * az.sin(),
+            -foot,
+            eye.z - d * az.cos(),
+        )) * turn;
+        let fp = footprint(vertices, &place, 0.05);
+        if taken.iter().any(|t| footprints_overlap(*t, fp)) {
+            continue;
+        }
+        let a = mount.camera_from_world * place;
+        let q: Vec<Vec3> = sub.iter().map(|p| a.transform_point3(*p)).collect();
+        let (frac, _, min_z) = framing(&q, cam);
+        if min_z >= 0.3 && frac >= 0.2 {
+            return Some((a, fp));
+        }
+    }
+    None
+}
+
 /// What `furnish` built: the room's planes and furniture, in the camera frame.
 pub struct Furnished {
     pub planes: Vec<Plane>,
@@ -179,20 +255,20 @@ pub struct Furnished {
     pub furniture: Vec<Furniture>,
 }
 
-/// Builds the room around a placed body (`vertices` in the camera frame) and fills it with
-/// furniture that never overlaps the body (parry3d against the per-bone hulls).
+/// Builds the room around the placed people (vertices in the camera frame) and fills it with
+/// furniture that never overlaps a body (parry3d against the per-bone hulls).
 pub(super) fn furnish(
     room: &RoomDef,
     mount: &Mounted,
-    vertices: &[Vec3],
-    hulls: &BodyHulls,
+    people: &[&[Vec3]],
+    hulls: &[BodyHulls],
     rng: &mut impl Rng,
 ) -> Furnished {
     let yaw = uniform(rng, room.yaw_deg).to_radians();
     let room_rot = Affine3A::from_rotation_y(yaw);
     let camera_from_room = mount.camera_from_world * room_rot;
     let room_from_camera = camera_from_room.inverse();
-    let (blo, bhi) = vertices.iter().fold(
+    let (blo, bhi) = people.iter().flat_map(|v| v.iter()).fold(
         (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)),
         |(l, h), v| {
             let r = room_from_camera.transform_point3(*v);
@@ -359,7 +435,7 @@ pub(super) fn furnish(
                 *len,
             )
         }));
-        if parts.iter().any(|s| hulls.overlaps(s)) {
+        if parts.iter().any(|s| hulls.iter().any(|h| h.overlaps(s))) {
             continue;
         }
         footprints.push((x, z, radius));

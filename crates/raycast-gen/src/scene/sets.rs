@@ -64,7 +64,15 @@ pub struct SetDef {
     /// Overrides of the sensor model's defaults (see `crate::sensor`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub sensor_params: Option<SensorParams>,
+    /// How many people stand in one sample, inclusive (at most [`MAX_PEOPLE`]; more than one
+    /// needs a `mount`: the others stand on the same floor). Unset: one.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub people: Option<(u32, u32)>,
 }
+
+/// Most people one sample can hold (the instance map is one byte per pixel; the thesis' frames
+/// and ours show up to five people, four fit a room's floor without crowding).
+pub const MAX_PEOPLE: u32 = 4;
 
 /// A room around the person: a floor under the feet, a back wall behind the person, optional
 /// side walls and ceiling, and furniture standing on the floor. Everything is class 0.
@@ -168,6 +176,7 @@ impl SetDef {
             mount: None,
             sensor: None,
             sensor_params: None,
+            people: None,
         };
         let free = |s: SetDef| SetDef {
             yaw_deg: (-180.0, 180.0),
@@ -195,7 +204,7 @@ impl SetDef {
                 ..base
             })),
             _ => Err(Error::Invalid(format!(
-                "unknown set {n}: the presets are 1, 2, 3, 4, room and room-tof (or pass --config my-set.toml)"
+                "unknown set {n}: the presets are 1, 2, 3, 4, room, room-tof and room-people (or pass --config my-set.toml)"
             ))),
         }
     }
@@ -209,8 +218,12 @@ impl SetDef {
         match name {
             "room" => Ok(Self::room(SensorKind::KinectV1, "room")),
             "room-tof" => Ok(Self::room(SensorKind::Tof, "room-tof")),
+            "room-people" => Ok(SetDef {
+                people: Some((1, MAX_PEOPLE)),
+                ..Self::room(SensorKind::KinectV1, "room-people")
+            }),
             _ => Err(Error::Invalid(format!(
-                "unknown set '{name}': the presets are 1, 2, 3, 4, room and room-tof (or pass --config my-set.toml)"
+                "unknown set '{name}': the presets are 1, 2, 3, 4, room, room-tof and room-people (or pass --config my-set.toml)"
             ))),
         }
     }
@@ -252,7 +265,13 @@ impl SetDef {
             }),
             sensor: Some(sensor),
             sensor_params: None,
+            people: None,
         }
+    }
+
+    /// The range of people per sample.
+    pub fn people_range(&self) -> (u32, u32) {
+        self.people.unwrap_or((1, 1))
     }
 
     /// The sensor this set is seen through.
@@ -297,6 +316,17 @@ impl SetDef {
         }
         if self.clutter_count.0 > self.clutter_count.1 {
             return Err("clutter_count: min above max".into());
+        }
+        let (p0, p1) = self.people_range();
+        if p0 < 1 || p0 > p1 || p1 > MAX_PEOPLE {
+            return Err(format!(
+                "people: [{p0}, {p1}] must be an ordered range within 1..={MAX_PEOPLE}"
+            ));
+        }
+        if p1 > 1 && self.mount.is_none() {
+            return Err(
+                "people: more than one person needs a `mount` (they stand on its floor)".into(),
+            );
         }
         if self.cube_side_m.0 <= 0.0
             || self.sphere_radius_m.0 <= 0.0
