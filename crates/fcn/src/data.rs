@@ -41,8 +41,15 @@ impl Normalisation {
         }
     }
 
+    /// The network input of a pixel without a reading (depth 0): a value no depth maps to
+    /// (depths give [0, 2]), the same for generated and real frames.
+    pub const NO_READING: f32 = -1.0;
+
     #[inline]
     pub fn apply(&self, d: f32) -> f32 {
+        if d == 0.0 {
+            return Self::NO_READING;
+        }
         let d = if d.is_finite() {
             d.clamp(0.0, self.max_depth)
         } else {
@@ -82,7 +89,8 @@ impl Prep {
         (width / self.factor, height / self.factor)
     }
 
-    /// Downscales one image (block-min depth, label of the chosen pixel) and normalises the depth.
+    /// Downscales one image (the nearest reading of each block and the label of that pixel; a
+    /// block with no reading at all stays 0, "no reading") and normalises the depth.
     /// Returns the normalised input and the labels, both `w/k × h/k`.
     pub fn image(
         &self,
@@ -102,7 +110,8 @@ impl Prep {
                     let row = (r * k + dy) * width + c * k;
                     for dx in 0..k {
                         let d = depth[row + dx];
-                        if d < best.0 {
+                        // A hole (0) never wins over a reading.
+                        if d > 0.0 && d < best.0 {
                             best = (d, row + dx);
                         }
                     }
@@ -262,8 +271,10 @@ impl DataSet {
         let mut counts = [0u64; NUM_CLASSES];
         for &i in items.iter().step_by(step) {
             let b = self.batch(&readers, &[i], prep)?;
-            for &l in &b.label {
-                counts[(l as usize).min(NUM_CLASSES - 1)] += 1;
+            for (&l, &x) in b.label.iter().zip(&b.input) {
+                if x != Normalisation::NO_READING {
+                    counts[(l as usize).min(NUM_CLASSES - 1)] += 1;
+                }
             }
         }
         Ok(counts)
@@ -299,6 +310,73 @@ pub fn median_frequency_weights(counts: &[u64; NUM_CLASSES]) -> [f32; NUM_CLASSE
     w
 }
 
+/// How training weighs the classes in the loss.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ClassWeighting {
+    /// Every pixel alike (the thesis). On cluttered scenes the net can retreat to "all
+    /// background" (thesis Table 6.4).
+    #[default]
+    None,
+    /// Median-frequency balancing over all 13 classes (Eigen & Fergus 2015). Lifts the parts
+    /// far above the background, so short runs paint parts onto furniture and floors.
+    MedianFrequency,
+    /// Person against background first, then part against part: the background keeps weight
+    /// 1, the parts share a total weight of half the background's, split among them by median
+    /// frequency.
+    PersonBalanced,
+}
+
+impl std::str::FromStr for ClassWeighting {
+    type Err = String;
+    fn from_str(s: &str) -> std::result::Result<Self, String> {
+        match s {
+            "none" => Ok(Self::None),
+            "median-frequency" | "median" => Ok(Self::MedianFrequency),
+            "person-balanced" | "balanced" => Ok(Self::PersonBalanced),
+            _ => Err(format!(
+                "unknown class weighting '{s}' (none, median-frequency, person-balanced)"
+            )),
+        }
+    }
+}
+
+impl ClassWeighting {
+    /// The 13 weights for these class pixel counts; `None` for unweighted training.
+    pub fn weights(self, counts: &[u64; NUM_CLASSES]) -> Option<[f32; NUM_CLASSES]> {
+        match self {
+            Self::None => None,
+            Self::MedianFrequency => Some(median_frequency_weights(counts)),
+            Self::PersonBalanced => Some(person_balanced_weights(counts)),
+        }
+    }
+}
+
+/// See [`ClassWeighting::PersonBalanced`].
+pub fn person_balanced_weights(counts: &[u64; NUM_CLASSES]) -> [f32; NUM_CLASSES] {
+    let mut w = [1.0f32; NUM_CLASSES];
+    let (bg, person): (u64, u64) = (counts[0], counts[1..].iter().sum());
+    if bg == 0 || person == 0 {
+        return w;
+    }
+    let mut parts = *counts;
+    parts[0] = 0;
+    let mf = median_frequency_weights(&parts);
+    // Scale the part weights so that Σ w_c n_c over parts = bg / 2.
+    let mass: f64 = (1..NUM_CLASSES)
+        .map(|c| mf[c] as f64 * counts[c] as f64)
+        .sum();
+    let s = 0.5 * bg as f64 / mass.max(1e-9);
+    for c in 1..NUM_CLASSES {
+        w[c] = if counts[c] > 0 {
+            (mf[c] as f64 * s) as f32
+        } else {
+            (s as f32).max(1.0)
+        };
+    }
+    w
+}
+
 /// A prepared mini-batch: normalised depth `[n,1,h,w]` and labels `[n,h,w]`, row-major.
 #[derive(Debug, Clone)]
 pub struct Batch {
@@ -321,7 +399,8 @@ impl Batch {
     }
 
     /// Per-pixel loss targets `[n,13,h,w]`: one-hot labels times the class weight, and their sum
-    /// (the weighted-mean denominator, as PyTorch's weighted NLL).
+    /// (the weighted-mean denominator, as PyTorch's weighted NLL). Pixels without a reading
+    /// weigh 0: the network is never asked what it cannot see (its output there is set to 0).
     pub fn target_tensor(
         &self,
         weights: &[f32; NUM_CLASSES],
@@ -332,6 +411,9 @@ impl Batch {
         let mut total = 0f64;
         for b in 0..self.n {
             for p in 0..hw {
+                if self.input[b * hw + p] == Normalisation::NO_READING {
+                    continue;
+                }
                 let c = (self.label[b * hw + p] as usize).min(NUM_CLASSES - 1);
                 t[(b * NUM_CLASSES + c) * hw + p] = weights[c];
                 total += weights[c] as f64;
@@ -420,6 +502,59 @@ impl Drop for Loader {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn no_reading_is_its_own_input_value_never_wins_a_block_and_weighs_nothing() {
+        let prep = Prep {
+            factor: 2,
+            norm: Normalisation::from_max_depth(10.0),
+        };
+        // 4×2: block 0 holds a hole and two readings, block 1 only holes.
+        let depth = [0.0, 3.0, 0.0, 0.0, 2.0, 0.0, 0.0, 0.0];
+        let label = [9, 4, 7, 7, 5, 1, 7, 7];
+        let (x, y) = prep.image(&depth, Some(&label), 4, 2);
+        assert_eq!(
+            y,
+            vec![5, 7],
+            "the nearest reading's label; a hole block keeps its own"
+        );
+        assert_eq!(x[0], prep.norm.apply(2.0));
+        assert_eq!(x[1], Normalisation::NO_READING);
+        assert!(x[0] >= 0.0 && x[0] <= 2.0, "readings map into [0, 2]");
+        let b = Batch {
+            input: x,
+            label: y,
+            n: 1,
+            width: 2,
+            height: 1,
+            items: vec![0],
+        };
+        let (t, norm) = b.target_tensor(&[1.0; NUM_CLASSES], &Device::Cpu).unwrap();
+        let t = t.flatten_all().unwrap().to_vec1::<f32>().unwrap();
+        assert_eq!(norm, 1.0, "only the pixel with a reading counts");
+        assert_eq!(t.iter().sum::<f32>(), 1.0);
+    }
+
+    #[test]
+    fn person_balanced_weights_give_the_parts_half_the_background_mass() {
+        let mut counts = [0u64; NUM_CLASSES];
+        counts[0] = 90_000;
+        for (c, n) in counts.iter_mut().enumerate().skip(1) {
+            *n = 100 * c as u64;
+        }
+        let w = person_balanced_weights(&counts);
+        assert_eq!(w[0], 1.0);
+        let mass: f64 = (1..NUM_CLASSES)
+            .map(|c| w[c] as f64 * counts[c] as f64)
+            .sum();
+        assert!((mass - 45_000.0).abs() < 1.0, "{mass}");
+        assert!(w[1] > w[12], "rarer parts weigh more");
+        assert_eq!(
+            "person-balanced".parse::<ClassWeighting>(),
+            Ok(ClassWeighting::PersonBalanced)
+        );
+        assert!("fancy".parse::<ClassWeighting>().is_err());
+    }
 
     #[test]
     fn downscale_keeps_the_nearest_surface_and_its_label() {

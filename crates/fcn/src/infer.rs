@@ -39,8 +39,9 @@ impl Predictor {
         Ok(Self::new(Checkpoint::load(dir, device)?))
     }
 
-    /// Segments `n` depth images of `width`×`height` (raw metres, row-major, concatenated).
-    /// The model runs at its training scale; results are upsampled (nearest) to full size.
+    /// Segments `n` depth images of `width`×`height` (raw metres, row-major, concatenated; 0 =
+    /// no reading). The model runs at its training scale; results are upsampled (nearest) to
+    /// full size, and pixels without a reading are labelled 0.
     pub fn predict(
         &self,
         depth: &[f32],
@@ -86,6 +87,12 @@ impl Predictor {
                 width,
                 height,
             ));
+        }
+        // No reading, no label: a pixel without depth is no point of any person.
+        for (l, &d) in labels.iter_mut().zip(depth) {
+            if d == 0.0 {
+                *l = 0;
+            }
         }
         let prob = if with_prob {
             let p = candle_nn::ops::softmax(&scores, 1)?

@@ -35,7 +35,7 @@ pub struct TrainConfig {
     pub seed: u64,
     pub optimiser: Optimiser,
     pub warmup_steps: u64,
-    pub class_weights: bool,
+    pub class_weights: data::ClassWeighting,
     pub resume: bool,
     /// Overwrite an existing checkpoint in `out`.
     pub force: bool,
@@ -58,7 +58,7 @@ impl TrainConfig {
             seed: 0,
             optimiser: Optimiser::thesis(),
             warmup_steps: 100,
-            class_weights: false,
+            class_weights: data::ClassWeighting::None,
             resume: false,
             force: false,
             progress: true,
@@ -189,13 +189,11 @@ pub fn train(cfg: &TrainConfig, device: &Device) -> Result<TrainReport> {
             factor,
             norm: Normalisation::from_max_depth(meta.max_depth),
         };
-        let weights = if cfg.class_weights {
-            Some(
-                data::median_frequency_weights(&set.class_counts(&train_items, &prep, 500)?)
-                    .to_vec(),
-            )
-        } else {
-            None
+        let weights = match cfg.class_weights {
+            data::ClassWeighting::None => None,
+            w => w
+                .weights(&set.class_counts(&train_items, &prep, 500)?)
+                .map(|w| w.to_vec()),
         };
         let model = Model::new(cfg.arch, device, cfg.seed)?;
         let config = ModelConfig {

@@ -270,16 +270,19 @@ fn sensors_write_zero_for_no_reading_and_keep_the_true_labels() {
                 "{name} {i}: labels are the truth"
             );
             assert_eq!(a.sample.truth, b.sample.truth);
+            // The room preset reads out to 9.5 m (OpenNI's Kinect v1), room-tof to 4.5 m.
             let (lo, hi) = if name == "room" {
-                (0.8, 4.0)
+                (0.8, 9.5)
             } else {
                 (0.5, 4.5)
             };
             let (w, h) = (160usize, 120usize);
             let out = |t: f32| t >= 10.0 || t < lo || t > hi;
             for (k, (&d, &t)) in a.sample.depth.iter().zip(&b.sample.depth).enumerate() {
+                // Noise and disparity steps spread a reading past the range it was cut at
+                // (σ ≈ 15 cm and 28 cm steps near 9.5 m).
                 assert!(
-                    d == 0.0 || (d > lo - 0.1 && d < hi + 0.1),
+                    d == 0.0 || (d > lo - 0.1 && d < hi * 1.1 + 0.1),
                     "{name}: depth {d}"
                 );
                 // Lateral jitter may read a neighbour, so the neighbourhood must be out.

@@ -53,9 +53,11 @@ enum Cmd {
         /// Steps of linear learning-rate warm-up.
         #[arg(long, default_value_t = 100)]
         warmup: u64,
-        /// Median-frequency class weighting.
-        #[arg(long)]
-        class_weights: bool,
+        /// Class weighting in the loss: none (the thesis), median-frequency (all 13 classes;
+        /// `--class-weights` alone), or person-balanced (person against background, then part
+        /// against part; for room scenes).
+        #[arg(long, num_args = 0..=1, default_value = "none", default_missing_value = "median-frequency")]
+        class_weights: fcn::data::ClassWeighting,
         /// Train only on samples START..END of --data.
         #[arg(long)]
         train_range: Option<String>,

@@ -264,7 +264,14 @@ impl SetDef {
                 cut_share: 0.25,
             }),
             sensor: Some(sensor),
-            sensor_params: None,
+            // Kinect v1 through OpenNI (what ROS and PCL record) reads out to about 10 m, far
+            // beyond the 4 m "default range" (the real frame in ../shared/real reaches 9.8 m);
+            // a room model that blanked everything past 4 m would teach the network that far
+            // walls read 0. ToF keeps its rated range.
+            sensor_params: (sensor == SensorKind::KinectV1).then(|| SensorParams {
+                max_range_m: Some(9.5),
+                ..SensorParams::default()
+            }),
             people: None,
         }
     }
