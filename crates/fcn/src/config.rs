@@ -64,4 +64,7 @@ pub struct EpochReport {
     pub val_pixel_accuracy: Option<f64>,
     pub val_mean_class_accuracy: Option<f64>,
     pub val_mean_iou: Option<f64>,
+    /// Person-vs-background IoU on the validation data.
+    #[serde(default)]
+    pub val_person_iou: Option<f64>,
 }

@@ -32,6 +32,8 @@ pub struct Metrics {
     pub mean_class_accuracy: f64,
     pub iou: Vec<Option<f64>>,
     pub mean_iou: f64,
+    /// Person against background: every part counts as "person" (the real-frame measure).
+    pub person_iou: f64,
     pub pixels: u64,
 }
 
@@ -74,7 +76,24 @@ impl ConfusionMatrix {
                 xs.iter().sum::<f64>() / xs.len() as f64
             }
         };
+        let person = |t: usize, p: usize| (t > 0, p > 0);
+        let (mut tp, mut fp, mut fn_) = (0u64, 0u64, 0u64);
+        for t in 0..NUM_CLASSES {
+            for p in 0..NUM_CLASSES {
+                match person(t, p) {
+                    (true, true) => tp += self.counts[t][p],
+                    (false, true) => fp += self.counts[t][p],
+                    (true, false) => fn_ += self.counts[t][p],
+                    _ => {}
+                }
+            }
+        }
         Metrics {
+            person_iou: if tp + fp + fn_ > 0 {
+                tp as f64 / (tp + fp + fn_) as f64
+            } else {
+                0.0
+            },
             pixel_accuracy: if total > 0 {
                 diag as f64 / total as f64
             } else {
@@ -140,6 +159,7 @@ pub fn table(m: &Metrics) -> String {
     )
     .unwrap();
     writeln!(s, "mean IoU                {:.2} %", 100.0 * m.mean_iou).unwrap();
+    writeln!(s, "person IoU              {:.2} %", 100.0 * m.person_iou).unwrap();
     s
 }
 
@@ -180,6 +200,8 @@ mod tests {
         assert!((m.iou[0].unwrap() - 0.6).abs() < 1e-12);
         assert!((m.iou[1].unwrap() - 1.0 / 3.0).abs() < 1e-12);
         assert!((m.mean_iou - (0.6 + 1.0 / 3.0 + 1.0) / 3.0).abs() < 1e-12);
+        // Person vs background: TP 3 (1→1, 2→2, 2→2), FP 1 (0→1), FN 1 (1→0).
+        assert!((m.person_iou - 3.0 / 5.0).abs() < 1e-12);
         let csv = cm.to_csv();
         assert!(csv.starts_with("truth\\predicted,non_person,head_left"));
         assert!(csv.lines().nth(1).unwrap().starts_with("non_person,3,1,0"));

@@ -302,14 +302,16 @@ pub fn train(cfg: &TrainConfig, device: &Device) -> Result<TrainReport> {
             val_pixel_accuracy: val.as_ref().map(|m| m.pixel_accuracy),
             val_mean_class_accuracy: val.as_ref().map(|m| m.mean_class_accuracy),
             val_mean_iou: val.as_ref().map(|m| m.mean_iou),
+            val_person_iou: val.as_ref().map(|m| m.person_iou),
         };
         if cfg.progress {
             let v = match &val {
                 Some(m) => format!(
-                    ", validation: pixel accuracy {:.2} %, mean class accuracy {:.2} %, mean IoU {:.2} %",
+                    ", validation: pixel accuracy {:.2} %, mean class accuracy {:.2} %, mean IoU {:.2} %, person IoU {:.2} %",
                     100.0 * m.pixel_accuracy,
                     100.0 * m.mean_class_accuracy,
-                    100.0 * m.mean_iou
+                    100.0 * m.mean_iou,
+                    100.0 * m.person_iou
                 ),
                 None => String::new(),
             };
