@@ -121,4 +121,58 @@ impl Camera {
     pub fn pixels(&self) -> usize {
         self.width * self.height
     }
+
+    /// A depth camera's nominal factory camera by name (see [`Camera::PRESETS`]). Nominal: each
+    /// unit differs by a few pixels; users with a calibrated camera pass its own intrinsics.
+    pub fn preset(name: &str) -> crate::Result<Self> {
+        let k = |fx, fy, cx, cy| Intrinsics { fx, fy, cx, cy };
+        let (w, h, i) = match name {
+            // The OpenNI / ROS default for the Kinect v1 depth camera; the thesis' camera.
+            "kinect-v1" => (640, 480, k(525.0, 525.0, 319.5, 239.5)),
+            // Kinect v2 (Kinect for Windows / Xbox One) depth: factory intrinsics read by
+            // libfreenect2 from one device (OpenKinect/libfreenect2 issue #41: fx = fy = 365.40,
+            // cx = 260.93, cy = 205.59; a second unit read 368.10 / 261.70 / 202.52).
+            "kinect-v2" => (512, 424, k(365.4, 365.4, 260.9, 205.6)),
+            // Azure Kinect DK, NFOV unbinned depth (640×576): fx ≈ fy ≈ 504 is the value device
+            // calibrations commonly report; not checked against a device here. The SDK's 75°×65°
+            // field of view is the hexagonal mask's extent, not a pinhole box. Principal point at
+            // the nominal centre.
+            "azure-kinect" => (640, 576, k(504.0, 504.0, 320.0, 288.0)),
+            // Intel RealSense D435 depth at 640×480 (the 640×480 Z16 mode; its 848×480 mode
+            // sees the full 87° but is not chosen here): one unit's `rs-enumerate-devices -c`
+            // listing (realsenseai/realsense-ros issue #2788: fx = fy = 384.21, ppx = 319.48,
+            // ppy = 236.35).
+            "realsense-d435" => (640, 480, k(384.2, 384.2, 319.5, 236.4)),
+            _ => {
+                return Err(crate::Error::Unknown(format!(
+                    "unknown camera preset '{name}' (known: {})",
+                    Self::PRESETS.join(", ")
+                )))
+            }
+        };
+        Ok(Self::new(w, h, i, Self::default().max_depth))
+    }
+
+    /// Names [`Camera::preset`] knows.
+    pub const PRESETS: [&'static str; 4] =
+        ["kinect-v1", "kinect-v2", "azure-kinect", "realsense-d435"];
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn presets_are_known_by_name_and_unknown_ones_list_the_known() {
+        assert_eq!(Camera::preset("kinect-v1").unwrap(), Camera::default());
+        for name in Camera::PRESETS {
+            let c = Camera::preset(name).unwrap();
+            // Principal point within a few pixels of the image centre, square pixels.
+            assert!((c.cx - c.width as f64 / 2.0).abs() < 8.0, "{name}: {c:?}");
+            assert!((c.cy - c.height as f64 / 2.0).abs() < 8.0, "{name}: {c:?}");
+            assert_eq!(c.fx, c.fy, "{name}");
+        }
+        let e = Camera::preset("kinect-v3").unwrap_err().to_string();
+        assert!(e.contains("kinect-v3") && e.contains("azure-kinect, realsense-d435"), "{e}");
+    }
 }

@@ -28,6 +28,12 @@ pub enum Error {
         dataset: String,
         why: String,
     },
+    /// A depth frame (PNG, PCD, HDF5 input of `fcn predict`) that cannot be read as one.
+    #[error("{path}: {why}")]
+    Frame { path: PathBuf, why: String },
+    /// A setting that names no known thing (e.g. an unknown camera preset).
+    #[error("{0}")]
+    Unknown(String),
     #[error("{path}: sample {index} out of range (file holds {len})")]
     OutOfRange {
         path: PathBuf,

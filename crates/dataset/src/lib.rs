@@ -33,6 +33,7 @@ mod attrs;
 mod camera;
 pub mod classes;
 mod error;
+pub mod frames;
 mod merge;
 mod meta;
 mod pack;
