@@ -5,6 +5,8 @@ use std::path::PathBuf;
 
 use serde::{Deserialize, Serialize};
 
+use dataset::{Camera, Intrinsics};
+
 use crate::data::{Normalisation, Prep};
 use crate::model::Arch;
 use crate::optim::Optimiser;
@@ -19,6 +21,10 @@ pub struct ModelConfig {
     /// Image size of the training files (full resolution).
     pub width: usize,
     pub height: usize,
+    /// The training files' camera at their full resolution (from their metadata). `None` in
+    /// checkpoints from before it was recorded: [`ModelConfig::camera`] then assumes Kinect v1.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub camera: Option<Camera>,
     /// Network input scale (0.25: 640×480 files are seen at 160×120).
     pub scale: f32,
     pub factor: usize,
@@ -38,6 +44,25 @@ impl ModelConfig {
             factor: self.factor,
             norm: self.normalisation,
         }
+    }
+
+    /// The camera the model was trained for: the recorded one, else (older checkpoints) the
+    /// Kinect v1 camera at the recorded width×height.
+    pub fn camera(&self) -> Camera {
+        self.camera.unwrap_or_else(|| {
+            Camera::new(
+                self.width,
+                self.height,
+                Intrinsics::kinect(self.width, self.height),
+                self.normalisation.max_depth,
+            )
+        })
+    }
+
+    /// Focal lengths (px) of one network input pixel: the training camera's over the factor.
+    pub fn net_focal(&self) -> (f64, f64) {
+        let c = self.camera();
+        (c.fx / self.factor as f64, c.fy / self.factor as f64)
     }
 }
 

@@ -32,6 +32,9 @@ pub enum Error {
         found: String,
         expected: String,
     },
+    /// An input (a frame, a file of another camera) that cannot be predicted, and why.
+    #[error("{path}: {why}")]
+    Input { path: PathBuf, why: String },
     #[error("{path}: {source}")]
     Io {
         path: PathBuf,

@@ -35,7 +35,8 @@ pub struct EvalConfig {
 }
 
 /// Runs the model over the data at the files' full resolution (predictions of a scaled model
-/// are upsampled, nearest) and counts the confusion matrix.
+/// are upsampled, nearest; files of another camera are resampled to the model's pixel size)
+/// and counts the confusion matrix.
 pub fn evaluate(cfg: &EvalConfig, device: &Device) -> Result<EvalReport> {
     let ck = Checkpoint::load(&cfg.model, device)?;
     let set = DataSet::open(&cfg.data)?;
@@ -52,6 +53,19 @@ pub fn evaluate(cfg: &EvalConfig, device: &Device) -> Result<EvalReport> {
     };
     let readers = set.readers()?;
     let (w, h) = (set.meta().width, set.meta().height);
+    // Files of another camera than the model's are resampled to its pixel size; say so.
+    let k = set.meta().intrinsics;
+    if !predictor.is_native(w, h, &k) {
+        let r = predictor.resampler(w, h, &k).map_err(|why| Error::Input {
+            path: cfg.data[0].clone(),
+            why,
+        })?;
+        eprintln!(
+            "note: {}: {}",
+            cfg.data[0].display(),
+            predictor.resample_note(&r, &k)
+        );
+    }
     let mut cm = ConfusionMatrix::default();
     for chunk in items.chunks(cfg.batch.max(1)) {
         let mut depth = Vec::with_capacity(chunk.len() * w * h);
@@ -61,7 +75,7 @@ pub fn evaluate(cfg: &EvalConfig, device: &Device) -> Result<EvalReport> {
             depth.extend(readers[f].depth(j)?);
             truth.extend(readers[f].label(j)?);
         }
-        let pred = predictor.predict(&depth, chunk.len(), w, h, false)?;
+        let (pred, _) = predictor.predict_camera(&depth, chunk.len(), w, h, &k, false)?;
         cm.add(&truth, &pred.labels);
     }
     if let Some(dir) = &cfg.confusion_out {

@@ -5,12 +5,16 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use candle_core::{Device, Tensor};
-use dataset::{classes::colour, Compression, Kind, Meta, Reader, Writer, NUM_CLASSES};
+use dataset::frames::{self, FrameFile, FrameFormat};
+use dataset::{
+    classes::colour, Camera, Compression, Intrinsics, Kind, Meta, Reader, Writer, NUM_CLASSES,
+};
 
 use crate::checkpoint::Checkpoint;
-use crate::data::upsample_nearest;
+use crate::data::{upsample_nearest, Prep};
 use crate::error::{Error, Result};
 use crate::model::Model;
+use crate::resample::Resampler;
 
 /// Argmax labels [n·h·w] of a batch of inputs [n,1,h,w].
 pub fn argmax(model: &Model, x: &Tensor) -> Result<Vec<u8>> {
@@ -41,6 +45,8 @@ impl Predictor {
 
     /// Segments `n` depth images of `width`×`height` (raw metres, row-major, concatenated).
     /// The model runs at its training scale; results are upsampled (nearest) to full size.
+    /// This assumes the images come from the model's training camera; see
+    /// [`Predictor::predict_camera`] for images of any camera.
     pub fn predict(
         &self,
         depth: &[f32],
@@ -65,6 +71,39 @@ impl Predictor {
                     .0,
             );
         }
+        let (small, q) = self.run(input, n, w, h, with_prob)?;
+        let up = |v: &[u8], planes: usize| {
+            let per = planes * w * h;
+            let mut out = Vec::with_capacity(n * planes * px);
+            for i in 0..n {
+                out.extend(upsample_nearest(
+                    &v[i * per..(i + 1) * per],
+                    planes,
+                    w,
+                    h,
+                    prep.factor,
+                    width,
+                    height,
+                ));
+            }
+            out
+        };
+        Ok(Prediction {
+            labels: up(&small, 1),
+            prob: q.map(|q| up(&q, NUM_CLASSES)),
+        })
+    }
+
+    /// Runs the network on `n` normalised inputs of `w`×`h`: argmax labels and, when asked,
+    /// probabilities ×255, both at the input's size.
+    fn run(
+        &self,
+        input: Vec<f32>,
+        n: usize,
+        w: usize,
+        h: usize,
+        with_prob: bool,
+    ) -> Result<(Vec<u8>, Option<Vec<u8>>)> {
         let model = &self.checkpoint.model;
         let x = Tensor::from_vec(input, (n, 1, h, w), model.device())?;
         let scores = model.forward(&x)?;
@@ -75,44 +114,111 @@ impl Predictor {
             .into_iter()
             .map(|v| v as u8)
             .collect();
-        let mut labels = Vec::with_capacity(n * px);
-        for i in 0..n {
-            labels.extend(upsample_nearest(
-                &small[i * w * h..(i + 1) * w * h],
-                1,
-                w,
-                h,
-                prep.factor,
-                width,
-                height,
-            ));
-        }
         let prob = if with_prob {
             let p = candle_nn::ops::softmax(&scores, 1)?
                 .flatten_all()?
                 .to_vec1::<f32>()?;
-            let q: Vec<u8> = p
-                .iter()
-                .map(|&v| (v * 255.0).round().clamp(0.0, 255.0) as u8)
-                .collect();
-            let per = NUM_CLASSES * w * h;
-            let mut out = Vec::with_capacity(n * NUM_CLASSES * px);
-            for i in 0..n {
-                out.extend(upsample_nearest(
-                    &q[i * per..(i + 1) * per],
-                    NUM_CLASSES,
-                    w,
-                    h,
-                    prep.factor,
-                    width,
-                    height,
-                ));
-            }
-            Some(out)
+            Some(
+                p.iter()
+                    .map(|&v| (v * 255.0).round().clamp(0.0, 255.0) as u8)
+                    .collect(),
+            )
         } else {
             None
         };
-        Ok(Prediction { labels, prob })
+        Ok((small, prob))
+    }
+
+    /// The camera the model was trained for (training files' size and intrinsics).
+    pub fn camera(&self) -> Camera {
+        self.checkpoint.config.camera()
+    }
+
+    /// Whether `width`×`height` images with intrinsics `k` are what the model was trained on:
+    /// the training files' size and focal lengths (within 0.1 %).
+    pub fn is_native(&self, width: usize, height: usize, k: &Intrinsics) -> bool {
+        let c = self.camera();
+        let near = |a: f64, b: f64| (a - b).abs() <= 1e-3 * b.abs();
+        (width, height) == (c.width, c.height) && near(k.fx, c.fx) && near(k.fy, c.fy)
+    }
+
+    /// The mapping of `width`×`height` frames with intrinsics `k` onto the model's pixel size,
+    /// or why such frames cannot be predicted.
+    pub fn resampler(
+        &self,
+        width: usize,
+        height: usize,
+        k: &Intrinsics,
+    ) -> std::result::Result<Resampler, String> {
+        let (fx, fy) = self.checkpoint.config.net_focal();
+        Resampler::new(width, height, k, fx, fy)
+    }
+
+    /// Segments `n` images of any camera: the model's own camera as in training
+    /// ([`Predictor::predict`]), any other resampled to the model's pixel size
+    /// ([`Predictor::predict_resampled`]). The second value says which, for the user.
+    pub fn predict_camera(
+        &self,
+        depth: &[f32],
+        n: usize,
+        width: usize,
+        height: usize,
+        k: &Intrinsics,
+        with_prob: bool,
+    ) -> Result<(Prediction, Option<String>)> {
+        if self.is_native(width, height, k) {
+            return Ok((self.predict(depth, n, width, height, with_prob)?, None));
+        }
+        let r = self
+            .resampler(width, height, k)
+            .map_err(|why| Error::Invalid(format!("{width}×{height} images: {why}")))?;
+        let note = self.resample_note(&r, k);
+        Ok((self.predict_resampled(&r, depth, n, with_prob)?, Some(note)))
+    }
+
+    /// What happens to frames of `r`'s camera, in one line.
+    pub fn resample_note(&self, r: &Resampler, k: &Intrinsics) -> String {
+        let c = self.camera();
+        format!(
+            "the model was trained on {}×{} images (fx {:.1}, fy {:.1}); these are {}×{} (fx {:.1}, fy {:.1}): {}",
+            c.width, c.height, c.fx, c.fy, r.width, r.height, k.fx, k.fy, r.describe()
+        )
+    }
+
+    /// Segments `n` frames through `r`: each resampled (min of the valid readings) to the
+    /// network grid, labels (and probabilities) mapped back to the frame's pixels.
+    pub fn predict_resampled(
+        &self,
+        r: &Resampler,
+        depth: &[f32],
+        n: usize,
+        with_prob: bool,
+    ) -> Result<Prediction> {
+        let px = r.width * r.height;
+        let (w, h) = (r.net_width, r.net_height);
+        // The grid already is the network's: normalise only.
+        let prep = Prep {
+            factor: 1,
+            ..self.checkpoint.config.prep()
+        };
+        let mut input = Vec::with_capacity(n * w * h);
+        for i in 0..n {
+            let d = r.depth(&depth[i * px..(i + 1) * px]);
+            input.extend(prep.image(&d, None, w, h).0);
+        }
+        let (small, q) = self.run(input, n, w, h, with_prob)?;
+        let back = |v: &[u8], planes: usize| {
+            let per = planes * w * h;
+            let mut out = Vec::with_capacity(n * planes * px);
+            for i in 0..n {
+                out.extend(r.back(&v[i * per..(i + 1) * per], planes));
+            }
+            out
+        };
+        Ok(Prediction {
+            labels: back(&small, 1),
+            prob: q.map(|q| back(&q, NUM_CLASSES)),
+        })
     }
 }
 
@@ -138,6 +244,8 @@ pub struct PredictReport {
     pub images: usize,
     pub seconds: f64,
     pub previews: Vec<PathBuf>,
+    /// What was said on stderr (e.g. that images were resampled to the model's pixel size).
+    pub notes: Vec<String>,
 }
 
 /// Predicts every sample of `cfg.data` into the predictions file `cfg.out`.
@@ -155,11 +263,33 @@ pub fn predict(cfg: &PredictConfig, device: &Device) -> Result<PredictReport> {
     let (w, h) = (meta.width, meta.height);
     let start = Instant::now();
     let mut previews = Vec::new();
+    let mut notes = Vec::new();
     let batch = cfg.batch.max(1);
+    let resampler = if predictor.is_native(w, h, &meta.intrinsics) {
+        None
+    } else {
+        let r = predictor
+            .resampler(w, h, &meta.intrinsics)
+            .map_err(|why| Error::Input {
+                path: cfg.data.clone(),
+                why,
+            })?;
+        let note = format!(
+            "{}: {}",
+            cfg.data.display(),
+            predictor.resample_note(&r, &meta.intrinsics)
+        );
+        eprintln!("note: {note}");
+        notes.push(note);
+        Some(r)
+    };
     for s in (0..meta.len).step_by(batch) {
         let e = (s + batch).min(meta.len);
         let depth = reader.depth_range(s..e)?;
-        let p = predictor.predict(&depth, e - s, w, h, cfg.prob)?;
+        let p = match &resampler {
+            None => predictor.predict(&depth, e - s, w, h, cfg.prob)?,
+            Some(r) => predictor.predict_resampled(r, &depth, e - s, cfg.prob)?,
+        };
         let truth = if cfg.preview.is_some() && previews.len() < cfg.preview_count {
             Some(reader.label_range(s..e)?)
         } else {
@@ -196,6 +326,7 @@ pub fn predict(cfg: &PredictConfig, device: &Device) -> Result<PredictReport> {
         images: meta.len,
         seconds: start.elapsed().as_secs_f64(),
         previews,
+        notes,
     })
 }
 
@@ -225,5 +356,283 @@ pub fn write_preview(
     img.save(path).map_err(|source| Error::Image {
         path: path.into(),
         source,
+    })
+}
+
+/// Where the intrinsics of frames whose file holds none (PNGs) come from.
+#[derive(Debug, Clone, PartialEq)]
+pub enum CameraHint {
+    /// `--camera NAME`: a preset, at its own size or scaled to frames of the same aspect ratio.
+    Preset(String, Camera),
+    /// `--intrinsics fx,fy,cx,cy`: for frames of any size.
+    Intrinsics(Intrinsics),
+}
+
+impl CameraHint {
+    /// `--camera NAME`.
+    pub fn preset(name: &str) -> Result<Self> {
+        Ok(Self::Preset(name.into(), Camera::preset(name)?))
+    }
+
+    /// `--intrinsics fx,fy,cx,cy` (pixels).
+    pub fn parse_intrinsics(s: &str) -> Result<Self> {
+        let bad = || {
+            Error::Invalid(format!(
+                "--intrinsics '{s}': expected fx,fy,cx,cy in pixels, e.g. 525,525,319.5,239.5"
+            ))
+        };
+        let v: Vec<f64> = s
+            .split(',')
+            .map(|w| w.trim().parse::<f64>().map_err(|_| bad()))
+            .collect::<Result<_>>()?;
+        match v[..] {
+            [fx, fy, cx, cy] if fx > 0.0 && fy > 0.0 && cx.is_finite() && cy.is_finite() => {
+                Ok(Self::Intrinsics(Intrinsics { fx, fy, cx, cy }))
+            }
+            _ => Err(bad()),
+        }
+    }
+}
+
+/// Settings of one `fcn predict --input` run.
+#[derive(Debug, Clone)]
+pub struct FramesConfig {
+    pub model: PathBuf,
+    /// Files, folders (their *.png, *.pcd, *.h5) and glob patterns.
+    pub inputs: Vec<PathBuf>,
+    /// Output folder: predictions.h5 and per frame `<stem>.labels.png`, `<stem>.classes.png`.
+    pub out: PathBuf,
+    /// For frames whose file holds no intrinsics.
+    pub camera: Option<CameraHint>,
+    /// Units per metre of 16-bit PNGs (1000: millimetres).
+    pub png_units_per_metre: f32,
+    pub force: bool,
+}
+
+/// What [`predict_frames`] did.
+#[derive(Debug, Clone)]
+pub struct FramesReport {
+    pub predictions: PathBuf,
+    pub frames: usize,
+    /// The labels and classes PNGs, two per frame.
+    pub pngs: Vec<PathBuf>,
+    /// Wall-clock of the whole run (reading, predicting, writing).
+    pub seconds: f64,
+    /// Per frame: resampling, network and mapping back only.
+    pub predict_seconds: Vec<f64>,
+    /// What was said on stderr.
+    pub notes: Vec<String>,
+}
+
+/// The predictions file of a `--input` run, inside `out`.
+pub const PREDICTIONS: &str = "predictions.h5";
+
+/// The intrinsics of `frame`: the file's (PCD points, HDF5 attributes), else the hint's, else
+/// an error. The second value is a note for the user, where there is something to say.
+fn frame_intrinsics(
+    frame: &frames::DepthFrame,
+    hint: &Option<CameraHint>,
+) -> Result<(Intrinsics, Option<String>)> {
+    let (w, h) = (frame.width, frame.height);
+    if let Some(k) = frame.intrinsics {
+        let note = hint.as_ref().map(|_| {
+            format!(
+                "{}: intrinsics from the file (fx {:.2}, fy {:.2}, cx {:.2}, cy {:.2}); --camera/--intrinsics apply only to files without them",
+                frame.path.display(), k.fx, k.fy, k.cx, k.cy
+            )
+        });
+        return Ok((k, note));
+    }
+    match hint {
+        Some(CameraHint::Intrinsics(k)) => Ok((*k, None)),
+        Some(CameraHint::Preset(name, c)) if (c.width, c.height) == (w, h) => {
+            Ok((c.intrinsics(), None))
+        }
+        Some(CameraHint::Preset(name, c)) if w * c.height == h * c.width => {
+            let k = c.intrinsics().scaled((c.width, c.height), (w, h));
+            let note = format!(
+                "{}: {w}×{h}, camera preset {name} ({}×{}) scaled to it: fx {:.2}, fy {:.2}",
+                frame.path.display(),
+                c.width,
+                c.height,
+                k.fx,
+                k.fy
+            );
+            Ok((k, Some(note)))
+        }
+        Some(CameraHint::Preset(name, c)) => Err(Error::Input {
+            path: frame.path.clone(),
+            why: format!(
+                "the frame is {w}×{h} but camera preset {name} is {}×{} (another aspect ratio); pass this camera's --intrinsics fx,fy,cx,cy",
+                c.width, c.height
+            ),
+        }),
+        None => Err(Error::Input {
+            path: frame.path.clone(),
+            why: format!(
+                "the file holds no camera intrinsics; pass --camera PRESET ({}) or --intrinsics fx,fy,cx,cy",
+                Camera::PRESETS.join(", ")
+            ),
+        }),
+    }
+}
+
+/// Output name stems, one per file: the file stem, or the whole file name where two inputs
+/// share a stem (a.png and a.pcd).
+fn stems(files: &[FrameFile]) -> Vec<String> {
+    let stem = |f: &FrameFile| {
+        f.path()
+            .file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_else(|| "frame".into())
+    };
+    let all: Vec<String> = files.iter().map(stem).collect();
+    files
+        .iter()
+        .zip(&all)
+        .map(|(f, s)| {
+            if all.iter().filter(|t| *t == s).count() > 1 {
+                f.path()
+                    .file_name()
+                    .map(|n| n.to_string_lossy().into_owned())
+                    .unwrap_or_else(|| s.clone())
+            } else {
+                s.clone()
+            }
+        })
+        .collect()
+}
+
+/// Predicts real depth frames (16-bit PNGs, organised PCDs, HDF5 samples files) into
+/// `out/predictions.h5` (a predictions file of the contract) and, per frame,
+/// `<stem>.labels.png` (Table 3.1 colours) and `<stem>.classes.png` (16-bit class ids).
+/// Frames of another camera than the model's are resampled to its pixel size, and stderr says
+/// so.
+pub fn predict_frames(cfg: &FramesConfig, device: &Device) -> Result<FramesReport> {
+    let start = Instant::now();
+    let predictor = Predictor::load(&cfg.model, device)?;
+    let paths = frames::open_frames(&cfg.inputs)?;
+    // Every header first: a bad file fails the run before anything is written.
+    let files: Vec<FrameFile> = paths
+        .iter()
+        .map(|p| FrameFile::open_with(p, cfg.png_units_per_metre))
+        .collect::<std::result::Result<_, _>>()?;
+    let first = &files[0];
+    let (w, h) = (first.width(), first.height());
+    for f in &files[1..] {
+        if (f.width(), f.height()) != (w, h) {
+            return Err(Error::SizeMismatch {
+                path: f.path().into(),
+                width: f.width(),
+                height: f.height(),
+                first: first.path().into(),
+                first_width: w,
+                first_height: h,
+            });
+        }
+    }
+    if cfg.camera.is_none() {
+        if let Some(f) = files
+            .iter()
+            .find(|f| FrameFormat::of(f.path()) == Some(FrameFormat::Png16))
+        {
+            return Err(Error::Input {
+                path: f.path().into(),
+                why: format!(
+                    "a depth PNG holds no camera intrinsics; pass --camera PRESET ({}) or --intrinsics fx,fy,cx,cy",
+                    Camera::PRESETS.join(", ")
+                ),
+            });
+        }
+    }
+    let total: usize = files.iter().map(|f| f.len()).sum();
+    let names = stems(&files);
+    std::fs::create_dir_all(&cfg.out).map_err(Error::io(&cfg.out))?;
+    let pred_path = cfg.out.join(PREDICTIONS);
+
+    let mut notes: Vec<String> = Vec::new();
+    let note = |n: String, notes: &mut Vec<String>| {
+        if !notes.contains(&n) {
+            eprintln!("note: {n}");
+            notes.push(n);
+        }
+    };
+    let mut writer: Option<Writer> = None;
+    let mut pngs = Vec::new();
+    let mut predict_seconds = Vec::with_capacity(total);
+    let mut slot = 0;
+    for (file, stem) in files.iter().zip(&names) {
+        for i in 0..file.len() {
+            let frame = file.read(i)?;
+            let (k, n) = frame_intrinsics(&frame, &cfg.camera)?;
+            if let Some(n) = n {
+                note(n, &mut notes);
+            }
+            let r = predictor.resampler(w, h, &k).map_err(|why| Error::Input {
+                path: frame.path.clone(),
+                why: format!("cannot be brought to the model's pixel size: {why}"),
+            })?;
+            if !predictor.is_native(w, h, &k) {
+                note(predictor.resample_note(&r, &k), &mut notes);
+            }
+            if writer.is_none() {
+                let meta = Meta {
+                    kind: Kind::Predictions,
+                    len: total,
+                    width: w,
+                    height: h,
+                    intrinsics: k,
+                    max_depth: predictor.checkpoint.config.normalisation.max_depth,
+                    joint_names: Vec::new(),
+                    shape_names: Vec::new(),
+                    set_json: "{}".into(),
+                    generator: format!("fcn {} predict", env!("CARGO_PKG_VERSION")),
+                    global_seed: 0,
+                    source: cfg
+                        .inputs
+                        .iter()
+                        .map(|p| p.display().to_string())
+                        .collect::<Vec<_>>()
+                        .join(" "),
+                };
+                writer = Some(Writer::create(
+                    &pred_path,
+                    &meta,
+                    Compression::Gzip1,
+                    cfg.force,
+                )?);
+            }
+            let t = Instant::now();
+            let p = predictor.predict_resampled(&r, &frame.depth, 1, false)?;
+            predict_seconds.push(t.elapsed().as_secs_f64());
+            let wr = writer.as_mut().expect("created above");
+            wr.write_prediction(slot, slot as u64, &p.labels, None)?;
+            let name = match frame.index {
+                Some(ix) if file.len() > 1 => format!("{stem}-{ix:06}"),
+                _ => stem.clone(),
+            };
+            let labels_png = cfg.out.join(format!("{name}.labels.png"));
+            dataset::label_image(&p.labels, w, h)
+                .save(&labels_png)
+                .map_err(|source| Error::Image {
+                    path: labels_png.clone(),
+                    source,
+                })?;
+            let classes_png = cfg.out.join(format!("{name}.classes.png"));
+            let ids: Vec<u16> = p.labels.iter().map(|&l| l as u16).collect();
+            frames::write_grey16(&classes_png, &ids, w, h)?;
+            pngs.push(labels_png);
+            pngs.push(classes_png);
+            slot += 1;
+        }
+    }
+    let predictions = writer.expect("at least one frame").finish()?;
+    Ok(FramesReport {
+        predictions,
+        frames: total,
+        pngs,
+        seconds: start.elapsed().as_secs_f64(),
+        predict_seconds,
+        notes,
     })
 }

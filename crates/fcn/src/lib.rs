@@ -6,6 +6,7 @@
 //! * [`train`], [`optim`]: the training loop, Torch7 SGD and AdamW.
 //! * [`eval`]: confusion matrix, per-class table (Tables 6.1–6.4), mean IoU.
 //! * [`infer`]: masks (and probabilities) into an HDF5 predictions file, PNG previews.
+//! * [`resample`]: frames of other cameras at the model's pixel size, labels mapped back.
 //! * [`checkpoint`]: safetensors weights + JSON config.
 //! * [`ops`]: the hot CPU operations.
 //! * [`bench`]: training and inference throughput.
@@ -22,6 +23,7 @@ pub mod metrics;
 pub mod model;
 pub mod ops;
 pub mod optim;
+pub mod resample;
 pub mod train;
 
 pub use device::{device, DeviceKind};

@@ -66,6 +66,13 @@ impl TrainConfig {
     }
 }
 
+/// The `--scale` that follows the files: 1/k with k the integer that brings `width` nearest
+/// to 160 network pixels (640×480 -> 0.25, i.e. 160×120, the thesis' input; 40 -> 1).
+pub fn default_scale(width: usize) -> f32 {
+    let k = ((width as f64 / 160.0).round() as usize).max(1);
+    1.0 / k as f32
+}
+
 /// What [`train`] did.
 #[derive(Debug, Clone)]
 pub struct TrainReport {
@@ -162,6 +169,8 @@ pub fn train(cfg: &TrainConfig, device: &Device) -> Result<TrainReport> {
     let (model, mut config, mut opt) = if cfg.resume {
         let ck = Checkpoint::load_arch(&cfg.out, device, cfg.arch)?;
         let mut config = ck.config;
+        // Checkpoints from before the camera was recorded learn it from the files they resume on.
+        config.camera.get_or_insert(meta.camera());
         if (config.width, config.height) != (meta.width, meta.height) {
             return Err(Error::SizeMismatch {
                 path: cfg.data[0].clone(),
@@ -207,6 +216,7 @@ pub fn train(cfg: &TrainConfig, device: &Device) -> Result<TrainReport> {
                 .collect(),
             width: meta.width,
             height: meta.height,
+            camera: Some(meta.camera()),
             scale: cfg.scale,
             factor,
             normalisation: prep.norm,

@@ -39,9 +39,10 @@ enum Cmd {
         epochs: usize,
         #[arg(long, default_value_t = 8)]
         batch: usize,
-        /// Input scale: 0.25 trains 640×480 files at 160×120 (must be 1/k).
-        #[arg(long, default_value_t = 0.25)]
-        scale: f32,
+        /// Input scale, 1/k (0.25 trains 640×480 files at 160×120). Default: follows the
+        /// files, the 1/k that brings their width nearest to 160 network pixels.
+        #[arg(long)]
+        scale: Option<f32>,
         #[arg(long, default_value_t = 0)]
         seed: u64,
         /// sgd (thesis: lr 0.1, decay 1e-3, wd 1e-4, momentum 0.5) or adamw (lr 1e-3).
@@ -94,14 +95,32 @@ enum Cmd {
         #[command(flatten)]
         device: DeviceArg,
     },
-    /// Predict masks into an HDF5 predictions file (kind "predictions").
+    /// Predict masks: of a samples file (--data; --out is an HDF5 predictions file) or of real
+    /// depth frames (--input; --out is a folder: predictions.h5 and per frame
+    /// <stem>.labels.png and <stem>.classes.png).
     Predict {
-        #[arg(long)]
+        /// Checkpoint directory written by `fcn train`.
+        #[arg(long, default_value = "model")]
         model: PathBuf,
-        #[arg(long)]
-        data: PathBuf,
+        /// A samples file (HDF5) of the contract.
+        #[arg(long, conflicts_with_all = ["input", "camera", "intrinsics"], required_unless_present = "input")]
+        data: Option<PathBuf>,
+        /// Depth frames: 16-bit PNGs (millimetres, 0 = no reading), organised PCDs, HDF5
+        /// samples files, folders of them, glob patterns ('frames/*.png').
+        #[arg(long, num_args = 1..)]
+        input: Vec<PathBuf>,
         #[arg(long)]
         out: PathBuf,
+        /// Camera of frames whose file holds no intrinsics (PNGs): kinect-v1, kinect-v2,
+        /// azure-kinect, realsense-d435 (nominal values; a calibrated camera: --intrinsics).
+        #[arg(long, conflicts_with = "intrinsics")]
+        camera: Option<String>,
+        /// fx,fy,cx,cy in pixels, for frames whose file holds no intrinsics.
+        #[arg(long)]
+        intrinsics: Option<String>,
+        /// Units per metre of 16-bit depth PNGs (1000: millimetres; the TUM RGB-D set: 5000).
+        #[arg(long, default_value_t = 1000.0)]
+        png_units_per_metre: f32,
         /// Also store per-class probabilities (u8, ×255).
         #[arg(long)]
         prob: bool,
@@ -157,6 +176,24 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             device,
         } => {
             let dev = fcn::device(device.device)?;
+            let scale = match scale {
+                Some(s) => s,
+                None if resume => 0.25, // the checkpoint's own scale is kept
+                None => {
+                    let first = data.first().cloned().unwrap_or_default();
+                    let m = dataset::Reader::open_samples(&first)?.meta().clone();
+                    let s = train::default_scale(m.width);
+                    let k = (1.0 / s).round() as usize;
+                    eprintln!(
+                        "note: --scale {s} ({}×{} files -> {}×{} network input); pass --scale to choose",
+                        m.width,
+                        m.height,
+                        m.width / k,
+                        m.height / k
+                    );
+                    s
+                }
+            };
             let mut opt = match optimiser.as_str() {
                 "sgd" => Optimiser::thesis(),
                 "adamw" => Optimiser::adamw(),
@@ -232,7 +269,11 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         Cmd::Predict {
             model,
             data,
+            input,
             out,
+            camera,
+            intrinsics,
+            png_units_per_metre,
             prob,
             preview,
             preview_count,
@@ -241,6 +282,35 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             device,
         } => {
             let dev = fcn::device(device.device)?;
+            let Some(data) = data else {
+                let camera = match (camera, intrinsics) {
+                    (Some(name), _) => Some(infer::CameraHint::preset(&name).map_err(fcn::Error::from)?),
+                    (None, Some(k)) => Some(infer::CameraHint::parse_intrinsics(&k)?),
+                    (None, None) => None,
+                };
+                let cfg = infer::FramesConfig {
+                    model,
+                    inputs: input,
+                    out,
+                    camera,
+                    png_units_per_metre,
+                    force,
+                };
+                let r = infer::predict_frames(&cfg, &dev)?;
+                let mut t = r.predict_seconds.clone();
+                let median = dataset::stats::median(&mut t).unwrap_or(0.0);
+                println!(
+                    "{} frames in {:.2} s ({:.1} ms/frame in the network, median; {:.1} ms/frame with reading and writing) -> {}, {} PNGs in {}",
+                    r.frames,
+                    r.seconds,
+                    1e3 * median,
+                    1e3 * r.seconds / r.frames.max(1) as f64,
+                    r.predictions.display(),
+                    r.pngs.len(),
+                    cfg.out.display()
+                );
+                return Ok(());
+            };
             let cfg = infer::PredictConfig {
                 model,
                 data,
