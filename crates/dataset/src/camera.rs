@@ -173,6 +173,9 @@ mod tests {
             assert_eq!(c.fx, c.fy, "{name}");
         }
         let e = Camera::preset("kinect-v3").unwrap_err().to_string();
-        assert!(e.contains("kinect-v3") && e.contains("azure-kinect, realsense-d435"), "{e}");
+        assert!(
+            e.contains("kinect-v3") && e.contains("azure-kinect, realsense-d435"),
+            "{e}"
+        );
     }
 }

@@ -81,7 +81,10 @@ pub fn open_frames(inputs: &[PathBuf]) -> Result<Vec<PathBuf>> {
             }
             found.sort();
             if found.is_empty() {
-                return Err(err(input, format!("a folder without depth frames ({KINDS})")));
+                return Err(err(
+                    input,
+                    format!("a folder without depth frames ({KINDS})"),
+                ));
             }
             out.extend(found);
         } else if input.exists() {
@@ -89,10 +92,7 @@ pub fn open_frames(inputs: &[PathBuf]) -> Result<Vec<PathBuf>> {
                 return Err(err(input, format!("not a depth frame; expected {KINDS}")));
             }
             out.push(input.clone());
-        } else if let Some(pattern) = input
-            .to_str()
-            .filter(|s| s.contains(['*', '?', '[']))
-        {
+        } else if let Some(pattern) = input.to_str().filter(|s| s.contains(['*', '?', '['])) {
             let paths = glob::glob(pattern).map_err(|e| err(input, format!("bad pattern: {e}")))?;
             let mut found = Vec::new();
             for p in paths {
@@ -103,7 +103,10 @@ pub fn open_frames(inputs: &[PathBuf]) -> Result<Vec<PathBuf>> {
             }
             found.sort();
             if found.is_empty() {
-                return Err(err(input, format!("no depth frame ({KINDS}) matches this pattern")));
+                return Err(err(
+                    input,
+                    format!("no depth frame ({KINDS}) matches this pattern"),
+                ));
             }
             out.extend(found);
         } else {
@@ -252,7 +255,10 @@ fn png_header(path: &Path) -> Result<(usize, usize)> {
         .map_err(|e| err(path, format!("not a readable PNG: {e}")))?;
     let ct = d.color_type();
     if ct != image::ColorType::L16 {
-        return Err(err(path, format!("{PNG_RULE}; this one is {}", describe(ct))));
+        return Err(err(
+            path,
+            format!("{PNG_RULE}; this one is {}", describe(ct)),
+        ));
     }
     let (w, h) = d.dimensions();
     Ok((w as usize, h as usize))
@@ -285,7 +291,10 @@ fn read_png16(path: &Path, metres_per_unit: f32) -> Result<Vec<f32>> {
             .into_iter()
             .map(|v| v as f32 * metres_per_unit)
             .collect()),
-        _ => Err(err(path, format!("{PNG_RULE}; this one is {}", describe(ct)))),
+        _ => Err(err(
+            path,
+            format!("{PNG_RULE}; this one is {}", describe(ct)),
+        )),
     }
 }
 
@@ -296,7 +305,12 @@ pub fn write_grey16(path: &Path, values: &[u16], width: usize, height: usize) ->
         height as u32,
         values.to_vec(),
     )
-    .ok_or_else(|| err(path, format!("{} values for a {width}×{height} image", values.len())))?;
+    .ok_or_else(|| {
+        err(
+            path,
+            format!("{} values for a {width}×{height} image", values.len()),
+        )
+    })?;
     img.save(path).map_err(|e| err(path, e.to_string()))
 }
 
@@ -382,20 +396,34 @@ impl PcdHeader {
             };
             let one = |rest: &[&str]| match rest {
                 [w] => num(w),
-                _ => Err(bad(format!("{key} takes one number, got '{}'", rest.join(" ")))),
+                _ => Err(bad(format!(
+                    "{key} takes one number, got '{}'",
+                    rest.join(" ")
+                ))),
             };
             match key.as_str() {
                 "VERSION" => {}
-                "FIELDS" | "COLUMNS" => names = Some(rest.iter().map(|s| s.to_string()).collect::<Vec<_>>()),
+                "FIELDS" | "COLUMNS" => {
+                    names = Some(rest.iter().map(|s| s.to_string()).collect::<Vec<_>>())
+                }
                 "SIZE" => sizes = Some(rest.iter().map(|w| num(w)).collect::<Result<Vec<_>>>()?),
-                "TYPE" => types = Some(rest.iter().map(|w| w.as_bytes()[0].to_ascii_uppercase()).collect::<Vec<_>>()),
+                "TYPE" => {
+                    types = Some(
+                        rest.iter()
+                            .map(|w| w.as_bytes()[0].to_ascii_uppercase())
+                            .collect::<Vec<_>>(),
+                    )
+                }
                 "COUNT" => counts = Some(rest.iter().map(|w| num(w)).collect::<Result<Vec<_>>>()?),
                 "WIDTH" => width = Some(one(&rest)?),
                 "HEIGHT" => height = Some(one(&rest)?),
                 "POINTS" => points = Some(one(&rest)?),
                 "VIEWPOINT" => {
                     if rest.len() != 7 {
-                        return Err(bad(format!("VIEWPOINT takes 7 numbers, got {}", rest.len())));
+                        return Err(bad(format!(
+                            "VIEWPOINT takes 7 numbers, got {}",
+                            rest.len()
+                        )));
                     }
                     for (v, w) in viewpoint.iter_mut().zip(&rest) {
                         *v = w
@@ -464,7 +492,9 @@ impl PcdHeader {
         }
         let points = points.unwrap_or(width * height);
         if points != width * height {
-            return Err(bad(format!("POINTS {points} ≠ WIDTH {width} × HEIGHT {height}")));
+            return Err(bad(format!(
+                "POINTS {points} ≠ WIDTH {width} × HEIGHT {height}"
+            )));
         }
         for axis in ["x", "y", "z"] {
             match fields.iter().find(|f| f.name == axis) {
@@ -473,12 +503,19 @@ impl PcdHeader {
                         path,
                         format!(
                             "the cloud has no '{axis}' field (FIELDS {}): depth needs x, y and z",
-                            fields.iter().map(|f| f.name.as_str()).collect::<Vec<_>>().join(" ")
+                            fields
+                                .iter()
+                                .map(|f| f.name.as_str())
+                                .collect::<Vec<_>>()
+                                .join(" ")
                         ),
                     ))
                 }
                 Some(f) if f.count != 1 => {
-                    return Err(bad(format!("field '{axis}' has COUNT {}, expected 1", f.count)))
+                    return Err(bad(format!(
+                        "field '{axis}' has COUNT {}, expected 1",
+                        f.count
+                    )))
                 }
                 Some(_) => {}
             }
@@ -495,7 +532,10 @@ impl PcdHeader {
     }
 
     fn field(&self, name: &str) -> usize {
-        self.fields.iter().position(|f| f.name == name).expect("checked in read")
+        self.fields
+            .iter()
+            .position(|f| f.name == name)
+            .expect("checked in read")
     }
 
     /// Depth (camera-frame z, 0 = no reading) and the intrinsics the points imply.
@@ -536,13 +576,16 @@ impl PcdHeader {
                     point.clear();
                     point.extend(tokens.by_ref().take(per));
                     if point.len() < per {
-                        return Err(err(path, format!("truncated: the data ends at point {p} of {n}")));
+                        return Err(err(
+                            path,
+                            format!("truncated: the data ends at point {p} of {n}"),
+                        ));
                     }
                     for (k, &fi) in [ix, iy, iz].iter().enumerate() {
                         let w = point[at[fi]];
-                        slot[k] = w.parse().map_err(|_| {
-                            err(path, format!("point {p}: '{w}' is not a number"))
-                        })?;
+                        slot[k] = w
+                            .parse()
+                            .map_err(|_| err(path, format!("point {p}: '{w}' is not a number")))?;
                     }
                 }
             }
@@ -580,7 +623,10 @@ impl PcdHeader {
                     return Err(truncated(stream.len(), csize, "compressed data"));
                 }
                 let raw = lzf_decompress(&stream[..csize], usize_).ok_or_else(|| {
-                    err(path, "binary_compressed: the LZF stream is corrupt or truncated")
+                    err(
+                        path,
+                        "binary_compressed: the LZF stream is corrupt or truncated",
+                    )
                 })?;
                 // Field-major: every point's value of field 0, then of field 1, ...
                 let mut start = Vec::new();
@@ -621,9 +667,21 @@ impl PcdHeader {
         let (w, x, y, z) = (qw / s, qx / s, qy / s, qz / s);
         // Rotation matrix of the unit quaternion; camera = Rᵀ (p − t).
         let r = [
-            [1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y - w * z), 2.0 * (x * z + w * y)],
-            [2.0 * (x * y + w * z), 1.0 - 2.0 * (x * x + z * z), 2.0 * (y * z - w * x)],
-            [2.0 * (x * z - w * y), 2.0 * (y * z + w * x), 1.0 - 2.0 * (x * x + y * y)],
+            [
+                1.0 - 2.0 * (y * y + z * z),
+                2.0 * (x * y - w * z),
+                2.0 * (x * z + w * y),
+            ],
+            [
+                2.0 * (x * y + w * z),
+                1.0 - 2.0 * (x * x + z * z),
+                2.0 * (y * z - w * x),
+            ],
+            [
+                2.0 * (x * z - w * y),
+                2.0 * (y * z + w * x),
+                1.0 - 2.0 * (x * x + y * y),
+            ],
         ];
         for p in xyz {
             let d = [p[0] - tx, p[1] - ty, p[2] - tz];
@@ -707,7 +765,10 @@ pub fn write_pcd(
     data: PcdData,
 ) -> Result<()> {
     if xyz.len() != width * height {
-        return Err(err(path, format!("{} points for a {width}×{height} cloud", xyz.len())));
+        return Err(err(
+            path,
+            format!("{} points for a {width}×{height} cloud", xyz.len()),
+        ));
     }
     let name = match data {
         PcdData::Ascii => "ascii",
@@ -722,7 +783,13 @@ pub fn write_pcd(
     match data {
         PcdData::Ascii => {
             for p in xyz {
-                let w = |v: f32| if v.is_nan() { "nan".to_string() } else { v.to_string() };
+                let w = |v: f32| {
+                    if v.is_nan() {
+                        "nan".to_string()
+                    } else {
+                        v.to_string()
+                    }
+                };
                 out.extend(format!("{} {} {}\n", w(p[0]), w(p[1]), w(p[2])).bytes());
             }
         }
@@ -856,7 +923,11 @@ mod tests {
         for v in 0..h {
             for u in 0..w {
                 let hole = (3..6).contains(&u) && (2..4).contains(&v);
-                let z = if hole { 0.0 } else { 2.0 + 0.05 * u as f32 + 0.01 * v as f32 };
+                let z = if hole {
+                    0.0
+                } else {
+                    2.0 + 0.05 * u as f32 + 0.01 * v as f32
+                };
                 depth.push(z);
                 if hole {
                     xyz.push([f32::NAN; 3]);
@@ -876,7 +947,10 @@ mod tests {
         let (depth, _, _) = scene();
         write_png16(&p, &depth, 16, 12).unwrap();
         let f = read_frame(&p).unwrap();
-        assert_eq!((f.width, f.height, f.intrinsics, f.index), (16, 12, None, None));
+        assert_eq!(
+            (f.width, f.height, f.intrinsics, f.index),
+            (16, 12, None, None)
+        );
         for (a, b) in f.depth.iter().zip(&depth) {
             assert!((a - b).abs() <= 0.0005 + 1e-6, "{a} vs {b}");
         }
@@ -934,9 +1008,15 @@ mod tests {
         assert!(c.len() < data.len() / 2, "{} of {}", c.len(), data.len());
         assert_eq!(lzf_decompress(&c, data.len()).unwrap(), data);
         // Hand-made: literal "ab", then a back reference of 5 at distance 2 ("ababa").
-        assert_eq!(lzf_decompress(&[1, b'a', b'b', 3 << 5, 1], 7).unwrap(), b"abababa");
+        assert_eq!(
+            lzf_decompress(&[1, b'a', b'b', 3 << 5, 1], 7).unwrap(),
+            b"abababa"
+        );
         assert!(lzf_decompress(&c[..c.len() - 3], data.len()).is_none());
-        assert!(lzf_decompress(&[0x20, 9], 3).is_none(), "reference before the start");
+        assert!(
+            lzf_decompress(&[0x20, 9], 3).is_none(),
+            "reference before the start"
+        );
         assert!(lzf_decompress(&c, data.len() + 1).is_none());
     }
 
@@ -952,7 +1032,12 @@ mod tests {
         let g8 = d.join("grey8.png");
         image::GrayImage::new(4, 3).save(&g8).unwrap();
         let e = msg(read_frame(&g8));
-        assert!(e.contains("grey8.png") && e.contains("16-bit single-channel millimetres") && e.contains("8-bit grey"), "{e}");
+        assert!(
+            e.contains("grey8.png")
+                && e.contains("16-bit single-channel millimetres")
+                && e.contains("8-bit grey"),
+            "{e}"
+        );
         let rgb = d.join("rgb.png");
         image::RgbImage::new(4, 3).save(&rgb).unwrap();
         let e = msg(read_frame(&rgb));
@@ -965,7 +1050,12 @@ mod tests {
         let flat = d.join("flat.pcd");
         write_pcd(&flat, &xyz, 16 * 12, 1, PcdData::Ascii).unwrap();
         let e = msg(read_frame(&flat));
-        assert!(e.contains("flat.pcd") && e.contains("not an organised point cloud") && e.contains("HEIGHT 1"), "{e}");
+        assert!(
+            e.contains("flat.pcd")
+                && e.contains("not an organised point cloud")
+                && e.contains("HEIGHT 1"),
+            "{e}"
+        );
         // A PCD without z.
         let noz = d.join("noz.pcd");
         std::fs::write(&noz, "VERSION 0.7\nFIELDS x y intensity\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 2\nHEIGHT 2\nPOINTS 4\nDATA ascii\n1 2 3\n1 2 3\n1 2 3\n1 2 3\n").unwrap();
@@ -978,19 +1068,29 @@ mod tests {
             let bytes = std::fs::read(&p).unwrap();
             std::fs::write(&p, &bytes[..bytes.len() - 40]).unwrap();
             let e = msg(read_frame(&p));
-            assert!(e.contains(&format!("cut-{data:?}.pcd")) && (e.contains("truncated") || e.contains("corrupt")), "{data:?}: {e}");
+            assert!(
+                e.contains(&format!("cut-{data:?}.pcd"))
+                    && (e.contains("truncated") || e.contains("corrupt")),
+                "{data:?}: {e}"
+            );
         }
         // Not a frame, missing, empty folder, glob without matches.
         let txt = d.join("notes.txt");
         std::fs::write(&txt, "x").unwrap();
         let e = open_frames(&[txt]).unwrap_err().to_string();
-        assert!(e.contains("notes.txt") && e.contains("not a depth frame"), "{e}");
+        assert!(
+            e.contains("notes.txt") && e.contains("not a depth frame"),
+            "{e}"
+        );
         let e = open_frames(&[d.join("nope.png")]).unwrap_err().to_string();
         assert!(e.contains("nope.png") && e.contains("no such file"), "{e}");
         let empty = d.join("empty");
         std::fs::create_dir(&empty).unwrap();
         let e = open_frames(&[empty]).unwrap_err().to_string();
-        assert!(e.contains("empty") && e.contains("without depth frames"), "{e}");
+        assert!(
+            e.contains("empty") && e.contains("without depth frames"),
+            "{e}"
+        );
         let e = open_frames(&[d.join("*.pcdx")]).unwrap_err().to_string();
         assert!(e.contains("matches"), "{e}");
     }
@@ -1005,11 +1105,19 @@ mod tests {
         }
         std::fs::write(d.join("readme.txt"), "x").unwrap();
         let names = |v: Vec<PathBuf>| -> Vec<String> {
-            v.iter().map(|p| p.file_name().unwrap().to_str().unwrap().to_string()).collect()
+            v.iter()
+                .map(|p| p.file_name().unwrap().to_str().unwrap().to_string())
+                .collect()
         };
-        assert_eq!(names(open_frames(&[d.to_path_buf()]).unwrap()), ["a.png", "b.png", "c.PNG"]);
+        assert_eq!(
+            names(open_frames(&[d.to_path_buf()]).unwrap()),
+            ["a.png", "b.png", "c.PNG"]
+        );
         let pattern = d.join("[ab].png");
-        assert_eq!(names(open_frames(&[pattern, d.join("c.PNG")]).unwrap()), ["a.png", "b.png", "c.PNG"]);
+        assert_eq!(
+            names(open_frames(&[pattern, d.join("c.PNG")]).unwrap()),
+            ["a.png", "b.png", "c.PNG"]
+        );
     }
 
     #[test]
@@ -1024,10 +1132,14 @@ mod tests {
         assert_eq!((fr.index, fr.intrinsics), (Some(1), Some(m.intrinsics)));
         assert!(f.read(2).is_err());
         let pred = dir.path().join("p.h5");
-        let pm = crate::Meta { kind: crate::Kind::Predictions, ..m.clone() };
+        let pm = crate::Meta {
+            kind: crate::Kind::Predictions,
+            ..m.clone()
+        };
         let mut w = crate::Writer::create(&pred, &pm, crate::Compression::Gzip1, false).unwrap();
         for i in 0..2 {
-            w.write_prediction(i, i as u64, &vec![0u8; 16 * 12], None).unwrap();
+            w.write_prediction(i, i as u64, &[0u8; 16 * 12], None)
+                .unwrap();
         }
         w.finish().unwrap();
         let e = FrameFile::open(&pred).err().unwrap().to_string();
@@ -1041,7 +1153,10 @@ mod tests {
             "/../../../shared/real/five_people.pcd"
         ));
         if !p.exists() {
-            eprintln!("note: {} is absent; the real-frame test is skipped", p.display());
+            eprintln!(
+                "note: {} is absent; the real-frame test is skipped",
+                p.display()
+            );
             return;
         }
         let f = read_frame(p).unwrap();

@@ -470,7 +470,11 @@ fn frame_intrinsics(
         None => Err(Error::Input {
             path: frame.path.clone(),
             why: format!(
-                "the file holds no camera intrinsics; pass --camera PRESET ({}) or --intrinsics fx,fy,cx,cy",
+                "{}; pass --camera PRESET ({}) or --intrinsics fx,fy,cx,cy",
+                match FrameFormat::of(&frame.path) {
+                    Some(FrameFormat::Pcd) => "its points imply no pinhole intrinsics (fewer than 10 valid points, or a pinhole fit misses them by over 1 px RMS)",
+                    _ => "the file holds no camera intrinsics",
+                },
                 Camera::PRESETS.join(", ")
             ),
         }),

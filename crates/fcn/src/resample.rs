@@ -134,7 +134,11 @@ impl Resampler {
     /// The frame's depth (metres, 0 = no reading) on the network grid: per cell the nearest
     /// valid reading (min of the valid), 0 where none of its pixels reads.
     pub fn depth(&self, depth: &[f32]) -> Vec<f32> {
-        assert_eq!(depth.len(), self.width * self.height, "one depth per frame pixel");
+        assert_eq!(
+            depth.len(),
+            self.width * self.height,
+            "one depth per frame pixel"
+        );
         let mut out = Vec::with_capacity(self.net_width * self.net_height);
         for &(v0, v1) in &self.y.span {
             for &(u0, u1) in &self.x.span {
@@ -156,7 +160,11 @@ impl Resampler {
     /// pixels: each pixel takes its cell's value.
     pub fn back<T: Copy>(&self, net: &[T], planes: usize) -> Vec<T> {
         let np = self.net_width * self.net_height;
-        assert_eq!(net.len(), planes * np, "one value per network pixel and plane");
+        assert_eq!(
+            net.len(),
+            planes * np,
+            "one value per network pixel and plane"
+        );
         let mut out = Vec::with_capacity(planes * self.width * self.height);
         for p in 0..planes {
             let plane = &net[p * np..(p + 1) * np];
@@ -236,7 +244,10 @@ mod tests {
                     let (x0, x1) = r.x.span[cx];
                     let (y0, y1) = r.y.span[cy];
                     if r.sx <= 1.0 {
-                        assert!((x0..x1).contains(&u) && (y0..y1).contains(&v), "{w}: {u},{v}");
+                        assert!(
+                            (x0..x1).contains(&u) && (y0..y1).contains(&v),
+                            "{w}: {u},{v}"
+                        );
                     }
                 }
             }
@@ -246,7 +257,10 @@ mod tests {
     #[test]
     fn frames_that_cannot_be_covered_are_refused_with_the_reason() {
         let e = Resampler::new(40, 30, &k(800.0, 40, 30), 131.25, 131.25).unwrap_err();
-        assert!(e.contains("field of view") && e.contains("at least 8"), "{e}");
+        assert!(
+            e.contains("field of view") && e.contains("at least 8"),
+            "{e}"
+        );
         let e = Resampler::new(100, 80, &k(20.0, 100, 80), 131.25, 131.25).unwrap_err();
         assert!(e.contains("coarser"), "{e}");
     }

@@ -25,7 +25,10 @@ fn write_rects(path: &Path, n: usize, w: usize, h: usize, seed: u64) -> PathBuf 
         s.depth.fill(m.max_depth);
         s.label.fill(0);
         for (class, d) in [(9u8, 6.5f32), (5, 4.0), (1, 1.5)] {
-            let (rw, rh) = (rng.random_range(w / 5..w / 2), rng.random_range(h / 5..h / 2));
+            let (rw, rh) = (
+                rng.random_range(w / 5..w / 2),
+                rng.random_range(h / 5..h / 2),
+            );
             let (x0, y0) = (rng.random_range(0..w - rw), rng.random_range(0..h - rh));
             for y in y0..y0 + rh {
                 for x in x0..x0 + rw {
@@ -68,7 +71,10 @@ fn checkpoints_record_their_camera_and_old_ones_default_to_kinect_v1() {
     let ck = Checkpoint::load(&model, &Device::Cpu).unwrap();
     let m = Reader::open(&data).unwrap().meta().clone();
     assert_eq!(ck.config.camera, Some(m.camera()));
-    assert_eq!(ck.config.net_focal(), (m.intrinsics.fx / 2.0, m.intrinsics.fy / 2.0));
+    assert_eq!(
+        ck.config.net_focal(),
+        (m.intrinsics.fx / 2.0, m.intrinsics.fy / 2.0)
+    );
     // A checkpoint from before the camera was recorded: Kinect v1 at its width×height.
     let path = model.join("config.json");
     let mut json: serde_json::Value =
@@ -156,10 +162,22 @@ fn cli_predicts_a_folder_of_png16_frames_and_refuses_bad_input_clearly() {
     let model = s(&d.join("model"));
     // --scale left out: it follows the files (40 px wide -> 1).
     let o = fcn_cli(&[
-        "train", "--data", &s(&data), "--out", &model, "--epochs", "1", "--batch", "3",
+        "train",
+        "--data",
+        &s(&data),
+        "--out",
+        &model,
+        "--epochs",
+        "1",
+        "--batch",
+        "3",
     ]);
     assert!(o.status.success(), "{}", stderr(&o));
-    assert!(stderr(&o).contains("--scale 1 (40×30 files -> 40×30 network input)"), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("--scale 1 (40×30 files -> 40×30 network input)"),
+        "{}",
+        stderr(&o)
+    );
 
     let r = Reader::open(&data).unwrap();
     let frames = d.join("frames");
@@ -171,15 +189,29 @@ fn cli_predicts_a_folder_of_png16_frames_and_refuses_bad_input_clearly() {
     }
     let out = d.join("out");
     let o = fcn_cli(&[
-        "predict", "--model", &model, "--input", &s(&frames), "--out", &s(&out), "--camera",
+        "predict",
+        "--model",
+        &model,
+        "--input",
+        &s(&frames),
+        "--out",
+        &s(&out),
+        "--camera",
         "kinect-v1",
     ]);
     assert!(o.status.success(), "{}", stderr(&o));
     let stdout = String::from_utf8_lossy(&o.stdout);
-    assert!(stdout.contains("2 frames") && stdout.contains("ms/frame"), "{stdout}");
+    assert!(
+        stdout.contains("2 frames") && stdout.contains("ms/frame"),
+        "{stdout}"
+    );
     // kinect-v1 scaled to 40×30 is the training camera: no resampling, and it says the scaling.
     assert!(!stderr(&o).contains("resampled"), "{}", stderr(&o));
-    assert!(stderr(&o).contains("camera preset kinect-v1 (640×480) scaled"), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("camera preset kinect-v1 (640×480) scaled"),
+        "{}",
+        stderr(&o)
+    );
     let p = Reader::open(out.join("predictions.h5")).unwrap();
     assert_eq!(p.meta().kind, Kind::Predictions);
     assert_eq!((p.len(), p.meta().width, p.meta().height), (2, 40, 30));
@@ -187,9 +219,14 @@ fn cli_predicts_a_folder_of_png16_frames_and_refuses_bad_input_clearly() {
     // Sorted: a.png is frame 0. Its PNGs agree with the predictions file.
     for (slot, name) in ["a", "b"].iter().enumerate() {
         let labels = p.label(slot).unwrap();
-        let rgb = image::open(out.join(format!("{name}.labels.png"))).unwrap().to_rgb8();
+        let rgb = image::open(out.join(format!("{name}.labels.png")))
+            .unwrap()
+            .to_rgb8();
         assert_eq!(rgb.dimensions(), (40, 30));
-        assert_eq!(rgb.into_raw(), dataset::label_image(&labels, 40, 30).into_raw());
+        assert_eq!(
+            rgb.into_raw(),
+            dataset::label_image(&labels, 40, 30).into_raw()
+        );
         match image::open(out.join(format!("{name}.classes.png"))).unwrap() {
             image::DynamicImage::ImageLuma16(g) => {
                 let ids: Vec<u8> = g.into_raw().into_iter().map(|v| v as u8).collect();
@@ -206,11 +243,22 @@ fn cli_predicts_a_folder_of_png16_frames_and_refuses_bad_input_clearly() {
     let k = Intrinsics::kinect(40, 30).scaled((40, 30), (80, 60));
     let ks = format!("{},{},{},{}", k.fx, k.fy, k.cx, k.cy);
     let o = fcn_cli(&[
-        "predict", "--model", &model, "--input", &s(&big.join("*.png")), "--out",
-        &s(&d.join("out-big")), "--intrinsics", &ks,
+        "predict",
+        "--model",
+        &model,
+        "--input",
+        &s(&big.join("*.png")),
+        "--out",
+        &s(&d.join("out-big")),
+        "--intrinsics",
+        &ks,
     ]);
     assert!(o.status.success(), "{}", stderr(&o));
-    assert!(stderr(&o).contains("80×60 resampled to the model's pixel size: 40×30 network input"), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("80×60 resampled to the model's pixel size: 40×30 network input"),
+        "{}",
+        stderr(&o)
+    );
     let pb = Reader::open(d.join("out-big/predictions.h5")).unwrap();
     let native = Predictor::load(Path::new(&model), &Device::Cpu)
         .unwrap()
@@ -229,49 +277,215 @@ fn cli_predicts_a_folder_of_png16_frames_and_refuses_bad_input_clearly() {
     };
     let o2 = s(&d.join("o2"));
     bad(
-        &["predict", "--model", &model, "--input", &s(&frames), "--out", &o2],
-        &["a.png", "holds no camera intrinsics", "--camera", "--intrinsics"],
+        &[
+            "predict",
+            "--model",
+            &model,
+            "--input",
+            &s(&frames),
+            "--out",
+            &o2,
+        ],
+        &[
+            "a.png",
+            "holds no camera intrinsics",
+            "--camera",
+            "--intrinsics",
+        ],
     );
     bad(
-        &["predict", "--model", &model, "--input", &s(&frames), "--out", &o2, "--camera", "kinect-v9"],
-        &["unknown camera preset 'kinect-v9'", "kinect-v1, kinect-v2, azure-kinect, realsense-d435"],
+        &[
+            "predict",
+            "--model",
+            &model,
+            "--input",
+            &s(&frames),
+            "--out",
+            &o2,
+            "--camera",
+            "kinect-v9",
+        ],
+        &[
+            "unknown camera preset 'kinect-v9'",
+            "kinect-v1, kinect-v2, azure-kinect, realsense-d435",
+        ],
     );
     bad(
-        &["predict", "--model", &model, "--input", &s(&frames), "--out", &o2, "--camera", "kinect-v2"],
+        &[
+            "predict",
+            "--model",
+            &model,
+            "--input",
+            &s(&frames),
+            "--out",
+            &o2,
+            "--camera",
+            "kinect-v2",
+        ],
         &["a.png", "preset kinect-v2 is 512×424"],
     );
     bad(
-        &["predict", "--model", &model, "--input", &s(&frames), "--out", &s(&out), "--camera", "kinect-v1"],
+        &[
+            "predict",
+            "--model",
+            &model,
+            "--input",
+            &s(&frames),
+            "--out",
+            &s(&out),
+            "--camera",
+            "kinect-v1",
+        ],
         &["predictions.h5", "already exists", "--force"],
     );
     bad(
-        &["predict", "--model", &model, "--input", &s(&frames), "--out", &o2, "--intrinsics", "2000,2000,19.5,14.5"],
-        &["a.png", "cannot be brought to the model's pixel size", "field of view"],
+        &[
+            "predict",
+            "--model",
+            &model,
+            "--input",
+            &s(&frames),
+            "--out",
+            &o2,
+            "--intrinsics",
+            "2000,2000,19.5,14.5",
+        ],
+        &[
+            "a.png",
+            "cannot be brought to the model's pixel size",
+            "field of view",
+        ],
     );
     bad(
-        &["predict", "--model", &model, "--input", &s(&frames), "--out", &o2, "--intrinsics", "525,525"],
+        &[
+            "predict",
+            "--model",
+            &model,
+            "--input",
+            &s(&frames),
+            "--out",
+            &o2,
+            "--intrinsics",
+            "525,525",
+        ],
         &["--intrinsics '525,525'", "fx,fy,cx,cy"],
     );
     // An 8-bit PNG among the frames; mixed sizes; an unorganised PCD; a missing input.
-    image::GrayImage::new(40, 30).save(frames.join("c8.png")).unwrap();
+    image::GrayImage::new(40, 30)
+        .save(frames.join("c8.png"))
+        .unwrap();
     bad(
-        &["predict", "--model", &model, "--input", &s(&frames), "--out", &o2, "--camera", "kinect-v1"],
+        &[
+            "predict",
+            "--model",
+            &model,
+            "--input",
+            &s(&frames),
+            "--out",
+            &o2,
+            "--camera",
+            "kinect-v1",
+        ],
         &["c8.png", "16-bit single-channel millimetres", "8-bit grey"],
     );
     std::fs::remove_file(frames.join("c8.png")).unwrap();
     write_png16(&frames.join("c.png"), &vec![2.0; 48 * 30], 48, 30).unwrap();
     bad(
-        &["predict", "--model", &model, "--input", &s(&frames), "--out", &o2, "--camera", "kinect-v1"],
+        &[
+            "predict",
+            "--model",
+            &model,
+            "--input",
+            &s(&frames),
+            "--out",
+            &o2,
+            "--camera",
+            "kinect-v1",
+        ],
         &["c.png", "48×30", "share a size"],
     );
     let flat = d.join("flat.pcd");
-    write_pcd(&flat, &vec![[0.0, 0.0, 2.0]; 12], 12, 1, PcdData::Binary).unwrap();
+    write_pcd(&flat, &[[0.0, 0.0, 2.0]; 12], 12, 1, PcdData::Binary).unwrap();
     bad(
-        &["predict", "--model", &model, "--input", &s(&flat), "--out", &o2],
+        &[
+            "predict",
+            "--model",
+            &model,
+            "--input",
+            &s(&flat),
+            "--out",
+            &o2,
+        ],
         &["flat.pcd", "not an organised point cloud"],
     );
     bad(
-        &["predict", "--model", &model, "--input", &s(&d.join("nope.pcd")), "--out", &o2],
+        &[
+            "predict",
+            "--model",
+            &model,
+            "--input",
+            &s(&d.join("nope.pcd")),
+            "--out",
+            &o2,
+        ],
         &["nope.pcd", "no such file"],
+    );
+}
+
+#[test]
+fn a_pcd_gives_its_own_intrinsics_and_one_that_fits_no_pinhole_needs_them_given() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let data = write_rects(&d.join("d.h5"), 8, 40, 30, 5);
+    let model = tiny_model(d, &data, 1.0);
+    let r = Reader::open(&data).unwrap();
+    let k = r.meta().intrinsics;
+    let depth = r.depth(0).unwrap();
+    let pts: Vec<[f32; 3]> = (0..40 * 30)
+        .map(|i| {
+            let p = k.back_project((i % 40) as f64, (i / 40) as f64, depth[i] as f64);
+            [p[0] as f32, p[1] as f32, p[2] as f32]
+        })
+        .collect();
+    let pcd = d.join("cloud.pcd");
+    write_pcd(&pcd, &pts, 40, 30, PcdData::BinaryCompressed).unwrap();
+    let o = fcn_cli(&[
+        "predict",
+        "--model",
+        &s(&model),
+        "--input",
+        &s(&pcd),
+        "--out",
+        &s(&d.join("o")),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(!stderr(&o).contains("resampled"), "{}", stderr(&o));
+    let native = Predictor::load(&model, &Device::Cpu)
+        .unwrap()
+        .predict(&depth, 1, 40, 30, false)
+        .unwrap();
+    let p = Reader::open(d.join("o/predictions.h5")).unwrap();
+    assert_eq!(p.label(0).unwrap(), native.labels);
+    // Points that are no pinhole projection (x scrambled): no intrinsics, a clear error.
+    let odd: Vec<[f32; 3]> = pts
+        .iter()
+        .enumerate()
+        .map(|(i, p)| [((i * 7919) % 97) as f32 * 0.01, p[1], p[2]])
+        .collect();
+    write_pcd(&pcd, &odd, 40, 30, PcdData::Binary).unwrap();
+    let o = fcn_cli(&[
+        "predict",
+        "--model",
+        &s(&model),
+        "--input",
+        &s(&pcd),
+        "--out",
+        &s(&d.join("o2")),
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        stderr(&o).contains("cloud.pcd") && stderr(&o).contains("imply no pinhole intrinsics"),
+        "{}",
+        stderr(&o)
     );
 }

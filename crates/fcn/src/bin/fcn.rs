@@ -284,7 +284,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             let dev = fcn::device(device.device)?;
             let Some(data) = data else {
                 let camera = match (camera, intrinsics) {
-                    (Some(name), _) => Some(infer::CameraHint::preset(&name).map_err(fcn::Error::from)?),
+                    (Some(name), _) => Some(infer::CameraHint::preset(&name)?),
                     (None, Some(k)) => Some(infer::CameraHint::parse_intrinsics(&k)?),
                     (None, None) => None,
                 };
