@@ -174,7 +174,7 @@ fn cli_predicts_a_folder_of_png16_frames_and_refuses_bad_input_clearly() {
     ]);
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(
-        stderr(&o).contains("--scale 1 (40×30 files -> 40×30 network input)"),
+        stderr(&o).contains("--scale 1.0000 (1/1: 40×30 files -> 40×30 network input)"),
         "{}",
         stderr(&o)
     );

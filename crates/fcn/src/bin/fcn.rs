@@ -185,7 +185,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                     let s = train::default_scale(m.width);
                     let k = (1.0 / s).round() as usize;
                     eprintln!(
-                        "note: --scale {s} ({}×{} files -> {}×{} network input); pass --scale to choose",
+                        "note: --scale {s:.4} (1/{k}: {}×{} files -> {}×{} network input); pass --scale to choose",
                         m.width,
                         m.height,
                         m.width / k,
