@@ -90,7 +90,7 @@ fn generate_train_predict_estimate_score() {
     // Step 4: predict masks into the contract, and score the whole system on them.
     let pred_h5 = dir.path().join("pred.h5");
     let pcfg = fcn::infer::PredictConfig {
-        model: model_dir,
+        model: Some(model_dir),
         data: test_h5.clone(),
         out: pred_h5.clone(),
         prob: false,

@@ -22,6 +22,13 @@ pub struct Checkpoint {
     pub model: Model,
 }
 
+/// The model shipped in `assets/models/` and embedded in every binary: what `fcn predict` uses
+/// when no `--model` is given. How it was trained: `assets/models/room-skip/README.md`.
+pub const SHIPPED: &str = "room-skip";
+static SHIPPED_CONFIG: &str = include_str!("../../../assets/models/room-skip/config.json");
+static SHIPPED_WEIGHTS: &[u8] =
+    include_bytes!("../../../assets/models/room-skip/model.safetensors");
+
 /// Reads and validates `dir/config.json`.
 pub fn read_config(dir: &Path) -> Result<ModelConfig> {
     let path = dir.join(CONFIG);
@@ -32,7 +39,12 @@ pub fn read_config(dir: &Path) -> Result<ModelConfig> {
         });
     }
     let text = std::fs::read_to_string(&path).map_err(Error::io(&path))?;
-    let config: ModelConfig = serde_json::from_str(&text).map_err(|e| Error::Checkpoint {
+    parse_config(&text, &path)
+}
+
+fn parse_config(text: &str, path: &Path) -> Result<ModelConfig> {
+    let path = path.to_path_buf();
+    let config: ModelConfig = serde_json::from_str(text).map_err(|e| Error::Checkpoint {
         path: path.clone(),
         why: format!("not a checkpoint config: {e}"),
     })?;
@@ -59,6 +71,26 @@ pub fn read_config(dir: &Path) -> Result<ModelConfig> {
 }
 
 impl Checkpoint {
+    /// The shipped model ([`SHIPPED`]), from the bytes embedded in the binary.
+    pub fn shipped(device: &Device) -> Result<Self> {
+        let name = format!("assets/models/{SHIPPED} (embedded)");
+        let config = parse_config(SHIPPED_CONFIG, Path::new(&name))?;
+        let model = Model::load_bytes(config.arch, device, SHIPPED_WEIGHTS, &name)?;
+        Ok(Self {
+            dir: name.into(),
+            config,
+            model,
+        })
+    }
+
+    /// `dir`, or the shipped model when `None`.
+    pub fn load_or_shipped(dir: Option<&Path>, device: &Device) -> Result<Self> {
+        match dir {
+            Some(d) => Self::load(d, device),
+            None => Self::shipped(device),
+        }
+    }
+
     /// Loads `dir`; the architecture comes from its config.
     pub fn load(dir: &Path, device: &Device) -> Result<Self> {
         let config = read_config(dir)?;

@@ -289,16 +289,9 @@ pub fn median_frequency_weights(counts: &[u64; NUM_CLASSES]) -> [f32; NUM_CLASSE
         .filter(|&&c| c > 0)
         .map(|&c| c as f64 / total as f64)
         .collect();
-    present.sort_by(|a, b| a.partial_cmp(b).unwrap());
     let mut w = [1.0f32; NUM_CLASSES];
-    if present.is_empty() {
+    let Some(median) = dataset::stats::median(&mut present) else {
         return w;
-    }
-    let n = present.len();
-    let median = if n % 2 == 1 {
-        present[n / 2]
-    } else {
-        0.5 * (present[n / 2 - 1] + present[n / 2])
     };
     for (c, &cnt) in counts.iter().enumerate() {
         w[c] = if cnt > 0 {

@@ -25,7 +25,8 @@ pub struct EvalReport {
 /// Evaluation settings.
 #[derive(Debug, Clone)]
 pub struct EvalConfig {
-    pub model: PathBuf,
+    /// Checkpoint directory; `None`: the shipped model.
+    pub model: Option<PathBuf>,
     pub data: Vec<PathBuf>,
     /// Only these samples of the (concatenated) files; all when `None`.
     pub range: Option<std::ops::Range<usize>>,
@@ -38,7 +39,7 @@ pub struct EvalConfig {
 /// are upsampled, nearest; files of another camera are resampled to the model's pixel size)
 /// and counts the confusion matrix.
 pub fn evaluate(cfg: &EvalConfig, device: &Device) -> Result<EvalReport> {
-    let ck = Checkpoint::load(&cfg.model, device)?;
+    let ck = Checkpoint::load_or_shipped(cfg.model.as_deref(), device)?;
     let set = DataSet::open(&cfg.data)?;
     let predictor = Predictor::new(ck);
     let items: Vec<usize> = match &cfg.range {
@@ -82,7 +83,7 @@ pub fn evaluate(cfg: &EvalConfig, device: &Device) -> Result<EvalReport> {
         write_confusion(dir, &cm)?;
     }
     Ok(EvalReport {
-        model: cfg.model.clone(),
+        model: predictor.checkpoint.dir.clone(),
         data: cfg.data.clone(),
         images: items.len(),
         metrics: cm.metrics(),

@@ -52,6 +52,11 @@ impl Predictor {
         Ok(Self::new(Checkpoint::load(dir, device)?))
     }
 
+    /// `dir`, or the shipped model when `None`.
+    pub fn load_or_shipped(dir: Option<&Path>, device: &Device) -> Result<Self> {
+        Ok(Self::new(Checkpoint::load_or_shipped(dir, device)?))
+    }
+
     /// Segments `n` depth images of `width`×`height` (raw metres, row-major, concatenated; 0 =
     /// no reading). The model runs at its training scale; results are upsampled (nearest) to
     /// full size, and pixels without a reading are labelled 0. This assumes the images come
@@ -238,7 +243,8 @@ impl Predictor {
 /// Settings of one `fcn predict` run.
 #[derive(Debug, Clone)]
 pub struct PredictConfig {
-    pub model: PathBuf,
+    /// Checkpoint directory; `None`: the shipped model.
+    pub model: Option<PathBuf>,
     pub data: PathBuf,
     pub out: PathBuf,
     /// Also write per-class probabilities (`prob`, u8 ×255).
@@ -263,7 +269,7 @@ pub struct PredictReport {
 
 /// Predicts every sample of `cfg.data` into the predictions file `cfg.out`.
 pub fn predict(cfg: &PredictConfig, device: &Device) -> Result<PredictReport> {
-    let predictor = Predictor::load(&cfg.model, device)?;
+    let predictor = Predictor::load_or_shipped(cfg.model.as_deref(), device)?;
     let reader = Reader::open_samples(&cfg.data)?;
     let meta = reader.meta().clone();
     let out_meta = Meta {
@@ -410,10 +416,12 @@ impl CameraHint {
 /// Settings of one `fcn predict --input` run.
 #[derive(Debug, Clone)]
 pub struct FramesConfig {
-    pub model: PathBuf,
+    /// Checkpoint directory; `None`: the shipped model.
+    pub model: Option<PathBuf>,
     /// Files, folders (their *.png, *.pcd, *.h5) and glob patterns.
     pub inputs: Vec<PathBuf>,
-    /// Output folder: predictions.h5 and per frame `<stem>.labels.png`, `<stem>.classes.png`.
+    /// Output folder: predictions.h5 and per frame `<stem>.labels.png`, `<stem>.classes.png`,
+    /// `<stem>.overlay.png` (labels over depth) and `<stem>.cloud.ply` (labelled points).
     pub out: PathBuf,
     /// For frames whose file holds no intrinsics.
     pub camera: Option<CameraHint>,
@@ -435,6 +443,57 @@ pub struct FramesReport {
     pub predict_seconds: Vec<f64>,
     /// What was said on stderr.
     pub notes: Vec<String>,
+}
+
+/// Labels over depth, for a person to look at: body parts in their Table 3.1 colours, every
+/// other pixel in grey by depth (near bright), no reading dark red.
+pub fn overlay(depth: &[f32], labels: &[u8], w: usize, h: usize) -> image::RgbImage {
+    let far = depth
+        .iter()
+        .copied()
+        .filter(|d| d.is_finite() && *d > 0.0)
+        .fold(0.0f32, f32::max)
+        .max(1e-3);
+    image::RgbImage::from_fn(w as u32, h as u32, |x, y| {
+        let i = y as usize * w + x as usize;
+        let (d, l) = (depth[i], labels[i]);
+        if l > 0 {
+            image::Rgb(colour(l))
+        } else if d <= 0.0 {
+            image::Rgb([70, 0, 0])
+        } else {
+            let g = (40.0 + 200.0 * (1.0 - d / far).clamp(0.0, 1.0)) as u8;
+            image::Rgb([g, g, g])
+        }
+    })
+}
+
+/// The frame as a labelled point cloud (PLY, camera frame, metres; holes left out).
+pub fn write_cloud(
+    path: &Path,
+    depth: &[f32],
+    labels: &[u8],
+    w: usize,
+    k: &Intrinsics,
+) -> Result<()> {
+    let (mut points, mut class) = (Vec::new(), Vec::new());
+    for (i, (&d, &l)) in depth.iter().zip(labels).enumerate() {
+        if d > 0.0 && d.is_finite() {
+            let p = k.back_project((i % w) as f64, (i / w) as f64, d as f64);
+            points.push(p.map(|x| x as f32));
+            class.push(l);
+        }
+    }
+    dataset::ply::Ply {
+        comment: "fcn predict: labelled cloud, OpenCV camera frame, metres",
+        vertices: &points,
+        class: &class,
+        edges: &[],
+        triangles: &[],
+        binary: true,
+    }
+    .write(path)
+    .map_err(Error::io(path))
 }
 
 /// The predictions file of a `--input` run, inside `out`.
@@ -527,7 +586,7 @@ fn stems(files: &[FrameFile]) -> Vec<String> {
 /// so.
 pub fn predict_frames(cfg: &FramesConfig, device: &Device) -> Result<FramesReport> {
     let start = Instant::now();
-    let predictor = Predictor::load(&cfg.model, device)?;
+    let predictor = Predictor::load_or_shipped(cfg.model.as_deref(), device)?;
     let paths = frames::open_frames(&cfg.inputs)?;
     // Every header first: a bad file fails the run before anything is written.
     let files: Vec<FrameFile> = paths
@@ -639,8 +698,16 @@ pub fn predict_frames(cfg: &FramesConfig, device: &Device) -> Result<FramesRepor
             let classes_png = cfg.out.join(format!("{name}.classes.png"));
             let ids: Vec<u16> = p.labels.iter().map(|&l| l as u16).collect();
             frames::write_grey16(&classes_png, &ids, w, h)?;
-            pngs.push(labels_png);
-            pngs.push(classes_png);
+            let overlay_png = cfg.out.join(format!("{name}.overlay.png"));
+            overlay(&frame.depth, &p.labels, w, h)
+                .save(&overlay_png)
+                .map_err(|source| Error::Image {
+                    path: overlay_png.clone(),
+                    source,
+                })?;
+            let cloud = cfg.out.join(format!("{name}.cloud.ply"));
+            write_cloud(&cloud, &frame.depth, &p.labels, w, &k)?;
+            pngs.extend([labels_png, classes_png, overlay_png]);
             slot += 1;
         }
     }

@@ -103,7 +103,7 @@ fn skip_net_learns_rectangles_and_beats_the_untrained_baseline() {
     // The saved checkpoint evaluates the same at full resolution through the public API.
     let ev = fcn::eval::evaluate(
         &fcn::eval::EvalConfig {
-            model: dir.path().join("model"),
+            model: Some(dir.path().join("model")),
             data: vec![te],
             range: None,
             batch: 4,

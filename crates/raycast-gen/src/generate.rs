@@ -27,12 +27,11 @@ pub const GENERATOR: &str = concat!("raycast-gen ", env!("CARGO_PKG_VERSION"));
 
 /// SplitMix64 of (seed, i): the seed of sample i.
 pub fn sample_seed(global: u64, i: u64) -> u64 {
-    let mut z = global
-        ^ i.wrapping_mul(0x9E37_79B9_7F4A_7C15)
-            .wrapping_add(0xD1B5_4A32_D192_ED03);
-    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    z ^ (z >> 31)
+    dataset::stats::mix64(
+        global
+            ^ i.wrapping_mul(dataset::stats::GOLDEN_GAMMA)
+                .wrapping_add(0xD1B5_4A32_D192_ED03),
+    )
 }
 
 /// What one sample cost and contained.

@@ -99,12 +99,25 @@ pub fn save(img: &RgbImage, path: &Path) -> Result<()> {
 }
 
 /// Writes `sample_NNNNNN.png` (labels | depth, holes grey | person instances) for samples
-/// `range` of an HDF5 file.
+/// `range` of an HDF5 samples file, or `<stem>.depth.png` for a real camera's frame (16-bit
+/// PNG or organised PCD: depth alone), to compare generated frames with real ones.
 pub fn preview_file(
     data: &Path,
     range: std::ops::Range<usize>,
     out: &Path,
 ) -> Result<Vec<PathBuf>> {
+    use dataset::frames::FrameFormat;
+    if matches!(
+        FrameFormat::of(data),
+        Some(FrameFormat::Png16 | FrameFormat::Pcd)
+    ) {
+        let f = dataset::frames::read_frame(data)?;
+        let stem = data.file_stem().unwrap_or_default().to_string_lossy();
+        let p = out.join(format!("{stem}.depth.png"));
+        // A real frame has no `max_depth`: everything it read counts.
+        save(&depth_image(&f.depth, f.width, f.height, f32::INFINITY), &p)?;
+        return Ok(vec![p]);
+    }
     let r = dataset::Reader::open_samples(data)?;
     let m = r.meta().clone();
     if range.start >= r.len() {

@@ -79,14 +79,17 @@ enum Cmd {
     },
     /// Evaluate: pixel accuracy, per-class accuracy (Tables 6.1–6.4), mean IoU, confusion matrix.
     Eval {
+        /// Checkpoint directory written by `fcn train` (default: the shipped model,
+        /// assets/models/room-skip, embedded in this binary).
         #[arg(long)]
-        model: PathBuf,
+        model: Option<PathBuf>,
         #[arg(long, required = true, num_args = 1..)]
         data: Vec<PathBuf>,
         /// Only samples START..END.
         #[arg(long)]
         range: Option<String>,
-        /// Directory for confusion.csv / confusion.json (default: the model directory).
+        /// Directory for confusion.csv / confusion.json (default: the model directory; none
+        /// for the shipped model).
         #[arg(long)]
         confusion: Option<PathBuf>,
         #[arg(long, default_value_t = 8)]
@@ -101,9 +104,10 @@ enum Cmd {
     /// depth frames (--input; --out is a folder: predictions.h5 and per frame
     /// <stem>.labels.png and <stem>.classes.png).
     Predict {
-        /// Checkpoint directory written by `fcn train`.
-        #[arg(long, default_value = "model")]
-        model: PathBuf,
+        /// Checkpoint directory written by `fcn train` (default: the shipped model,
+        /// assets/models/room-skip, embedded in this binary).
+        #[arg(long)]
+        model: Option<PathBuf>,
         /// A samples file (HDF5) of the contract.
         #[arg(long, conflicts_with_all = ["input", "camera", "intrinsics"], required_unless_present = "input")]
         data: Option<PathBuf>,
@@ -250,7 +254,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         } => {
             let dev = fcn::device(device.device)?;
             let cfg = eval::EvalConfig {
-                confusion_out: Some(confusion.unwrap_or_else(|| model.clone())),
+                confusion_out: confusion.or_else(|| model.clone()),
                 range: range.as_deref().map(data::parse_range).transpose()?,
                 model,
                 data,

@@ -96,6 +96,30 @@ impl Model {
         Ok(m)
     }
 
+    /// Loads weights held in memory (a safetensors file's bytes); `what` names them in errors.
+    pub fn load_bytes(arch: Arch, device: &Device, bytes: &[u8], what: &str) -> Result<Self> {
+        let m = Self::new(arch, device, 0)?;
+        let bad = |why: String| Error::Checkpoint {
+            path: what.into(),
+            why,
+        };
+        let tensors = candle_core::safetensors::load_buffer(bytes, device)
+            .map_err(|e| bad(format!("not a safetensors file: {e}")))?;
+        let vars = m.varmap.data().lock().expect("no other user of the varmap");
+        for (name, var) in vars.iter() {
+            let t = tensors
+                .get(name)
+                .ok_or_else(|| bad(format!("no tensor '{name}' for a '{arch}' network")))?;
+            var.set(t).map_err(|e| {
+                bad(format!(
+                    "tensor '{name}' does not fit a '{arch}' network: {e}"
+                ))
+            })?;
+        }
+        drop(vars);
+        Ok(m)
+    }
+
     pub fn save(&self, path: &std::path::Path) -> Result<()> {
         self.varmap.save(path).map_err(|e| Error::Checkpoint {
             path: path.into(),

@@ -12,7 +12,7 @@ use std::cell::RefCell;
 use candle_core::{bail, CpuStorage, CustomOp2, CustomOp3, Layout, Result, Shape, Tensor};
 use rayon::prelude::*;
 
-use super::conv::f32s;
+use super::deconv::f32s;
 use super::gemm::{matmul_ptr, matmul_rs, Mat};
 use super::im2col::{im2col_rows, Geom};
 

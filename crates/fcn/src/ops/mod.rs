@@ -3,7 +3,7 @@
 //! several times slower); on CUDA, and whenever [`set_fast_cpu_ops`]`(false)`, candle's own
 //! kernels. The tests below check both paths agree.
 
-pub mod conv;
+pub mod deconv;
 pub mod fused;
 pub mod gemm;
 pub mod im2col;
@@ -86,7 +86,7 @@ pub fn conv_transpose2d(
         Ok(x.contiguous()?.apply_op3(
             &w.contiguous()?,
             &b.contiguous()?,
-            conv::ConvTranspose2dBias(conv::ConvTranspose2d {
+            deconv::ConvTranspose2dBias(deconv::ConvTranspose2d {
                 stride,
                 pad: padding,
             }),

@@ -4,7 +4,7 @@
 use candle_core::{CpuStorage, CustomOp1, CustomOp2, Layout, Result, Shape, Tensor};
 use rayon::prelude::*;
 
-use super::conv::f32s;
+use super::deconv::f32s;
 
 /// `[n,c,h,w] -> [n,c,h/2,w/2]`.
 #[derive(Debug, Clone, Copy)]

@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::Arc;
 
-use anyhow::{bail, Context, Result};
+use anyhow::{bail, Result};
 use clap::{Args, Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
 
@@ -179,19 +179,7 @@ fn load_human(h: &HumanArgs) -> Result<HumanModel> {
 }
 
 fn parse_range(s: &str) -> Result<std::ops::Range<usize>> {
-    if let Some((a, b)) = s.split_once("..") {
-        let a: usize = a.parse().with_context(|| format!("--index '{s}'"))?;
-        let b: usize = b.parse().with_context(|| format!("--index '{s}'"))?;
-        if b <= a {
-            bail!("--index '{s}': empty range");
-        }
-        Ok(a..b)
-    } else {
-        let a: usize = s
-            .parse()
-            .with_context(|| format!("--index '{s}': expected A..B or a number"))?;
-        Ok(a..a + 1)
-    }
+    dataset::stats::parse_range(s).map_err(|e| anyhow::anyhow!("--index: {e}"))
 }
 
 fn resolve_set(a: &GenerateArgs) -> Result<SetDef> {

@@ -1,0 +1,94 @@
+//! The shipped model on a real Kinect v1 frame (`../shared/real/five_people.pcd`, PCL's test
+//! cloud: five people 2–3 m away, floor and a room reaching 9.8 m): what can be asserted
+//! without labels. People are where the cloud stands above PCL's own ground plane within the
+//! people's depth band; heads are above feet; no reading gets no label.
+
+use std::path::Path;
+
+/// PCL's ground plane for this cloud (ax + by + cz + d = 0, camera frame), from its people
+/// detector test.
+const GROUND: [f64; 4] = [-0.0103586, 0.997011, 0.0765573, -1.26614];
+
+/// Height above the ground plane (the camera's y points down, so up is −normal).
+fn height(p: [f64; 3]) -> f64 {
+    let n = (GROUND[0] * GROUND[0] + GROUND[1] * GROUND[1] + GROUND[2] * GROUND[2]).sqrt();
+    -(GROUND[0] * p[0] + GROUND[1] * p[1] + GROUND[2] * p[2] + GROUND[3]) / n
+}
+
+#[test]
+fn the_shipped_model_finds_the_five_people_of_a_raw_kinect_frame() {
+    let path = Path::new(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../shared/real/five_people.pcd"
+    ));
+    if !path.exists() {
+        eprintln!("{} is absent: nothing to check", path.display());
+        return;
+    }
+    let frame = dataset::frames::read_frame(path).unwrap();
+    let k = frame
+        .intrinsics
+        .expect("an organised PCD implies its intrinsics");
+    let (w, h) = (frame.width, frame.height);
+    let predictor =
+        fcn::infer::Predictor::load_or_shipped(None, &candle_core::Device::Cpu).unwrap();
+    let (p, _) = predictor
+        .predict_camera(&frame.depth, 1, w, h, &k, false)
+        .unwrap();
+    let labels = &p.labels;
+
+    // No reading, no label.
+    for (d, l) in frame.depth.iter().zip(labels) {
+        assert!(*d > 0.0 || *l == 0, "a label on a pixel without a reading");
+    }
+
+    // The geometric person mask: above the floor, nearer than the room behind the people.
+    let mut geo = vec![false; w * h];
+    let mut heights = vec![f64::NAN; w * h];
+    for (i, &d) in frame.depth.iter().enumerate() {
+        if d > 0.0 {
+            let q = k.back_project((i % w) as f64, (i / w) as f64, d as f64);
+            heights[i] = height(q);
+            geo[i] = heights[i] > 0.25 && heights[i] < 2.1 && d < 3.6;
+        }
+    }
+    let (mut tp, mut fp, mut fneg) = (0usize, 0usize, 0usize);
+    for (g, l) in geo.iter().zip(labels) {
+        match (*g, *l > 0) {
+            (true, true) => tp += 1,
+            (false, true) => fp += 1,
+            (true, false) => fneg += 1,
+            _ => {}
+        }
+    }
+    let iou = tp as f64 / (tp + fp + fneg).max(1) as f64;
+    let precision = tp as f64 / (tp + fp).max(1) as f64;
+    let recall = tp as f64 / (tp + fneg).max(1) as f64;
+    eprintln!(
+        "five_people.pcd: person IoU {iou:.3} against the above-the-floor mask (precision {precision:.3}, recall {recall:.3})"
+    );
+    assert!(iou > 0.6, "person IoU {iou:.3}");
+    assert!(precision > 0.7 && recall > 0.6);
+
+    // Heads above feet: head pixels stand far higher above the ground than lower legs.
+    let mean_height = |classes: &[u8]| {
+        let v: Vec<f64> = labels
+            .iter()
+            .zip(&heights)
+            .filter(|(l, hh)| classes.contains(l) && hh.is_finite())
+            .map(|(_, &hh)| hh)
+            .collect();
+        (v.len(), v.iter().sum::<f64>() / v.len().max(1) as f64)
+    };
+    let (nh, head) = mean_height(&[1, 2]);
+    let (nt, torso) = mean_height(&[3, 4]);
+    let (nl, legs) = mean_height(&[11, 12]);
+    eprintln!(
+        "mean height above the ground: head {head:.2} m ({nh} px), torso {torso:.2} m ({nt} px), lower legs {legs:.2} m ({nl} px)"
+    );
+    assert!(nh > 500 && nt > 2000, "heads and torsos found");
+    assert!(head > torso + 0.2, "heads above torsos");
+    if nl > 200 {
+        assert!(torso > legs + 0.2, "torsos above lower legs");
+    }
+}
