@@ -122,6 +122,16 @@ impl Camera {
         self.width * self.height
     }
 
+    /// The intrinsics in single precision, for the generator's per-pixel loops.
+    pub fn pinhole32(&self) -> Pinhole32 {
+        Pinhole32 {
+            fx: self.fx as f32,
+            fy: self.fy as f32,
+            cx: self.cx as f32,
+            cy: self.cy as f32,
+        }
+    }
+
     /// A depth camera's nominal factory camera by name (see [`Camera::PRESETS`]). Nominal: each
     /// unit differs by a few pixels; users with a calibrated camera pass its own intrinsics.
     pub fn preset(name: &str) -> crate::Result<Self> {
@@ -177,5 +187,31 @@ mod tests {
             e.contains("kinect-v3") && e.contains("azure-kinect, realsense-d435"),
             "{e}"
         );
+    }
+}
+
+/// [`Intrinsics`]' ray and projection in f32: the same formulas, for hot loops.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Pinhole32 {
+    pub fx: f32,
+    pub fy: f32,
+    pub cx: f32,
+    pub cy: f32,
+}
+
+impl Pinhole32 {
+    /// Direction of the ray through pixel (u, v), scaled to z = 1.
+    #[inline]
+    pub fn ray(&self, u: f32, v: f32) -> [f32; 3] {
+        [(u - self.cx) / self.fx, (v - self.cy) / self.fy, 1.0]
+    }
+
+    /// Pixel (u, v) of a camera-frame point in front of the camera.
+    #[inline]
+    pub fn project(&self, p: [f32; 3]) -> [f32; 2] {
+        [
+            self.fx * p[0] / p[2] + self.cx,
+            self.fy * p[1] / p[2] + self.cy,
+        ]
     }
 }

@@ -193,9 +193,11 @@ fn project_points(pts: &[Vec3], cam: &Camera) -> Option<(usize, usize, usize, us
         f64::INFINITY,
         f64::NEG_INFINITY,
     );
+    let k = cam.intrinsics();
     for p in pts {
-        let u = cam.fx * p.x as f64 / p.z as f64 + cam.cx;
-        let v = cam.fy * p.y as f64 / p.z as f64 + cam.cy;
+        let [u, v] = k
+            .project([p.x as f64, p.y as f64, p.z as f64])
+            .unwrap_or([f64::NAN; 2]);
         u0 = u0.min(u);
         u1 = u1.max(u);
         v0 = v0.min(v);
@@ -242,7 +244,7 @@ fn project_box(a: &Aabb, cam: &Camera) -> Option<(usize, usize, usize, usize)> {
 pub fn coverage(scene: &Scene, cam: &Camera) -> Vec<bool> {
     let (w, h) = (cam.width, cam.height);
     let mut mask = vec![false; w * h];
-    let (fx, fy, cx, cy) = (cam.fx as f32, cam.fy as f32, cam.cx as f32, cam.cy as f32);
+    let k = cam.pinhole32();
     let mut fill = |x0: usize, x1: usize, y0: usize, y1: usize| {
         for y in y0..y1 {
             mask[y * w + x0..y * w + x1].fill(true);
@@ -266,7 +268,7 @@ pub fn coverage(scene: &Scene, cam: &Camera) -> Vec<bool> {
             f32::NEG_INFINITY,
         );
         for p in [t.v0, t.v1, t.v2] {
-            let (u, v) = (fx * p.x / p.z + cx, fy * p.y / p.z + cy);
+            let [u, v] = k.project([p.x, p.y, p.z]);
             u0 = u0.min(u);
             u1 = u1.max(u);
             v0 = v0.min(v);
@@ -333,12 +335,11 @@ fn trace_with(
         Pixels::Covered => coverage(scene, cam),
         Pixels::All => vec![true; w * h],
     };
-    let (fx, fy, cx, cy) = (cam.fx as f32, cam.fy as f32, cam.cx as f32, cam.cy as f32);
+    let k = cam.pinhole32();
     let mut rays = 0;
     for y in 0..h {
-        let dy = (y as f32 - cy) / fy;
         for x in 0..w {
-            let dir = Vec3A::new((x as f32 - cx) / fx, dy, 1.0);
+            let dir = Vec3A::from(k.ray(x as f32, y as f32));
             // Sets without a room have no planes: tmax stays max_depth, as it always was.
             let (room_t, plane) = room_exit(&scene.planes, dir);
             let tmax = room_t.min(cam.max_depth);

@@ -125,10 +125,14 @@ fn killed_runs_resume_to_the_uninterrupted_bytes() {
             );
         }
         if !status.success() {
-            // Whatever the kill left must be refused by readers until resumed, and every
-            // sample it marks done must check out.
+            // Whatever the kill left is refused by readers until resumed, unless the kill
+            // came after the file was marked complete (then it is whole); either way every
+            // sample it marks done checks out.
             if path.exists() {
-                assert!(Reader::open(&path).is_err(), "{name}: looks complete");
+                if Reader::open(&path).is_ok() {
+                    assert!(matches!(at, At::FinalCommit), "{name}: looks complete");
+                    assert_same_samples(&d.join("ref.h5"), &path);
+                }
                 if let Ok(r) = dataset::verify(&path) {
                     assert!(r.is_ok(), "{name}: {r:?}");
                 }

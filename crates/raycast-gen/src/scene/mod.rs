@@ -238,6 +238,123 @@ fn place_free(
     (Affine3A::from_translation(Vec3::new(px, py, d)) * orient, d)
 }
 
+/// Clutter (thesis §3.1.2): drawn anywhere in view at about the body's depth `d`, never
+/// overlapping a body.
+fn scatter_clutter(
+    scene: &mut Scene,
+    set: &SetDef,
+    cam: &Camera,
+    d: f32,
+    hulls: &[BodyHulls],
+    rng: &mut impl Rng,
+) -> Vec<Kind> {
+    let (w, h) = (cam.width as f32, cam.height as f32);
+    let (fx, fy, cx, cy) = (cam.fx as f32, cam.fy as f32, cam.cx as f32, cam.cy as f32);
+    let mut clutter = Vec::new();
+    let count = if set.clutter_count.1 > 0 {
+        rng.random_range(set.clutter_count.0..=set.clutter_count.1)
+    } else {
+        0
+    };
+    if count > 0 {
+        let mut attempts = 0;
+        while clutter.len() < count as usize && attempts < 100 * count as usize {
+            attempts += 1;
+            let kind = [Kind::Cube, Kind::Sphere, Kind::Cone][rng.random_range(0..3)];
+            let z = (d + uniform(rng, set.clutter_depth_spread_m)).clamp(0.8, cam.max_depth - 0.5);
+            let (u, v) = (uniform(rng, (0.0, w)), uniform(rng, (0.0, h)));
+            let c = Vec3::new((u - cx) * z / fx, (v - cy) * z / fy, z);
+            let r = random_rotation(rng);
+            let shape = match kind {
+                Kind::Cube => Shape::cuboid(
+                    c,
+                    r,
+                    Vec3::new(
+                        uniform(rng, set.cube_side_m),
+                        uniform(rng, set.cube_side_m),
+                        uniform(rng, set.cube_side_m),
+                    ) * 0.5,
+                ),
+                Kind::Sphere => Shape::sphere(c, uniform(rng, set.sphere_radius_m)),
+                _ => {
+                    let (r0, r1) = (
+                        uniform(rng, set.cone_radius_m),
+                        uniform(rng, set.cone_radius_m),
+                    );
+                    // A cone needs some width somewhere.
+                    Shape::cone(c, r, r0.max(0.02), r1, uniform(rng, set.cone_length_m))
+                }
+            };
+            let near = Vec3::from(shape.aabb().min).z;
+            if near < 0.3 || hulls.iter().any(|h| h.overlaps(&shape)) {
+                continue;
+            }
+            scene.shapes.push(shape);
+            clutter.push(kind);
+        }
+    }
+
+    clutter
+}
+
+/// An opaque plate between camera and body covering a drawn fraction of the image from one
+/// side (set 3). Returns the fraction of columns or rows it covers.
+fn place_occluder(
+    scene: &mut Scene,
+    set: &SetDef,
+    cam: &Camera,
+    vertices: &[Vec3],
+    rng: &mut impl Rng,
+) -> Option<f32> {
+    let (cx, cy, fx, fy) = (cam.cx as f32, cam.cy as f32, cam.fx as f32, cam.fy as f32);
+    let mut occluder_fraction = None;
+    if let Some(range) = set.occluder_fraction {
+        let f = uniform(rng, range);
+        let side = rng.random_range(0..4u32);
+        let body_near = vertices.iter().map(|p| p.z).fold(f32::INFINITY, f32::min);
+        let z = uniform(
+            rng,
+            (
+                0.5f32.min(body_near * 0.5),
+                (body_near - 0.3).max(body_near * 0.6),
+            ),
+        );
+        let (n, c, fl) = if side < 2 {
+            (cam.width, cx, fx)
+        } else {
+            (cam.height, cy, fy)
+        };
+        let k = (f * n as f32).round() as usize;
+        // Pixel k's centre is at k; the edge between pixels k-1 and k sits at k - 0.5.
+        let from_low = side % 2 == 0;
+        let edge_px = if from_low {
+            k as f32 - 0.5
+        } else {
+            (n - k) as f32 - 0.5
+        };
+        let edge = (edge_px - c) * z / fl;
+        let big = 100.0 * z;
+        let (a, b) = if from_low { (-big, edge) } else { (edge, big) };
+        let thick = 0.005;
+        let (centre, half) = if side < 2 {
+            (
+                Vec3::new((a + b) * 0.5, 0.0, z + thick),
+                Vec3::new((b - a) * 0.5, big, thick),
+            )
+        } else {
+            (
+                Vec3::new(0.0, (a + b) * 0.5, z + thick),
+                Vec3::new(big, (b - a) * 0.5, thick),
+            )
+        };
+        scene
+            .shapes
+            .push(Shape::cuboid(centre, Quat::IDENTITY, half));
+        occluder_fraction = Some(k as f32 / n as f32);
+    }
+    occluder_fraction
+}
+
 /// The rotation of a standing or floating body drawn from the set's ranges.
 fn draw_rotation(set: &SetDef, rng: &mut impl Rng) -> (Vec3, Quat) {
     let rot = Vec3::new(
@@ -278,8 +395,6 @@ pub fn compose(
             (a, d, Some(mounted))
         }
     };
-    let (w, h) = (cam.width as f32, cam.height as f32);
-    let (fx, fy, cx, cy) = (cam.fx as f32, cam.fy as f32, cam.cx as f32, cam.cy as f32);
     let vertices: Vec<Vec3> = body
         .vertices
         .iter()
@@ -347,98 +462,8 @@ pub fn compose(
         furniture = f.furniture;
     }
 
-    // Clutter: drawn anywhere in view at about the body's depth, never overlapping the body.
-    let mut clutter = Vec::new();
-    let count = if set.clutter_count.1 > 0 {
-        rng.random_range(set.clutter_count.0..=set.clutter_count.1)
-    } else {
-        0
-    };
-    if count > 0 {
-        let mut attempts = 0;
-        while clutter.len() < count as usize && attempts < 100 * count as usize {
-            attempts += 1;
-            let kind = [Kind::Cube, Kind::Sphere, Kind::Cone][rng.random_range(0..3)];
-            let z = (d + uniform(rng, set.clutter_depth_spread_m)).clamp(0.8, cam.max_depth - 0.5);
-            let (u, v) = (uniform(rng, (0.0, w)), uniform(rng, (0.0, h)));
-            let c = Vec3::new((u - cx) * z / fx, (v - cy) * z / fy, z);
-            let r = random_rotation(rng);
-            let shape = match kind {
-                Kind::Cube => Shape::cuboid(
-                    c,
-                    r,
-                    Vec3::new(
-                        uniform(rng, set.cube_side_m),
-                        uniform(rng, set.cube_side_m),
-                        uniform(rng, set.cube_side_m),
-                    ) * 0.5,
-                ),
-                Kind::Sphere => Shape::sphere(c, uniform(rng, set.sphere_radius_m)),
-                _ => {
-                    let (r0, r1) = (
-                        uniform(rng, set.cone_radius_m),
-                        uniform(rng, set.cone_radius_m),
-                    );
-                    // A cone needs some width somewhere.
-                    Shape::cone(c, r, r0.max(0.02), r1, uniform(rng, set.cone_length_m))
-                }
-            };
-            let near = Vec3::from(shape.aabb().min).z;
-            if near < 0.3 || hulls.iter().any(|h| h.overlaps(&shape)) {
-                continue;
-            }
-            scene.shapes.push(shape);
-            clutter.push(kind);
-        }
-    }
-
-    // Occluder: an opaque plate between camera and body covering a fraction of the image from
-    // one side.
-    let mut occluder_fraction = None;
-    if let Some(range) = set.occluder_fraction {
-        let f = uniform(rng, range);
-        let side = rng.random_range(0..4u32);
-        let body_near = vertices.iter().map(|p| p.z).fold(f32::INFINITY, f32::min);
-        let z = uniform(
-            rng,
-            (
-                0.5f32.min(body_near * 0.5),
-                (body_near - 0.3).max(body_near * 0.6),
-            ),
-        );
-        let (n, c, fl) = if side < 2 {
-            (cam.width, cx, fx)
-        } else {
-            (cam.height, cy, fy)
-        };
-        let k = (f * n as f32).round() as usize;
-        // Pixel k's centre is at k; the edge between pixels k-1 and k sits at k - 0.5.
-        let from_low = side % 2 == 0;
-        let edge_px = if from_low {
-            k as f32 - 0.5
-        } else {
-            (n - k) as f32 - 0.5
-        };
-        let edge = (edge_px - c) * z / fl;
-        let big = 100.0 * z;
-        let (a, b) = if from_low { (-big, edge) } else { (edge, big) };
-        let thick = 0.005;
-        let (centre, half) = if side < 2 {
-            (
-                Vec3::new((a + b) * 0.5, 0.0, z + thick),
-                Vec3::new((b - a) * 0.5, big, thick),
-            )
-        } else {
-            (
-                Vec3::new(0.0, (a + b) * 0.5, z + thick),
-                Vec3::new(big, (b - a) * 0.5, thick),
-            )
-        };
-        scene
-            .shapes
-            .push(Shape::cuboid(centre, Quat::IDENTITY, half));
-        occluder_fraction = Some(k as f32 / n as f32);
-    }
+    let clutter = scatter_clutter(&mut scene, set, cam, d, &hulls, rng);
+    let occluder_fraction = place_occluder(&mut scene, set, cam, vertices, rng);
     (
         scene,
         Placement {
