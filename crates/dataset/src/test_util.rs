@@ -99,21 +99,13 @@ pub fn damage(path: &Path, slot: usize, how: Damage) -> Result<()> {
         }
         Damage::Truncated => {
             let offset: [u64; 3] = [slot as u64, 0, 0];
-            let (mut mask, mut addr, mut size) = (0u32, 0, 0);
-            let mut buf;
+            let Some((mut mask, size)) = crate::verify::chunk_info(&ds, slot) else {
+                return Ok(());
+            };
+            let mut buf = vec![0u8; size as usize];
             // SAFETY: valid dataset id and out pointers; `buf` is sized from the chunk's own
             // stored size before it is read, and the shorter write passes its true length.
             unsafe {
-                hdf5::sync::sync(|| {
-                    hdf5_sys::h5d::H5Dget_chunk_info_by_coord(
-                        ds.id(),
-                        offset.as_ptr(),
-                        &mut mask,
-                        &mut addr,
-                        &mut size,
-                    )
-                });
-                buf = vec![0u8; size as usize];
                 hdf5::sync::sync(|| {
                     hdf5_sys::h5d::H5Dread_chunk(
                         ds.id(),

@@ -66,13 +66,54 @@ impl VerifyReport {
     }
 }
 
+impl std::fmt::Display for VerifyReport {
+    /// One line when all is well; else the bad samples (the first 20), one a line.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let state = if self.complete {
+            "complete"
+        } else {
+            "incomplete"
+        };
+        let p = self.path.display();
+        if self.is_ok() {
+            let how = if self.has_digests {
+                "stored, readable and matching their digests"
+            } else {
+                "stored (an older file without digests: contents not checked)"
+            };
+            return write!(
+                f,
+                "{p}: ok, {state}: all {} samples marked done are {how}",
+                self.done
+            );
+        }
+        writeln!(
+            f,
+            "{p}: BAD, {state}: {} of {} samples marked done fail the check:",
+            self.bad.len(),
+            self.done
+        )?;
+        for b in self.bad.iter().take(20) {
+            writeln!(f, "  slot {}: {}", b.slot, b.why)?;
+        }
+        if self.bad.len() > 20 {
+            writeln!(f, "  … and {} more", self.bad.len() - 20)?;
+        }
+        write!(
+            f,
+            "  a run with the same settings and --resume rewrites them"
+        )
+    }
+}
+
 /// How many chunks of `ds` are stored in the file (`None` where the library cannot say).
 pub(crate) fn stored_chunks(ds: &hdf5::Dataset) -> Option<u64> {
     ds.num_chunks().map(|n| n as u64)
 }
 
-/// Whether the chunk of image `slot` is stored (an unstored chunk reads as the fill value 0).
-fn chunk_stored(ds: &hdf5::Dataset, slot: usize) -> bool {
+/// The filter mask and stored size of image `slot`'s chunk, or `None` where none is stored
+/// (an unstored chunk reads as the fill value 0).
+pub(crate) fn chunk_info(ds: &hdf5::Dataset, slot: usize) -> Option<(u32, u64)> {
     let offset: [u64; 3] = [slot as u64, 0, 0];
     let (mut mask, mut addr, mut size) = (0u32, 0 as hdf5_sys::h5::haddr_t, 0);
     // SAFETY: valid dataset id, an offset of the dataset's rank, valid out pointers.
@@ -85,7 +126,11 @@ fn chunk_stored(ds: &hdf5::Dataset, slot: usize) -> bool {
             &mut size,
         )
     });
-    rc >= 0 && size > 0 && addr != hdf5_sys::h5::HADDR_UNDEF
+    (rc >= 0 && size > 0 && addr != hdf5_sys::h5::HADDR_UNDEF).then_some((mask, size))
+}
+
+fn chunk_stored(ds: &hdf5::Dataset, slot: usize) -> bool {
+    chunk_info(ds, slot).is_some()
 }
 
 /// Checks every sample marked done in `path` (complete or not) without changing the file:

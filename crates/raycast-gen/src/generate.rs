@@ -266,6 +266,32 @@ pub struct RunConfig {
     pub stop: Option<Arc<AtomicBool>>,
 }
 
+impl RunConfig {
+    /// Refuses settings a run could only fail on later: no samples, an output that exists
+    /// (unless forced or resumed), an output folder that does not.
+    pub fn check(&self) -> Result<()> {
+        if self.n == 0 {
+            return Err(Error::Invalid("a run needs at least one sample".into()));
+        }
+        if self.out.exists() && !self.force && !self.resume {
+            return Err(Error::Invalid(format!(
+                "{}: already exists (overwrite it with --force, or continue it with --resume)",
+                self.out.display()
+            )));
+        }
+        if let Some(dir) = self.out.parent().filter(|d| !d.as_os_str().is_empty()) {
+            if !dir.is_dir() {
+                return Err(Error::Invalid(format!(
+                    "{}: the output folder {} does not exist",
+                    self.out.display(),
+                    dir.display()
+                )));
+            }
+        }
+        Ok(())
+    }
+}
+
 /// Where a run stands, passed to the progress callback after every written sample.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Progress {
@@ -305,6 +331,27 @@ pub struct RunSummary {
 }
 
 impl RunSummary {
+    /// One line for people: what was written, how fast, and what it held.
+    pub fn describe(&self, pixels_per_image: usize) -> String {
+        let t = self.seconds.max(1e-9);
+        format!(
+            "wrote {} samples ({} already present{}) in {:.1} s: {:.1} images/s, {:.1} Mrays/s traced ({:.1} Mpixels/s), pose rejection {:.1} %, {:.1} clutter objects/sample",
+            self.written,
+            self.skipped,
+            if self.repaired > 0 {
+                format!(", {} damaged ones rewritten", self.repaired)
+            } else {
+                String::new()
+            },
+            self.seconds,
+            self.images_per_second(),
+            self.rays as f64 / t / 1e6,
+            (self.written * pixels_per_image) as f64 / t / 1e6,
+            100.0 * self.pose_rejection_rate(),
+            self.clutter as f64 / self.written.max(1) as f64,
+        )
+    }
+
     pub fn images_per_second(&self) -> f64 {
         self.written as f64 / self.seconds.max(1e-9)
     }
@@ -326,9 +373,7 @@ pub fn run(
     mut progress: impl FnMut(Progress),
     stop_after: Option<usize>,
 ) -> Result<RunSummary> {
-    if cfg.n == 0 {
-        return Err(Error::Invalid("--n must be at least 1".into()));
-    }
+    cfg.check()?;
     if cfg.shard.count == 0 || cfg.shard.index >= cfg.shard.count {
         return Err(Error::Invalid(format!(
             "shard {}/{} does not exist (shards are 0..{})",

@@ -95,7 +95,7 @@ fn bad_input_fails_clearly_and_leaves_no_finished_file() {
     );
     expect_fail(
         &["--set", "1", "--n", "0", "--out", "x.h5"],
-        "--n must be at least 1",
+        "at least one sample",
     );
     std::fs::write(
         d.join("bad.toml"),

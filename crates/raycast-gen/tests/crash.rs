@@ -198,7 +198,7 @@ fn verify_reports_damaged_samples_and_resume_repairs_them() {
     );
     let o = finish(&gen_args("x.h5", &["--resume"]), d);
     let log = String::from_utf8_lossy(&o.stderr);
-    assert!(log.contains("2 samples marked done were damaged"), "{log}");
+    assert!(log.contains("2 damaged ones rewritten"), "{log}");
     finish(&["verify", "x.h5"], d);
     assert_same_samples(&d.join("ref.h5"), &d.join("x.h5"));
 }

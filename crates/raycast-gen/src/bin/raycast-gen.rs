@@ -231,26 +231,6 @@ fn generate(a: GenerateArgs) -> Result<()> {
         Some(s) => s.parse::<Shard>()?,
         None => Shard::from_env()?,
     };
-    if a.n == 0 {
-        bail!("--n must be at least 1");
-    }
-    if a.out.exists() && !a.force && !a.resume {
-        bail!(
-            "{}: already exists (pass --force to overwrite or --resume to continue it)",
-            a.out.display()
-        );
-    }
-    if let Some(dir) = a.out.parent().filter(|d| !d.as_os_str().is_empty()) {
-        if !dir.is_dir() {
-            bail!(
-                "{}: the output folder {} does not exist",
-                a.out.display(),
-                dir.display()
-            );
-        }
-    }
-    let model = load_human(&a.human)?;
-    let g = Generator::new(&model, set, a.seed)?;
     let threads = a.threads.unwrap_or_else(default_threads);
     let (stop, signal) = stop_on_signals()?;
     let cfg = RunConfig {
@@ -264,6 +244,9 @@ fn generate(a: GenerateArgs) -> Result<()> {
         durability: Durability::default(),
         stop: Some(stop),
     };
+    cfg.check()?;
+    let model = load_human(&a.human)?;
+    let g = Generator::new(&model, set, a.seed)?;
     let range = shard.range(a.n);
     eprintln!(
         "raycast-gen: {} samples {}..{} of {} ({}×{}, seed {}, {} threads) -> {}",
@@ -296,12 +279,6 @@ fn generate(a: GenerateArgs) -> Result<()> {
         None,
     )?;
     pb.finish_and_clear();
-    if s.repaired > 0 {
-        eprintln!(
-            "resume: {} samples marked done were damaged and have been written again",
-            s.repaired
-        );
-    }
     if s.interrupted {
         let sig = signal.load(Ordering::Relaxed);
         eprintln!(
@@ -312,19 +289,7 @@ fn generate(a: GenerateArgs) -> Result<()> {
         );
         std::process::exit(128 + sig as i32);
     }
-    let px = (g.camera().width * g.camera().height) as f64;
-    eprintln!(
-        "wrote {} samples ({} already present) in {:.1} s: {:.1} images/s, {:.1} Mrays/s traced ({:.1} Mpixels/s), pose rejection {:.1} %, {:.1} clutter objects/sample -> {}",
-        s.written,
-        s.skipped,
-        s.seconds,
-        s.images_per_second(),
-        s.rays as f64 / s.seconds.max(1e-9) / 1e6,
-        s.written as f64 * px / s.seconds.max(1e-9) / 1e6,
-        100.0 * s.pose_rejection_rate(),
-        s.clutter as f64 / s.written.max(1) as f64,
-        a.out.display()
-    );
+    eprintln!("{} -> {}", s.describe(g.camera().pixels()), a.out.display());
     Ok(())
 }
 
@@ -338,34 +303,8 @@ fn verify(files: &[PathBuf]) -> Result<()> {
     let mut failed = 0;
     for f in files {
         let r = dataset::verify(f)?;
-        let state = if r.complete { "complete" } else { "incomplete" };
-        let how = if r.has_digests {
-            "stored, readable and matching their digests"
-        } else {
-            "stored (an older file without digests: contents not checked)"
-        };
-        if r.is_ok() {
-            println!(
-                "{}: ok, {state}: all {} samples marked done are {how}",
-                f.display(),
-                r.done
-            );
-        } else {
-            failed += 1;
-            println!(
-                "{}: BAD, {state}: {} of {} samples marked done fail the check:",
-                f.display(),
-                r.bad.len(),
-                r.done
-            );
-            for b in r.bad.iter().take(20) {
-                println!("  slot {}: {}", b.slot, b.why);
-            }
-            if r.bad.len() > 20 {
-                println!("  … and {} more", r.bad.len() - 20);
-            }
-            println!("  `raycast-gen <same settings> --resume` rewrites them");
-        }
+        failed += !r.is_ok() as usize;
+        println!("{r}");
     }
     if failed > 0 {
         bail!("{failed} of {} files failed verification", files.len());

@@ -1,0 +1,31 @@
+#!/usr/bin/env bash
+# Evaluates a model on the validation files of tools/shipped-model-data.sh and prints the
+# README's table (per-class accuracy and IoU per preset). Usage: tools/shipped-model-eval.sh DATA_DIR [MODEL_DIR]
+set -euo pipefail
+data=${1:?usage: tools/shipped-model-eval.sh DATA_DIR [MODEL_DIR]}
+fcn=${FCN:-target/release/fcn}
+model=()
+[ $# -ge 2 ] && model=(--model "$2")
+tmp=$(mktemp -d)
+trap 'rm -rf "$tmp"' EXIT
+for set in room room-people room-tof 1 2 3 4; do
+  "$fcn" eval "${model[@]}" --data "$data/val-$set.h5" --confusion "$tmp/$set" --json > "$tmp/$set.json"
+done
+python3 - "$tmp" <<'PY'
+import json, sys, os
+d = sys.argv[1]
+sets = ["room", "room-people", "room-tof", "1", "2", "3", "4"]
+r = {s: json.load(open(os.path.join(d, s + ".json")))["metrics"] for s in sets}
+order = [0, 1, 3, 5, 7, 9, 11, 2, 4, 6, 8, 10, 12]
+names = ["Non Person", "Head Left", "Head Right", "Torso Left", "Torso Right", "Upper Arm Left",
+         "Upper Arm Right", "Lower Arm Left", "Lower Arm Right", "Upper Leg Left", "Upper Leg Right",
+         "Lower Leg Left", "Lower Leg Right"]
+f = lambda v: "—" if v is None else f"{100 * v:.1f}"
+print("| class (accuracy / IoU %) | " + " | ".join(("set " + s) if s.isdigit() else f"`{s}`" for s in sets) + " |")
+print("|---" * (len(sets) + 1) + "|")
+for c in order:
+    print(f"| {names[c]} | " + " | ".join(f"{f(r[s]['class_accuracy'][c])} / {f(r[s]['iou'][c])}" for s in sets) + " |")
+for key, label in [("pixel_accuracy", "pixel accuracy"), ("mean_class_accuracy", "**mean class accuracy**"),
+                   ("mean_iou", "mean IoU"), ("person_iou", "**person IoU**")]:
+    print(f"| {label} | " + " | ".join(f(r[s][key]) for s in sets) + " |")
+PY
