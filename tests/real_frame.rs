@@ -7,13 +7,8 @@ use std::path::Path;
 
 /// PCL's ground plane for this cloud (ax + by + cz + d = 0, camera frame), from its people
 /// detector test.
-const GROUND: [f64; 4] = [-0.0103586, 0.997011, 0.0765573, -1.26614];
-
-/// Height above the ground plane (the camera's y points down, so up is −normal).
-fn height(p: [f64; 3]) -> f64 {
-    let n = (GROUND[0] * GROUND[0] + GROUND[1] * GROUND[1] + GROUND[2] * GROUND[2]).sqrt();
-    -(GROUND[0] * p[0] + GROUND[1] * p[1] + GROUND[2] * p[2] + GROUND[3]) / n
-}
+const GROUND: dataset::GroundPlane =
+    dataset::GroundPlane([-0.0103586, 0.997011, 0.0765573, -1.26614]);
 
 #[test]
 fn the_shipped_model_finds_the_five_people_of_a_raw_kinect_frame() {
@@ -43,27 +38,11 @@ fn the_shipped_model_finds_the_five_people_of_a_raw_kinect_frame() {
     }
 
     // The geometric person mask: above the floor, nearer than the room behind the people.
-    let mut geo = vec![false; w * h];
-    let mut heights = vec![f64::NAN; w * h];
-    for (i, &d) in frame.depth.iter().enumerate() {
-        if d > 0.0 {
-            let q = k.back_project((i % w) as f64, (i / w) as f64, d as f64);
-            heights[i] = height(q);
-            geo[i] = heights[i] > 0.25 && heights[i] < 2.1 && d < 3.6;
-        }
-    }
-    let (mut tp, mut fp, mut fneg) = (0usize, 0usize, 0usize);
-    for (g, l) in geo.iter().zip(labels) {
-        match (*g, *l > 0) {
-            (true, true) => tp += 1,
-            (false, true) => fp += 1,
-            (true, false) => fneg += 1,
-            _ => {}
-        }
-    }
-    let iou = tp as f64 / (tp + fp + fneg).max(1) as f64;
-    let precision = tp as f64 / (tp + fp).max(1) as f64;
-    let recall = tp as f64 / (tp + fneg).max(1) as f64;
+    let (geo, heights) = GROUND.standing_mask(&frame.depth, w, &k, (0.25, 2.1), 3.6);
+    let mut cm = fcn::metrics::ConfusionMatrix::default();
+    cm.add(&geo.iter().map(|&g| g as u8).collect::<Vec<_>>(), labels);
+    let m = cm.metrics();
+    let (iou, precision, recall) = (m.person_iou, m.person_precision, m.person_recall);
     eprintln!(
         "five_people.pcd: person IoU {iou:.3} against the above-the-floor mask (precision {precision:.3}, recall {recall:.3})"
     );

@@ -1,14 +1,24 @@
 #!/usr/bin/env bash
 # Trains the shipped model (assets/models/room-skip) on the data of tools/shipped-model-data.sh.
-# Usage: tools/shipped-model-train.sh DATA_DIR OUT_DIR [--resume]
+# Usage: tools/shipped-model-train.sh DATA_DIR OUT_DIR [1|2]
+#   stage 1: 5 epochs from scratch on the stage-1 data (65 min on 2 CPU cores).
+#   stage 2: continues OUT_DIR (the stage-1 checkpoint) for 5 more epochs on the stage-2 data
+#            plus sets 1–4, at half the learning rate, keeping every epoch in OUT_DIR/epoch-N.
 set -euo pipefail
-data=${1:?usage: tools/shipped-model-train.sh DATA_DIR OUT_DIR [--resume]}
-out=${2:?usage: tools/shipped-model-train.sh DATA_DIR OUT_DIR [--resume]}
-shift 2
+data=${1:?usage: tools/shipped-model-train.sh DATA_DIR OUT_DIR [1|2]}
+out=${2:?usage: tools/shipped-model-train.sh DATA_DIR OUT_DIR [1|2]}
+stage=${3:-2}
 fcn=${FCN:-target/release/fcn}
-"$fcn" train \
-  --data "$data"/train-room.h5 "$data"/train-room-people.h5 "$data"/train-room-tof.h5 \
-         "$data"/train-1.h5 "$data"/train-2.h5 "$data"/train-3.h5 "$data"/train-4.h5 \
-  --val-data "$data"/val-room.h5 "$data"/val-room-people.h5 \
-  --arch skip --optimiser adamw --class-weights person-balanced \
-  --epochs 5 --batch 8 --scale 0.25 --seed 0 --out "$out" "$@"
+thesis=("$data"/train-1.h5 "$data"/train-2.h5 "$data"/train-3.h5 "$data"/train-4.h5)
+if [ "$stage" = 1 ]; then
+  "$fcn" train \
+    --data "$data"/train-room.h5 "$data"/train-room-people.h5 "$data"/train-room-tof.h5 "${thesis[@]}" \
+    --val-data "$data"/val-room.h5 "$data"/val-room-people.h5 \
+    --arch skip --optimiser adamw --class-weights person-balanced \
+    --epochs 5 --batch 8 --scale 0.25 --seed 0 --out "$out"
+else
+  "$fcn" train --resume --keep-epochs --epochs 10 --lr 5e-4 \
+    --data "$data"/train2-room-people.h5 "$data"/train2-room.h5 "$data"/train2-room-tof.h5 "${thesis[@]}" \
+    --val-data "$data"/val2-room.h5 "$data"/val2-room-people.h5 \
+    --arch skip --out "$out"
+fi

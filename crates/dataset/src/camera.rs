@@ -65,6 +65,42 @@ impl Intrinsics {
     }
 }
 
+/// A floor plane in the camera frame, `a x + b y + c z + d = 0` (PCL's convention: the
+/// normal points up, i.e. against the camera's y).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GroundPlane(pub [f64; 4]);
+
+impl GroundPlane {
+    /// Height of a camera-frame point above the plane, metres.
+    pub fn height(&self, p: [f64; 3]) -> f64 {
+        let [a, b, c, d] = self.0;
+        -(a * p[0] + b * p[1] + c * p[2] + d) / (a * a + b * b + c * c).sqrt()
+    }
+
+    /// Pixels of a depth image (0 = no reading) whose points stand `heights` (metres, lo..hi)
+    /// above the plane and nearer than `max_depth`: a person mask for frames without labels,
+    /// where nothing but people stands in that band. Also returns every pixel's height (NaN
+    /// where there is no reading).
+    pub fn standing_mask(
+        &self,
+        depth: &[f32],
+        width: usize,
+        k: &Intrinsics,
+        heights: (f64, f64),
+        max_depth: f64,
+    ) -> (Vec<bool>, Vec<f64>) {
+        let mut mask = vec![false; depth.len()];
+        let mut h = vec![f64::NAN; depth.len()];
+        for (i, &z) in depth.iter().enumerate() {
+            if z > 0.0 {
+                h[i] = self.height(k.back_project((i % width) as f64, (i / width) as f64, z as f64));
+                mask[i] = h[i] > heights.0 && h[i] < heights.1 && (z as f64) < max_depth;
+            }
+        }
+        (mask, h)
+    }
+}
+
 /// The one camera type of every stage: image size, pinhole intrinsics and the depth cap.
 /// Serialised flat (`width`, `height`, `fx`, `fy`, `cx`, `cy`, `max_depth`), as set files
 /// write it.

@@ -52,7 +52,7 @@ pub mod test_util;
 mod verify;
 mod writer;
 
-pub use camera::{Camera, Intrinsics, Pinhole32};
+pub use camera::{Camera, GroundPlane, Intrinsics, Pinhole32};
 pub use classes::{label_image, ClassInfo, BACKGROUND, CLASSES, NUM_CLASSES, NUM_PARTS};
 pub use error::{Error, Result};
 pub use merge::merge;

@@ -92,4 +92,10 @@ pub struct EpochReport {
     /// Person-vs-background IoU on the validation data.
     #[serde(default)]
     pub val_person_iou: Option<f64>,
+    /// Learning rate at the epoch's end (a resume may lower it).
+    #[serde(default)]
+    pub lr: Option<f64>,
+    /// The training files of this epoch (when they differ from the run's first `data`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub data: Option<Vec<std::path::PathBuf>>,
 }

@@ -34,6 +34,10 @@ pub struct Metrics {
     pub mean_iou: f64,
     /// Person against background: every part counts as "person" (the real-frame measure).
     pub person_iou: f64,
+    /// Of the pixels called person, the share that are (person precision).
+    pub person_precision: f64,
+    /// Of the person pixels, the share called person (person recall).
+    pub person_recall: f64,
     pub pixels: u64,
 }
 
@@ -88,12 +92,11 @@ impl ConfusionMatrix {
                 }
             }
         }
+        let share = |num: u64, den: u64| if den > 0 { num as f64 / den as f64 } else { 0.0 };
         Metrics {
-            person_iou: if tp + fp + fn_ > 0 {
-                tp as f64 / (tp + fp + fn_) as f64
-            } else {
-                0.0
-            },
+            person_iou: share(tp, tp + fp + fn_),
+            person_precision: share(tp, tp + fp),
+            person_recall: share(tp, tp + fn_),
             pixel_accuracy: if total > 0 {
                 diag as f64 / total as f64
             } else {
@@ -159,7 +162,14 @@ pub fn table(m: &Metrics) -> String {
     )
     .unwrap();
     writeln!(s, "mean IoU                {:.2} %", 100.0 * m.mean_iou).unwrap();
-    writeln!(s, "person IoU              {:.2} %", 100.0 * m.person_iou).unwrap();
+    writeln!(
+        s,
+        "person IoU              {:.2} % (precision {:.2} %, recall {:.2} %)",
+        100.0 * m.person_iou,
+        100.0 * m.person_precision,
+        100.0 * m.person_recall
+    )
+    .unwrap();
     s
 }
 

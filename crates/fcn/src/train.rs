@@ -37,6 +37,11 @@ pub struct TrainConfig {
     pub warmup_steps: u64,
     pub class_weights: data::ClassWeighting,
     pub resume: bool,
+    /// A learning rate for a resumed run (fine-tuning on new data, lower rate); a fresh run
+    /// takes its rate from `optimiser`.
+    pub resume_lr: Option<f64>,
+    /// Also keep each epoch's weights in `out/epoch-N/` (a later epoch is not always better).
+    pub keep_epochs: bool,
     /// Overwrite an existing checkpoint in `out`.
     pub force: bool,
     pub progress: bool,
@@ -60,6 +65,8 @@ impl TrainConfig {
             warmup_steps: 100,
             class_weights: data::ClassWeighting::None,
             resume: false,
+            resume_lr: None,
+            keep_epochs: false,
             force: false,
             progress: true,
         }
@@ -182,6 +189,9 @@ pub fn train(cfg: &TrainConfig, device: &Device) -> Result<TrainReport> {
             });
         }
         config.training.epochs = cfg.epochs;
+        if let Some(lr) = cfg.resume_lr {
+            config.training.optimiser = config.training.optimiser.clone().with_lr(lr);
+        }
         let mut opt = State::new(
             config.training.optimiser.clone(),
             config.training.warmup_steps,
@@ -313,6 +323,8 @@ pub fn train(cfg: &TrainConfig, device: &Device) -> Result<TrainReport> {
             val_mean_class_accuracy: val.as_ref().map(|m| m.mean_class_accuracy),
             val_mean_iou: val.as_ref().map(|m| m.mean_iou),
             val_person_iou: val.as_ref().map(|m| m.person_iou),
+            lr: Some(opt.current_lr()),
+            data: (cfg.data != config.data).then(|| cfg.data.clone()),
         };
         if cfg.progress {
             let v = match &val {
@@ -334,6 +346,9 @@ pub fn train(cfg: &TrainConfig, device: &Device) -> Result<TrainReport> {
         config.steps_done = opt.step;
         config.history.push(e.clone());
         Checkpoint::save(&cfg.out, &config, &model)?;
+        if cfg.keep_epochs {
+            Checkpoint::save(&cfg.out.join(format!("epoch-{}", epoch + 1)), &config, &model)?;
+        }
         opt.save(&cfg.out.join(checkpoint::OPTIMISER))?;
         report.epochs.push(e);
         report.last = val;

@@ -98,17 +98,28 @@ impl<'m> Generator<'m> {
         }
     }
 
+    /// One body of sample `i`, standing or freely posed as the set's `standing_share` draws
+    /// (no draw without one, so sets 1–4 keep their streams).
+    fn body(&self, rng: &mut ChaCha8Rng, i: u64) -> Result<PosedBody> {
+        match self.set.standing_share {
+            Some(s) if rng.random::<f32>() < s => {
+                self.bodies.sample_within(rng, i, &self.bodies.standing)
+            }
+            _ => self.bodies.sample(rng, i),
+        }
+    }
+
     /// Sample `i` of the set, with everything that went into it.
     pub fn generate(&self, i: u64) -> Result<Generated> {
         let seed = sample_seed(self.seed, i);
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
-        let mut bodies = vec![self.bodies.sample(&mut rng, i)?];
+        let mut bodies = vec![self.body(&mut rng, i)?];
         // More people only where the set asks for them, so one-person sets keep their streams.
         let (p0, p1) = self.set.people_range();
         if p1 > 1 {
             let k = rng.random_range(p0..=p1);
             for _ in 1..k {
-                bodies.push(self.bodies.sample(&mut rng, i)?);
+                bodies.push(self.body(&mut rng, i)?);
             }
         }
         let cam = *self.camera();

@@ -48,7 +48,8 @@ enum Cmd {
         /// sgd (thesis: lr 0.1, decay 1e-3, wd 1e-4, momentum 0.5) or adamw (lr 1e-3).
         #[arg(long, default_value = "sgd")]
         optimiser: String,
-        /// Override the optimiser's learning rate.
+        /// Override the optimiser's learning rate (with --resume: from now on, e.g. to
+        /// fine-tune a model on new data at a lower rate).
         #[arg(long)]
         lr: Option<f64>,
         /// Steps of linear learning-rate warm-up.
@@ -68,9 +69,13 @@ enum Cmd {
         /// Validation samples START..END (of --val-data, or held out of --data).
         #[arg(long)]
         val_range: Option<String>,
-        /// Continue the checkpoint in --out up to --epochs.
+        /// Continue the checkpoint in --out up to --epochs (--data may name other files: the
+        /// epochs on them are recorded in the history).
         #[arg(long)]
         resume: bool,
+        /// Also keep every epoch's weights in OUT/epoch-N/ (each a model directory for --model).
+        #[arg(long)]
+        keep_epochs: bool,
         /// Overwrite a checkpoint already in --out.
         #[arg(long)]
         force: bool,
@@ -178,6 +183,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             val_data,
             val_range,
             resume,
+            keep_epochs,
             force,
             device,
         } => {
@@ -223,6 +229,8 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 warmup_steps: warmup,
                 class_weights,
                 resume,
+                resume_lr: lr.filter(|_| resume),
+                keep_epochs,
                 force,
                 progress: true,
                 ..train::TrainConfig::thesis(data, out)

@@ -35,6 +35,9 @@ pub struct PosedBody {
 pub struct BodySampler<'m> {
     pub model: &'m HumanModel,
     pub limits: Limits,
+    /// Everyday standing poses, for sets with a `standing_share` (arms hang lower than
+    /// `limits` lets them, whose −20° keeps sets 1–4 as they were).
+    pub standing: Limits,
     pub shrink: f32,
     pub max_tries: usize,
     /// Hull vertex candidates of the model, shared with the clutter test.
@@ -66,6 +69,7 @@ impl<'m> BodySampler<'m> {
         Self {
             model,
             limits: Limits::game_engine(model),
+            standing: Limits::standing(model),
             shrink: DEFAULT_SHRINK,
             max_tries: 200,
             hulls: HullCandidates::new(model),
@@ -125,11 +129,21 @@ impl<'m> BodySampler<'m> {
     /// Shapes, poses and skins one body, re-drawing the pose until it is free of
     /// self-intersection.
     pub fn sample(&self, rng: &mut impl Rng, index: u64) -> Result<PosedBody> {
+        self.sample_within(rng, index, &self.limits)
+    }
+
+    /// [`Self::sample`] with poses drawn within `limits` (e.g. [`Self::standing`]).
+    pub fn sample_within(
+        &self,
+        rng: &mut impl Rng,
+        index: u64,
+        limits: &Limits,
+    ) -> Result<PosedBody> {
         let phenotype = self.sample_phenotype(rng);
         let shaped = shape::apply(self.model, &phenotype.target_weights(self.model));
         let proxies = Proxies::build(self.model, &shaped, self.shrink, &self.hulls);
         for tries in 1..=self.max_tries {
-            let pose = self.limits.sample(rng);
+            let pose = limits.sample(rng);
             let posed = forward(self.model, &shaped, &pose);
             if proxies.first_collision(&posed).is_none() {
                 let vertices = skin(self.model, &shaped, &posed);

@@ -49,6 +49,27 @@ pub const GAME_ENGINE_LIMITS: &[JointLimit] = &[
     l("foot_l", (-25.0, 35.0), (-10.0, 10.0), (-15.0, 15.0)),
 ];
 
+/// Everyday standing poses: upright, arms from hanging (Z = −40°, the rest pose being an
+/// A-pose 40° out) to raised forward or gesturing, elbows from straight to bent, a walking
+/// stride, knees a little bent, head turned. Real frames of people in rooms (the PCL cloud in
+/// ../shared/real, the team's office frames) show mostly these; the full table above covers
+/// the rest. Chosen by hand from [`GAME_ENGINE_LIMITS`], not fitted to motion capture; the
+/// arms hang lower than that table allows (its −20° is kept so sets 1–4 keep their bytes).
+pub const STANDING_LIMITS: &[JointLimit] = &[
+    l("spine_01", (-5.0, 12.0), (-12.0, 12.0), (-5.0, 5.0)),
+    l("spine_02", (-5.0, 8.0), (-10.0, 10.0), (-4.0, 4.0)),
+    l("spine_03", (-3.0, 6.0), (-8.0, 8.0), (-3.0, 3.0)),
+    l("neck_01", (-10.0, 20.0), (-30.0, 30.0), (-8.0, 8.0)),
+    l("head", (-15.0, 15.0), (-30.0, 30.0), (-8.0, 8.0)),
+    l("clavicle_l", (-5.0, 5.0), (-3.0, 3.0), (-5.0, 8.0)),
+    l("upperarm_l", (-25.0, 70.0), (-40.0, 40.0), (-42.0, 10.0)),
+    l("lowerarm_l", (-35.0, 95.0), (-40.0, 40.0), (-3.0, 3.0)),
+    l("hand_l", (-30.0, 30.0), (-10.0, 10.0), (-15.0, 15.0)),
+    l("thigh_l", (-30.0, 18.0), (-15.0, 15.0), (-10.0, 6.0)),
+    l("calf_l", (-2.0, 45.0), (-5.0, 5.0), (-2.0, 2.0)),
+    l("foot_l", (-15.0, 20.0), (-5.0, 5.0), (-8.0, 8.0)),
+];
+
 /// A resolved limit table for one model: per joint, min and max in radians.
 #[derive(Debug, Clone)]
 pub struct Limits {
@@ -59,11 +80,21 @@ pub struct Limits {
 impl Limits {
     /// The default table applied to `model`; bones the model lacks are skipped.
     pub fn game_engine(model: &HumanModel) -> Self {
+        Self::from_table(model, GAME_ENGINE_LIMITS)
+    }
+
+    /// The everyday standing table ([`STANDING_LIMITS`]) applied to `model`.
+    pub fn standing(model: &HumanModel) -> Self {
+        Self::from_table(model, STANDING_LIMITS)
+    }
+
+    /// `table` applied to `model`; bones the model lacks are skipped.
+    pub fn from_table(model: &HumanModel, table: &[JointLimit]) -> Self {
         let n = model.joint_names.len();
         let mut min = vec![Vec3::ZERO; n];
         let mut max = vec![Vec3::ZERO; n];
         let r = |d: f32| d.to_radians();
-        for lim in GAME_ENGINE_LIMITS {
+        for lim in table {
             let mut sides = vec![(lim.bone.to_string(), false)];
             if let Some(stem) = lim.bone.strip_suffix("_l") {
                 sides.push((format!("{stem}_r"), true));

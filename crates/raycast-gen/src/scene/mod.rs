@@ -416,8 +416,15 @@ pub fn compose(
             )];
             for b in &bodies[1..] {
                 let (_, q) = draw_rotation(set, rng);
+                // A group: beside someone already there (draws only where the set asks).
+                let near = match set.group_share {
+                    Some(s) if rng.random::<f32>() < s => {
+                        Some(taken[rng.random_range(0..taken.len())])
+                    }
+                    _ => None,
+                };
                 if let Some((a, fp)) =
-                    room::place_beside(&b.vertices, q, m, mount_def, &taken, cam, rng)
+                    room::place_beside(&b.vertices, q, m, mount_def, &taken, near, cam, rng)
                 {
                     taken.push(fp);
                     people.push(Placed {

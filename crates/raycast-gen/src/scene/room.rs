@@ -204,6 +204,7 @@ pub(super) fn place_beside(
     mount: &Mounted,
     m: &MountDef,
     taken: &[Footprint],
+    near: Option<Footprint>,
     cam: &Camera,
     rng: &mut impl Rng,
 ) -> Option<(Affine3A, Footprint)> {
@@ -226,9 +227,24 @@ pub(super) fn place_beside(
     let ahead = world_from_camera.transform_vector3(Vec3::Z);
     let heading = ahead.x.atan2(-ahead.z);
     let eye = Vec3::from(world_from_camera.translation);
+    // A group member stands 0.45–0.9 m to either side of its neighbour and up to 0.5 m nearer
+    // or farther (the footprint test below still keeps bodies apart).
+    let beside = near.map(|fp| {
+        let c = Vec3::new(0.5 * (fp.0 + fp.1), 0.0, 0.5 * (fp.2 + fp.3)) - eye;
+        (c.x.hypot(c.z), c.x.atan2(-c.z))
+    });
     for _ in 0..40 {
-        let d = uniform(rng, m.distance_m);
-        let az = heading + uniform(rng, (-1.1, 1.1)) * half_fov;
+        let (d, az) = match beside {
+            Some((d0, az0)) => {
+                let d = (d0 + uniform(rng, (-0.5, 0.5))).max(m.distance_m.0);
+                let side = if rng.random::<bool>() { 1.0 } else { -1.0 };
+                (d, az0 + side * uniform(rng, (0.45, 0.9)) / d)
+            }
+            None => (
+                uniform(rng, m.distance_m),
+                heading + uniform(rng, (-1.1, 1.1)) * half_fov,
+            ),
+        };
         let place = Affine3A::from_translation(Vec3::new(
             eye.x + d * az.sin(),
             -foot,

@@ -68,11 +68,19 @@ pub struct SetDef {
     /// needs a `mount`: the others stand on the same floor). Unset: one.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub people: Option<(u32, u32)>,
+    /// Share of people posed from the everyday standing table (`human::limits::STANDING_LIMITS`)
+    /// instead of the full joint limits. Unset: none (sets 1–4).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub standing_share: Option<f32>,
+    /// Chance that each further person stands beside one already placed (a group, shoulder to
+    /// shoulder or a step behind) rather than anywhere in view. Unset: never.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub group_share: Option<f32>,
 }
 
-/// Most people one sample can hold (the instance map is one byte per pixel; the thesis' frames
-/// and ours show up to five people, four fit a room's floor without crowding).
-pub const MAX_PEOPLE: u32 = 4;
+/// Most people one sample can hold (instances travel in 4 bits of the label byte until render;
+/// real frames show groups of five, as in ../shared/real/five_people.pcd).
+pub const MAX_PEOPLE: u32 = 6;
 
 /// A room around the person: a floor under the feet, a back wall behind the person, optional
 /// side walls and ceiling, and furniture standing on the floor. Everything is class 0.
@@ -177,6 +185,8 @@ impl SetDef {
             sensor: None,
             sensor_params: None,
             people: None,
+            standing_share: None,
+            group_share: None,
         };
         let free = |s: SetDef| SetDef {
             yaw_deg: (-180.0, 180.0),
@@ -219,7 +229,9 @@ impl SetDef {
             "room" => Ok(Self::room(SensorKind::KinectV1, "room")),
             "room-tof" => Ok(Self::room(SensorKind::Tof, "room-tof")),
             "room-people" => Ok(SetDef {
-                people: Some((1, MAX_PEOPLE)),
+                people: Some((1, 5)),
+                // People in rooms stand together more often than apart.
+                group_share: Some(0.6),
                 ..Self::room(SensorKind::KinectV1, "room-people")
             }),
             _ => Err(Error::Invalid(format!(
@@ -273,6 +285,9 @@ impl SetDef {
                 ..SensorParams::default()
             }),
             people: None,
+            // Most people in real rooms stand; a third keep the full range of motion.
+            standing_share: Some(0.7),
+            group_share: None,
         }
     }
 
@@ -354,6 +369,12 @@ impl SetDef {
                 Err(format!("{name} must lie in [0, 1], got {v}"))
             }
         };
+        if let Some(v) = self.standing_share {
+            share("standing_share", v)?;
+        }
+        if let Some(v) = self.group_share {
+            share("group_share", v)?;
+        }
         let ordered = |name: &str, (lo, hi): Range| {
             if !lo.is_finite() || !hi.is_finite() || lo > hi {
                 Err(format!(

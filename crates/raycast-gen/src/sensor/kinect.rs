@@ -22,9 +22,12 @@
 //!   `max_range_m` for those.
 //! - Shadows, grazing-angle and edge dropout are the device's visible failure modes (Khoshelham
 //!   & Elberink §2 on the shadow band; Nguyen et al. Fig. 7 on σ rising steeply past 60–70°).
-//!   The grazing ramp 70°→85° and the edge dropout (50 % of pixels beside a depth jump of 4 %
+//!   The grazing ramp 78°→88° and the edge dropout (50 % of pixels beside a depth jump of 4 %
 //!   of their depth, where the correlation window straddles two surfaces) are our choices,
-//!   not measured values.
+//!   not measured values; the ramp was moved out from 70°→85° because the real frame in
+//!   ../shared/real reads its floor out to ~9 m, i.e. at 82° incidence from 1.27 m up.
+//! - A no-reading band along the edges in half the frames, up to 32 px a side: registered
+//!   OpenNI frames have one (the real frame: about 25 px at the top and right, 8 px left).
 
 use glam::Vec3;
 use rand::Rng;
@@ -43,11 +46,13 @@ pub fn defaults() -> SensorParams {
         disparity_step_px: Some(0.125),
         native_width: Some(640.0),
         shadows: Some(true),
-        grazing_start_deg: Some(70.0),
-        grazing_end_deg: Some(85.0),
+        grazing_start_deg: Some(78.0),
+        grazing_end_deg: Some(88.0),
         edge_jump: Some(0.04),
         edge_dropout: Some(0.5),
         flying_pixel_share: None,
+        border_share: Some(0.5),
+        border_max_px: Some(32.0),
     }
 }
 

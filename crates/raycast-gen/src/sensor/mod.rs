@@ -89,6 +89,13 @@ pub struct SensorParams {
     /// Chance that an edge pixel becomes a flying pixel (time of flight).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub flying_pixel_share: Option<f32>,
+    /// Share of frames with a no-reading band along the image edges (depth registered to the
+    /// colour camera leaves one, as OpenNI's registered frames have).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub border_share: Option<f32>,
+    /// Widest such band on each side (drawn per side in 0..max), native pixels.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub border_max_px: Option<f32>,
 }
 
 impl SensorParams {
@@ -102,6 +109,7 @@ impl SensorParams {
             ("grazing_start_deg", self.grazing_start_deg),
             ("grazing_end_deg", self.grazing_end_deg),
             ("edge_jump", self.edge_jump),
+            ("border_max_px", self.border_max_px),
         ];
         for (name, v) in non_neg {
             if let Some(v) = v {
@@ -125,6 +133,7 @@ impl SensorParams {
         for (name, v) in [
             ("edge_dropout", self.edge_dropout),
             ("flying_pixel_share", self.flying_pixel_share),
+            ("border_share", self.border_share),
         ] {
             if let Some(v) = v {
                 if !(0.0..=1.0).contains(&v) {
@@ -170,6 +179,7 @@ pub fn capture(
             let bvh = Bvh::build(scene);
             let (mut f, normals) = trace_normals(scene, cam, &bvh);
             kinect::apply(&mut f, &normals, scene, &bvh, cam, &p, rng);
+            no_reading_border(&mut f, &p, rng);
             f
         }
         SensorKind::Tof => {
@@ -177,6 +187,7 @@ pub fn capture(
             let bvh = Bvh::build(scene);
             let (mut f, normals) = trace_normals(scene, cam, &bvh);
             tof::apply(&mut f, &normals, cam, &p, rng);
+            no_reading_border(&mut f, &p, rng);
             f
         }
     })
@@ -199,6 +210,30 @@ impl SensorParams {
             edge_jump: o.edge_jump.or(self.edge_jump),
             edge_dropout: o.edge_dropout.or(self.edge_dropout),
             flying_pixel_share: o.flying_pixel_share.or(self.flying_pixel_share),
+            border_share: o.border_share.or(self.border_share),
+            border_max_px: o.border_max_px.or(self.border_max_px),
+        }
+    }
+}
+
+/// Blanks a band along each image edge in a `border_share` of frames, each side's width drawn
+/// in 0..`border_max_px` native pixels (drawn after the sensor's own words).
+fn no_reading_border(f: &mut Frame, p: &SensorParams, rng: &mut impl Rng) {
+    let (Some(share), Some(max)) = (p.border_share, p.border_max_px) else {
+        return;
+    };
+    if share <= 0.0 || rng.random::<f32>() >= share {
+        return;
+    }
+    let (w, h) = (f.width, f.height);
+    let px = max * w as f32 / p.native_width.unwrap_or(w as f32);
+    let mut side = |n: usize| ((rng.random::<f32>() * px) as usize).min(n / 4);
+    let (left, right, top, bottom) = (side(w), side(w), side(h), side(h));
+    for y in 0..h {
+        for x in 0..w {
+            if x < left || x >= w - right || y < top || y >= h - bottom {
+                f.depth[y * w + x] = 0.0;
+            }
         }
     }
 }

@@ -43,6 +43,8 @@ pub fn defaults() -> SensorParams {
         edge_jump: Some(0.03),
         edge_dropout: None,
         flying_pixel_share: Some(0.6),
+        border_share: None,
+        border_max_px: None,
     }
 }
 
