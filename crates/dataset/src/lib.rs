@@ -40,6 +40,7 @@ mod attrs;
 mod camera;
 pub mod classes;
 mod error;
+pub mod exit;
 pub mod frames;
 mod merge;
 mod meta;

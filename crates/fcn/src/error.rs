@@ -63,11 +63,12 @@ impl Error {
         move |source| Error::Io { path, source }
     }
 
-    /// Process exit code for the CLI: 2 for bad input (files, settings), 1 for everything else.
-    pub fn exit_code(&self) -> i32 {
+    /// Process exit code ([`dataset::exit`]): a tensor error is a failure while working,
+    /// everything else is refused input (files, checkpoints, settings).
+    pub fn exit_code(&self) -> u8 {
         match self {
-            Error::Candle(_) => 1,
-            _ => 2,
+            Error::Candle(_) => dataset::exit::FAILURE,
+            _ => dataset::exit::USAGE,
         }
     }
 }

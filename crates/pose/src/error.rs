@@ -33,6 +33,11 @@ pub enum Error {
 pub type Result<T, E = Error> = std::result::Result<T, E>;
 
 impl Error {
+    /// Process exit code ([`dataset::exit`]): every pose error is refused input.
+    pub fn exit_code(&self) -> u8 {
+        dataset::exit::USAGE
+    }
+
     pub(crate) fn input(context: impl Into<String>, why: impl Into<String>) -> Self {
         Error::Input {
             context: context.into(),

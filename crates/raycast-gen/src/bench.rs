@@ -34,6 +34,35 @@ pub struct BenchOptions {
     pub repeat: usize,
 }
 
+impl BenchOptions {
+    /// Preset `set` (and `versus`, unless "-") at `width`×`height`; `threads` defaults to all
+    /// cores and `repeat` to at least one.
+    #[allow(clippy::too_many_arguments)]
+    pub fn presets(
+        set: &str,
+        versus: &str,
+        width: usize,
+        height: usize,
+        n: usize,
+        threads: Option<usize>,
+        compression: Compression,
+        repeat: usize,
+    ) -> Result<Self> {
+        let versus = match versus {
+            "-" => None,
+            v => Some(SetDef::preset_named(v)?.resized(width, height)),
+        };
+        Ok(Self {
+            set: SetDef::preset_named(set)?.resized(width, height),
+            versus,
+            n,
+            threads: threads.unwrap_or_else(crate::generate::default_threads),
+            compression,
+            repeat: repeat.max(1),
+        })
+    }
+}
+
 /// The median of a run's figures (never empty here).
 fn median(v: &mut [f64]) -> f64 {
     dataset::stats::median(v).unwrap_or(f64::NAN)

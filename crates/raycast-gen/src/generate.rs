@@ -38,6 +38,8 @@ pub fn sample_seed(global: u64, i: u64) -> u64 {
 #[derive(Debug, Clone, Default)]
 pub struct SampleStats {
     pub pose_tries: usize,
+    /// Bodies posed (one per person drawn; each took at least one try).
+    pub bodies: usize,
     pub rays: usize,
     pub clutter: usize,
     pub occluder_fraction: Option<f32>,
@@ -143,6 +145,7 @@ impl<'m> Generator<'m> {
             .collect();
         let stats = SampleStats {
             pose_tries: bodies.iter().map(|b| b.tries).sum(),
+            bodies: bodies.len(),
             rays: frame.rays,
             clutter: placement.clutter.len(),
             occluder_fraction: placement.occluder_fraction,
@@ -338,6 +341,7 @@ pub struct RunSummary {
     pub seconds: f64,
     pub rays: usize,
     pub pose_tries: usize,
+    pub bodies: usize,
     pub clutter: usize,
 }
 
@@ -370,9 +374,48 @@ impl RunSummary {
         if self.pose_tries == 0 {
             0.0
         } else {
-            (self.pose_tries - self.written) as f64 / self.pose_tries as f64
+            // Per body, not per sample: a sample of several people poses several bodies.
+            (self.pose_tries - self.bodies) as f64 / self.pose_tries as f64
         }
     }
+}
+
+/// What stops a run from outside: the flag [`RunConfig::stop`] watches and the signal that set it.
+pub struct Stop {
+    pub flag: Arc<AtomicBool>,
+    signal: Arc<std::sync::atomic::AtomicUsize>,
+}
+
+impl Stop {
+    /// SIGINT and SIGTERM (what Slurm sends at the time limit) set the flag, so the run stops
+    /// cleanly and commits what it wrote; a second signal ends the process at once.
+    pub fn on_signals() -> Result<Self> {
+        use signal_hook::consts::{SIGINT, SIGTERM};
+        let flag = Arc::new(AtomicBool::new(false));
+        let signal = Arc::new(std::sync::atomic::AtomicUsize::new(0));
+        let cannot = |e: std::io::Error| Error::Invalid(format!("cannot watch for signals: {e}"));
+        for sig in [SIGINT, SIGTERM] {
+            // Registered first, so it sees the flag as it was before this signal set it.
+            signal_hook::flag::register_conditional_shutdown(sig, 128 + sig, flag.clone())
+                .map_err(cannot)?;
+            signal_hook::flag::register(sig, flag.clone()).map_err(cannot)?;
+            signal_hook::flag::register_usize(sig, signal.clone(), sig as usize)
+                .map_err(cannot)?;
+        }
+        Ok(Self { flag, signal })
+    }
+
+    /// The last signal received (0: none).
+    pub fn signal(&self) -> i32 {
+        self.signal.load(Ordering::Relaxed) as i32
+    }
+}
+
+/// Worker threads when none are asked for: all cores.
+pub fn default_threads() -> usize {
+    std::thread::available_parallelism()
+        .map(|n| n.get())
+        .unwrap_or(1)
 }
 
 /// Generates the run's samples in parallel and streams them into the output file. `progress`
@@ -473,6 +516,7 @@ pub fn run(
             summary.written += 1;
             summary.rays += stats.rays;
             summary.pose_tries += stats.pose_tries;
+            summary.bodies += stats.bodies;
             summary.clutter += stats.clutter;
             progress(Progress {
                 written: summary.written,

@@ -399,14 +399,11 @@ fn main() -> ExitCode {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => match e.downcast_ref::<fcn::Error>() {
             // Library errors already name the file at fault.
-            Some(fe) => {
-                eprintln!("error: {fe}");
-                ExitCode::from(fe.exit_code() as u8)
-            }
-            None => {
-                eprintln!("error: {e:#}");
-                ExitCode::from(1)
-            }
+            Some(fe) => dataset::exit::report(fe, fe.exit_code()),
+            None => match e.downcast_ref::<dataset::Error>() {
+                Some(de) => dataset::exit::report(de, de.exit_code()),
+                None => dataset::exit::report(format!("{e:#}"), dataset::exit::FAILURE),
+            },
         },
     }
 }

@@ -156,8 +156,12 @@ fn main() -> ExitCode {
     match run(Cli::parse()) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("pose: {e:#}");
-            ExitCode::FAILURE
+            let code = match (e.downcast_ref::<pose::Error>(), e.downcast_ref::<dataset::Error>()) {
+                (Some(pe), _) => pe.exit_code(),
+                (None, Some(de)) => de.exit_code(),
+                _ => dataset::exit::FAILURE,
+            };
+            dataset::exit::report(format!("{e:#}"), code)
         }
     }
 }

@@ -20,6 +20,18 @@ pub enum PoseChoice {
     Given(Pose),
 }
 
+impl PoseChoice {
+    /// "random", "t-pose", "rest", or the path of an MPFB pose JSON file.
+    pub fn parse(model: &HumanModel, s: &str) -> Result<Self> {
+        Ok(match s {
+            "random" => PoseChoice::Random,
+            "t-pose" => PoseChoice::Given(Pose::t_pose(model)?),
+            "rest" => PoseChoice::Given(Pose::rest(model)),
+            file => PoseChoice::Given(Pose::load(model, std::path::Path::new(file))?),
+        })
+    }
+}
+
 /// A posed, shaped, skinned body in its own (rest) frame.
 #[derive(Debug, Clone)]
 pub struct PosedBody {

@@ -62,6 +62,21 @@ impl HumanModel {
         )
     }
 
+    /// `human` with the bone -> part table `parts` (default: `game_engine`), or the embedded
+    /// default human when `human` is `None`.
+    pub fn load_or_default(human: Option<&Path>, parts: Option<&Path>) -> Result<Self> {
+        match human {
+            None => Self::default_human(),
+            Some(p) => {
+                let table = match parts {
+                    Some(t) => PartTable::from_file(t)?,
+                    None => PartTable::game_engine(),
+                };
+                Self::load(p, &table)
+            }
+        }
+    }
+
     /// Loads a `.glb`/`.gltf` file.
     pub fn load(path: &Path, parts: &PartTable) -> Result<Self> {
         let bytes = std::fs::read(path).map_err(|e| match e.kind() {

@@ -291,6 +291,33 @@ impl SetDef {
         }
     }
 
+    /// The set a command line asks for: a TOML `config` if given, else the preset `name`;
+    /// then `sensor` and the image size (each side defaulting to the set's) override it.
+    pub fn resolve(
+        name: &str,
+        config: Option<&Path>,
+        sensor: Option<SensorKind>,
+        width: Option<usize>,
+        height: Option<usize>,
+    ) -> Result<Self> {
+        let mut set = match config {
+            Some(p) => Self::from_file(p)?,
+            None => Self::preset_named(name)?,
+        };
+        if let Some(k) = sensor {
+            set.sensor = Some(k);
+        }
+        if width.is_some() || height.is_some() {
+            let w = width.unwrap_or(set.camera.width);
+            let h = height.unwrap_or(set.camera.height);
+            if w == 0 || h == 0 {
+                return Err(Error::Invalid("image width and height must be positive".into()));
+            }
+            set.camera = set.camera.resized(w, h);
+        }
+        Ok(set)
+    }
+
     /// The range of people per sample.
     pub fn people_range(&self) -> (u32, u32) {
         self.people.unwrap_or((1, 1))

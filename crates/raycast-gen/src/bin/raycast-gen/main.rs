@@ -1,0 +1,200 @@
+//! `raycast-gen`: generate data sets of depth images with body-part labels into HDF5.
+
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+use anyhow::{bail, Result};
+use clap::Parser;
+use indicatif::{ProgressBar, ProgressStyle};
+
+use dataset::Durability;
+use raycast_gen::bench::BenchOptions;
+use raycast_gen::generate::{default_threads, run, Generator, RunConfig, Shard, Stop};
+use raycast_gen::human::body::PoseChoice;
+use raycast_gen::human::HumanModel;
+use raycast_gen::scene::sets::SetDef;
+
+mod args;
+use args::{Cli, Command, GenerateArgs, HumanArgs};
+
+impl HumanArgs {
+    fn load(&self) -> raycast_gen::Result<HumanModel> {
+        HumanModel::load_or_default(self.human.as_deref(), self.parts.as_deref())
+    }
+}
+
+fn bar(total: usize, what: &str) -> ProgressBar {
+    let pb = ProgressBar::new(total as u64);
+    pb.set_style(
+        ProgressStyle::with_template(&format!("{{spinner}} {what} [{{elapsed_precise}}] {{wide_bar}} {{pos}}/{{len}} {{per_sec}} ETA {{eta}}"))
+            .expect("valid template"),
+    );
+    pb
+}
+
+fn generate(a: GenerateArgs) -> Result<()> {
+    let set = SetDef::resolve(&a.set, a.config.as_deref(), a.sensor, a.width, a.height)?;
+    let shard = match &a.shard {
+        Some(s) => s.parse::<Shard>()?,
+        None => Shard::from_env()?,
+    };
+    let threads = a.threads.unwrap_or_else(default_threads);
+    let stop = Stop::on_signals()?;
+    let cfg = RunConfig {
+        out: a.out.clone(),
+        n: a.n,
+        shard,
+        threads,
+        force: a.force,
+        resume: a.resume,
+        compression: a.compression,
+        durability: Durability::default(),
+        stop: Some(stop.flag.clone()),
+    };
+    cfg.check()?;
+    let model = a.human.load()?;
+    let g = Generator::new(&model, set, a.seed)?;
+    let range = shard.range(a.n);
+    eprintln!(
+        "raycast-gen: {} samples {}..{} of {} ({}×{}, seed {}, {} threads) -> {}",
+        g.set.name,
+        range.start,
+        range.end,
+        a.n,
+        g.camera().width,
+        g.camera().height,
+        a.seed,
+        threads,
+        a.out.display()
+    );
+    // A terminal gets a bar; a log (a batch job's) gets one line per commit.
+    let tty = std::io::stderr().is_terminal();
+    let pb = bar(range.len(), "generating");
+    let mut logged = 0;
+    let s = run(
+        &g,
+        &cfg,
+        |p| {
+            if tty {
+                pb.set_length(p.todo as u64);
+                pb.set_position(p.written as u64);
+            } else if p.committed != logged {
+                logged = p.committed;
+                eprintln!("committed {} of {} samples", p.committed, p.len);
+            }
+        },
+        None,
+    )?;
+    pb.finish_and_clear();
+    if s.interrupted {
+        let sig = stop.signal();
+        eprintln!(
+            "interrupted by signal {sig}: {} of {} samples are safely done in {}; run the same command with --resume to continue",
+            s.committed,
+            s.len,
+            a.out.display()
+        );
+        std::process::exit(128 + sig);
+    }
+    eprintln!("{} -> {}", s.describe(g.camera().pixels()), a.out.display());
+    Ok(())
+}
+
+fn verify(files: &[PathBuf]) -> Result<()> {
+    let mut failed = 0;
+    for f in files {
+        let r = dataset::verify(f)?;
+        failed += !r.is_ok() as usize;
+        println!("{r}");
+    }
+    if failed > 0 {
+        bail!("{failed} of {} files failed verification", files.len());
+    }
+    Ok(())
+}
+
+fn body(n: usize, seed: u64, pose: &str, out: &Path, human: &HumanArgs) -> Result<()> {
+    let model = human.load()?;
+    let choice = PoseChoice::parse(&model, pose)?;
+    let pictures = raycast_gen::preview::body_pictures(&model, n, seed, &choice, out)?;
+    for (i, b) in pictures.iter().enumerate() {
+        println!(
+            "body {i}: stature {:.2} m, gender {:.2}, age {:.2}, {} pose draws",
+            b.stature_m, b.gender, b.age, b.pose_draws
+        );
+    }
+    let tries: usize = pictures.iter().map(|b| b.pose_draws).sum();
+    println!(
+        "{n} bodies, {tries} poses drawn, rejection rate {:.1} % -> {}",
+        100.0 * (tries - n) as f64 / tries.max(1) as f64,
+        out.display()
+    );
+    Ok(())
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let r = match cli.command {
+        None => generate(cli.generate),
+        Some(Command::Preview { data, index, out }) => dataset::stats::parse_range(&index)
+            .map_err(|e| anyhow::anyhow!(raycast_gen::Error::Invalid(format!("--index: {e}"))))
+            .and_then(|r| {
+                let files = raycast_gen::preview::preview_file(&data, r, &out)?;
+                println!("wrote {} previews to {}", files.len(), out.display());
+                Ok(())
+            }),
+        Some(Command::Merge {
+            shards,
+            out,
+            force,
+            compression,
+        }) => {
+            let paths: Vec<&Path> = shards.iter().map(|p| p.as_path()).collect();
+            let pb = bar(0, "merging");
+            let r = dataset::merge(&paths, &out, compression, force, |d, t| {
+                pb.set_length(t as u64);
+                pb.set_position(d as u64)
+            });
+            pb.finish_and_clear();
+            r.map(|_| println!("merged {} shards -> {}", shards.len(), out.display()))
+                .map_err(Into::into)
+        }
+        Some(Command::Body {
+            n,
+            seed,
+            pose,
+            out,
+            human,
+        }) => body(n, seed, &pose, &out, &human),
+        Some(Command::Bench {
+            set,
+            versus,
+            n,
+            width,
+            height,
+            threads,
+            compression,
+            repeat,
+        }) => BenchOptions::presets(
+            &set, &versus, width, height, n, threads, compression, repeat,
+        )
+        .and_then(|o| {
+            let model = HumanModel::default_human()?;
+            raycast_gen::bench::bench(&model, &o, &mut std::io::stdout().lock())
+        })
+        .map_err(Into::into),
+        Some(Command::Verify { files }) => verify(&files),
+    };
+    match r {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            let code = match (e.downcast_ref::<raycast_gen::Error>(), e.downcast_ref::<dataset::Error>()) {
+                (Some(re), _) => re.exit_code(),
+                (None, Some(de)) => de.exit_code(),
+                _ => dataset::exit::FAILURE,
+            };
+            dataset::exit::report(format!("{e:#}"), code)
+        }
+    }
+}
