@@ -2,7 +2,7 @@
 //! working, 2 refused input (a flag, a setting, or a file that is missing or not what it should
 //! be; clap's own usage errors exit 2 as well). A run stopped by a signal exits 128 + signal.
 
-use std::fmt::Display;
+use std::fmt::{Debug, Display};
 use std::process::ExitCode;
 
 /// Something failed while working (a tensor error, no valid pose, a failed check).
@@ -10,15 +10,32 @@ pub const FAILURE: u8 = 1;
 /// The command line or an input file was refused.
 pub const USAGE: u8 = 2;
 
-/// Prints `error: {message}` to stderr and returns `code` as the process's exit code.
-pub fn report(message: impl Display, code: u8) -> ExitCode {
-    eprintln!("error: {message}");
-    ExitCode::from(code)
+/// An error type that knows its exit code.
+pub trait Coded {
+    fn exit_code(&self) -> u8;
 }
 
-impl crate::Error {
+impl Coded for crate::Error {
     /// Every error of the data contract is refused input.
-    pub fn exit_code(&self) -> u8 {
+    fn exit_code(&self) -> u8 {
         USAGE
     }
+}
+
+/// A binary's end: 0 on success, else prints `error: …` (with its context chain) and exits
+/// with the code of the crate's error `E`, of a data-contract error, or [`FAILURE`].
+pub fn finish<E>(r: anyhow::Result<()>) -> ExitCode
+where
+    E: Coded + Display + Debug + Send + Sync + 'static,
+{
+    let Err(e) = r else {
+        return ExitCode::SUCCESS;
+    };
+    let code = match (e.downcast_ref::<E>(), e.downcast_ref::<crate::Error>()) {
+        (Some(c), _) => c.exit_code(),
+        (None, Some(d)) => d.exit_code(),
+        _ => FAILURE,
+    };
+    eprintln!("error: {e:#}");
+    ExitCode::from(code)
 }

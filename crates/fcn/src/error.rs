@@ -62,10 +62,12 @@ impl Error {
         let path = path.into();
         move |source| Error::Io { path, source }
     }
+}
 
-    /// Process exit code ([`dataset::exit`]): a tensor error is a failure while working,
-    /// everything else is refused input (files, checkpoints, settings).
-    pub fn exit_code(&self) -> u8 {
+impl dataset::exit::Coded for Error {
+    /// A tensor error is a failure while working; everything else is refused input (files,
+    /// checkpoints, settings).
+    fn exit_code(&self) -> u8 {
         match self {
             Error::Candle(_) => dataset::exit::FAILURE,
             _ => dataset::exit::USAGE,

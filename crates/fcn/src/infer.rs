@@ -435,8 +435,8 @@ pub struct FramesConfig {
 pub struct FramesReport {
     pub predictions: PathBuf,
     pub frames: usize,
-    /// The labels and classes PNGs, two per frame.
-    pub pngs: Vec<PathBuf>,
+    /// Per frame: the labels, class-id and overlay PNGs and the labelled cloud (PLY).
+    pub files: Vec<PathBuf>,
     /// Wall-clock of the whole run (reading, predicting, writing).
     pub seconds: f64,
     /// Per frame: resampling, network and mapping back only.
@@ -634,7 +634,7 @@ pub fn predict_frames(cfg: &FramesConfig, device: &Device) -> Result<FramesRepor
         }
     };
     let mut writer: Option<Writer> = None;
-    let mut pngs = Vec::new();
+    let mut written = Vec::new();
     let mut predict_seconds = Vec::with_capacity(total);
     let mut slot = 0;
     for (file, stem) in files.iter().zip(&names) {
@@ -707,7 +707,7 @@ pub fn predict_frames(cfg: &FramesConfig, device: &Device) -> Result<FramesRepor
                 })?;
             let cloud = cfg.out.join(format!("{name}.cloud.ply"));
             write_cloud(&cloud, &frame.depth, &p.labels, w, &k)?;
-            pngs.extend([labels_png, classes_png, overlay_png]);
+            written.extend([labels_png, classes_png, overlay_png, cloud]);
             slot += 1;
         }
     }
@@ -715,7 +715,7 @@ pub fn predict_frames(cfg: &FramesConfig, device: &Device) -> Result<FramesRepor
     Ok(FramesReport {
         predictions,
         frames: total,
-        pngs,
+        files: written,
         seconds: start.elapsed().as_secs_f64(),
         predict_seconds,
         notes,

@@ -314,13 +314,13 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 let mut t = r.predict_seconds.clone();
                 let median = dataset::stats::median(&mut t).unwrap_or(0.0);
                 println!(
-                    "{} frames in {:.2} s ({:.1} ms/frame in the network, median; {:.1} ms/frame with reading and writing) -> {}, {} PNGs in {}",
+                    "{} frames in {:.2} s ({:.1} ms/frame in the network, median; {:.1} ms/frame with reading and writing) -> {}, and {} files in {} (per frame: .labels.png, .classes.png, .overlay.png, .cloud.ply)",
                     r.frames,
                     r.seconds,
                     1e3 * median,
                     1e3 * r.seconds / r.frames.max(1) as f64,
                     r.predictions.display(),
-                    r.pngs.len(),
+                    r.files.len(),
                     cfg.out.display()
                 );
                 return Ok(());
@@ -395,15 +395,5 @@ fn run(cli: Cli) -> anyhow::Result<()> {
 fn main() -> ExitCode {
     fcn::ops::tune_allocator();
     let cli = Cli::parse();
-    match run(cli) {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(e) => match e.downcast_ref::<fcn::Error>() {
-            // Library errors already name the file at fault.
-            Some(fe) => dataset::exit::report(fe, fe.exit_code()),
-            None => match e.downcast_ref::<dataset::Error>() {
-                Some(de) => dataset::exit::report(de, de.exit_code()),
-                None => dataset::exit::report(format!("{e:#}"), dataset::exit::FAILURE),
-            },
-        },
-    }
+    dataset::exit::finish::<fcn::Error>(run(cli))
 }

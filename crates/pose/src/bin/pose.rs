@@ -153,15 +153,5 @@ fn run(cli: Cli) -> anyhow::Result<()> {
 }
 
 fn main() -> ExitCode {
-    match run(Cli::parse()) {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(e) => {
-            let code = match (e.downcast_ref::<pose::Error>(), e.downcast_ref::<dataset::Error>()) {
-                (Some(pe), _) => pe.exit_code(),
-                (None, Some(de)) => de.exit_code(),
-                _ => dataset::exit::FAILURE,
-            };
-            dataset::exit::report(format!("{e:#}"), code)
-        }
-    }
+    dataset::exit::finish::<pose::Error>(run(Cli::parse()))
 }

@@ -186,15 +186,5 @@ fn main() -> ExitCode {
         .map_err(Into::into),
         Some(Command::Verify { files }) => verify(&files),
     };
-    match r {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(e) => {
-            let code = match (e.downcast_ref::<raycast_gen::Error>(), e.downcast_ref::<dataset::Error>()) {
-                (Some(re), _) => re.exit_code(),
-                (None, Some(de)) => de.exit_code(),
-                _ => dataset::exit::FAILURE,
-            };
-            dataset::exit::report(format!("{e:#}"), code)
-        }
-    }
+    dataset::exit::finish::<raycast_gen::Error>(r)
 }
