@@ -40,6 +40,7 @@ fn quiet() -> SensorParams {
         edge_dropout: Some(0.0),
         min_range_m: Some(0.5),
         max_range_m: Some(9.0),
+        border_share: Some(0.0),
         ..Default::default()
     }
 }
@@ -199,6 +200,7 @@ fn kinect_axial_noise_on_a_flat_wall_matches_the_model() {
         let p = SensorParams {
             lateral_jitter_px: Some(0.0),
             edge_dropout: Some(0.0),
+            border_share: Some(0.0),
             ..Default::default()
         };
         let mut rng = ChaCha8Rng::seed_from_u64(z as u64);
@@ -473,7 +475,7 @@ fn several_people_stand_on_the_floor_apart_labelled_and_in_the_instance_map() {
         let s = g.generate(i).unwrap();
         let people = &s.placement.people;
         assert_eq!(s.sample.truth.people.len(), people.len());
-        assert!((1..=4).contains(&people.len()));
+        assert!((1..=5).contains(&people.len()));
         crowds += (people.len() > 1) as usize;
         let mount = s.placement.mount.as_ref().unwrap();
         let f = mount.floor;
@@ -537,4 +539,80 @@ fn several_people_stand_on_the_floor_apart_labelled_and_in_the_instance_map() {
         seen_two >= 3,
         "only {seen_two} of 10 samples show two people"
     );
+}
+
+#[test]
+fn room_people_stand_in_everyday_poses_and_in_groups() {
+    use raycast_gen::human::limits::Limits;
+    let m = model();
+    let mut set = small("room-people", 160, 120);
+    set.standing_share = Some(1.0);
+    set.group_share = Some(1.0);
+    set.people = Some((2, 3));
+    let g = Generator::new(&m, set, 21).unwrap();
+    let standing = Limits::standing(&m);
+    let mut gaps = Vec::new();
+    for i in 0..8 {
+        let s = g.generate(i).unwrap();
+        for b in &s.bodies {
+            assert!(standing.contains(&b.pose), "sample {i}: a pose outside the standing table");
+        }
+        // Everyone placed beside someone: the nearest other body centre is within 1.5 m.
+        let mount = s.placement.mount.as_ref().unwrap();
+        let world = mount.camera_from_world.inverse();
+        let centres: Vec<Vec3> = s
+            .placement
+            .people
+            .iter()
+            .map(|p| {
+                let sum: Vec3 = p.vertices.iter().map(|v| world.transform_point3(*v)).sum();
+                sum / p.vertices.len() as f32
+            })
+            .collect();
+        for (k, c) in centres.iter().enumerate().skip(1) {
+            let near = centres
+                .iter()
+                .enumerate()
+                .filter(|&(j, _)| j != k)
+                .map(|(_, o)| Vec3::new(c.x - o.x, 0.0, c.z - o.z).length())
+                .fold(f32::INFINITY, f32::min);
+            gaps.push(near);
+        }
+    }
+    assert!(!gaps.is_empty(), "no sample placed a second person");
+    for g in &gaps {
+        assert!(*g < 1.5, "a group member stands {g:.2} m from the nearest other");
+    }
+}
+
+#[test]
+fn kinect_frames_can_carry_a_no_reading_band_along_the_edges() {
+    let cam = Camera::default().resized(160, 120);
+    let scene = Scene {
+        planes: vec![wall(2.0)],
+        ..Default::default()
+    };
+    let p = SensorParams {
+        border_share: Some(1.0),
+        border_max_px: Some(32.0),
+        ..quiet()
+    };
+    let mut banded = 0;
+    for seed in 0..6 {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let f = capture(&scene, &cam, SensorKind::KinectV1, &p, &mut rng).unwrap();
+        // 32 native (640-wide) pixels are 8 at 160 wide: every zero lies within 8 px of an edge,
+        // and the centre always reads.
+        for y in 0..120 {
+            for x in 0..160 {
+                let edge = x.min(159 - x).min(y).min(119 - y);
+                if f.depth[y * 160 + x] == 0.0 {
+                    assert!(edge < 8, "seed {seed}: a hole at ({x}, {y}), {edge} px inside");
+                }
+            }
+        }
+        assert!(f.depth[60 * 160 + 80] > 0.0);
+        banded += f.depth.iter().any(|&d| d == 0.0) as usize;
+    }
+    assert!(banded >= 4, "only {banded} of 6 frames have a band");
 }
