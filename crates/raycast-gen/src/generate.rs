@@ -17,6 +17,7 @@ use rayon::prelude::*;
 
 use crate::error::{Error, Result};
 use crate::human::body::{BodySampler, PosedBody};
+use crate::human::clothing::Clothing;
 use crate::human::shape::SHAPE_NAMES;
 use crate::human::HumanModel;
 use crate::scene::sets::{Camera, SetDef};
@@ -100,15 +101,22 @@ impl<'m> Generator<'m> {
         }
     }
 
-    /// One body of sample `i`, standing or freely posed as the set's `standing_share` draws
-    /// (no draw without one, so sets 1–4 keep their streams).
+    /// One body of sample `i`, standing or freely posed and dressed or not as the set's
+    /// `standing_share` and `clothing_share` draw (no draws without them: sets 1–4 keep their
+    /// streams).
     fn body(&self, rng: &mut ChaCha8Rng, i: u64) -> Result<PosedBody> {
-        match self.set.standing_share {
+        let mut b = match self.set.standing_share {
             Some(s) if rng.random::<f32>() < s => {
-                self.bodies.sample_within(rng, i, &self.bodies.standing)
+                self.bodies.sample_within(rng, i, &self.bodies.standing)?
             }
-            _ => self.bodies.sample(rng, i),
+            _ => self.bodies.sample(rng, i)?,
+        };
+        if let Some(s) = self.set.clothing_share {
+            if rng.random::<f32>() < s {
+                Clothing::sample(rng).apply(self.model, &mut b.vertices);
+            }
         }
+        Ok(b)
     }
 
     /// Sample `i` of the set, with everything that went into it.
@@ -547,4 +555,37 @@ pub fn run(
     }
     summary.seconds = start.elapsed().as_secs_f64();
     Ok(summary)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn shards_split_a_set_into_disjoint_ranges_that_cover_it() {
+        for n in [0, 1, 7, 100, 101] {
+            for count in 1..=6 {
+                let mut next = 0;
+                for index in 0..count {
+                    let r = format!("{index}/{count}").parse::<Shard>().unwrap().range(n);
+                    assert_eq!(r.start, next, "n {n}, shard {index}/{count}");
+                    next = r.end;
+                }
+                assert_eq!(next, n);
+            }
+        }
+        for bad in ["4/4", "1/0", "x/2", "3", "-1/2"] {
+            assert!(bad.parse::<Shard>().is_err(), "{bad}");
+        }
+    }
+
+    #[test]
+    fn sample_seeds_differ_per_sample_and_per_run() {
+        let a: Vec<u64> = (0..1000).map(|i| sample_seed(0, i)).collect();
+        let mut b = a.clone();
+        b.sort_unstable();
+        b.dedup();
+        assert_eq!(b.len(), a.len());
+        assert_ne!(sample_seed(0, 5), sample_seed(1, 5));
+    }
 }

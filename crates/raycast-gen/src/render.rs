@@ -392,3 +392,51 @@ fn trace_with(
         rays,
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A triangle facing the camera, a sphere and a room: every pixel the full trace hits is
+    /// covered, so covered-only tracing gives the same frame.
+    #[test]
+    fn coverage_holds_every_pixel_a_ray_can_hit() {
+        let cam = Camera::default().resized(64, 48);
+        let t = Triangle {
+            v0: Vec3A::new(-0.5, -0.4, 2.0),
+            v1: Vec3A::new(0.3, 0.5, 2.2),
+            v2: Vec3A::new(0.4, -0.3, 1.8),
+        };
+        let t = if faces_camera(&t) {
+            t
+        } else {
+            Triangle { v1: t.v2, v2: t.v1, ..t }
+        };
+        let scene = Scene {
+            triangles: vec![t],
+            triangle_label: vec![3 | (1 << 4)],
+            shapes: vec![Shape::sphere(Vec3::new(0.6, 0.2, 3.0), 0.3)],
+            planes: vec![Plane {
+                normal: Vec3::NEG_Z,
+                offset: 5.0,
+            }],
+        };
+        let mask = coverage(&scene, &cam);
+        let bvh = Bvh::build(&scene);
+        let all = trace(&scene, &cam, &bvh, Pixels::All);
+        let covered = trace(&scene, &cam, &bvh, Pixels::Covered);
+        assert_eq!(all.depth, covered.depth);
+        assert_eq!(all.label, covered.label);
+        assert!(covered.rays < all.rays);
+        let hit_pixels = all.label.iter().filter(|&&l| l == 3).count();
+        assert!(hit_pixels > 20, "the triangle shows");
+        for (i, &l) in all.label.iter().enumerate() {
+            if l == 3 {
+                assert!(mask[i]);
+                assert_eq!(all.instance[i], 1);
+            }
+        }
+        // Behind everything, the room's wall at 5 m.
+        assert_eq!(all.depth[0], 5.0);
+    }
+}

@@ -2,6 +2,7 @@
 //! self-intersection.
 
 pub mod body;
+pub mod clothing;
 pub mod collide;
 pub mod limits;
 pub mod makehuman;

@@ -76,6 +76,10 @@ pub struct SetDef {
     /// shoulder or a step behind) rather than anywhere in view. Unset: never.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub group_share: Option<f32>,
+    /// Share of people wearing loose clothing (`human::clothing`): the skin pushed out a few
+    /// centimetres per region. Unset: none (bare MakeHuman skin, sets 1–4).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub clothing_share: Option<f32>,
 }
 
 /// Most people one sample can hold (instances travel in 4 bits of the label byte until render;
@@ -187,6 +191,7 @@ impl SetDef {
             people: None,
             standing_share: None,
             group_share: None,
+            clothing_share: None,
         };
         let free = |s: SetDef| SetDef {
             yaw_deg: (-180.0, 180.0),
@@ -288,6 +293,8 @@ impl SetDef {
             // Most people in real rooms stand; a third keep the full range of motion.
             standing_share: Some(0.7),
             group_share: None,
+            // People in rooms are dressed; some in tight clothes that the bare skin stands for.
+            clothing_share: Some(0.8),
         }
     }
 
@@ -402,6 +409,9 @@ impl SetDef {
         if let Some(v) = self.group_share {
             share("group_share", v)?;
         }
+        if let Some(v) = self.clothing_share {
+            share("clothing_share", v)?;
+        }
         let ordered = |name: &str, (lo, hi): Range| {
             if !lo.is_finite() || !hi.is_finite() || lo > hi {
                 Err(format!(
@@ -481,5 +491,38 @@ impl SetDef {
 
     pub fn to_json(&self) -> String {
         serde_json::to_string(self).expect("plain data")
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_preset_is_valid_and_round_trips_through_json() {
+        for name in ["1", "2", "3", "4", "room", "room-tof", "room-people"] {
+            let s = SetDef::preset_named(name).unwrap();
+            s.validate().unwrap_or_else(|e| panic!("{name}: {e}"));
+            let back: SetDef = serde_json::from_str(&s.to_json()).unwrap();
+            assert_eq!(back, s, "{name}");
+        }
+    }
+
+    #[test]
+    fn validation_names_the_bad_field() {
+        let bad = |f: &dyn Fn(&mut SetDef), want: &str| {
+            let mut s = SetDef::preset_named("room-people").unwrap();
+            f(&mut s);
+            let e = s.validate().unwrap_err();
+            assert!(e.contains(want), "wanted '{want}' in: {e}");
+        };
+        bad(&|s| s.people = Some((0, 2)), "people");
+        bad(&|s| s.people = Some((1, MAX_PEOPLE + 1)), "people");
+        bad(&|s| s.standing_share = Some(1.5), "standing_share");
+        bad(&|s| s.group_share = Some(-0.1), "group_share");
+        bad(&|s| s.mount.as_mut().unwrap().distance_m = (0.1, 2.0), "distance_m");
+        bad(&|s| s.mount.as_mut().unwrap().pitch_deg = (-95.0, 0.0), "pitch_deg");
+        bad(&|s| s.mount = None, "mount");
+        bad(&|s| s.clutter_count = (3, 1), "clutter_count");
     }
 }

@@ -276,3 +276,53 @@ impl Shape {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn ray(dir: Vec3) -> Ray {
+        Ray::new(Vec3A::ZERO, Vec3A::from(dir), 0.0, 100.0)
+    }
+
+    #[test]
+    fn rays_meet_each_shape_where_its_surface_is() {
+        let z = Vec3::Z;
+        let s = Shape::sphere(Vec3::new(0.0, 0.0, 3.0), 0.5);
+        assert!((s.intersect(&ray(z)) - 2.5).abs() < 1e-5);
+        assert_eq!(s.intersect(&ray(Vec3::new(1.0, 0.0, 1.0))), f32::INFINITY);
+        // A box turned 45° about its vertical: its front edge is half a diagonal nearer.
+        let q = Quat::from_rotation_y(std::f32::consts::FRAC_PI_4);
+        let b = Shape::cuboid(Vec3::new(0.0, 0.0, 4.0), q, Vec3::splat(0.5));
+        assert!((b.intersect(&ray(z)) - (4.0 - 0.5 * 2f32.sqrt())).abs() < 1e-4);
+        // A cone along +Z seen end on: the ray meets its near cap.
+        let c = Shape::cone(Vec3::new(0.0, 0.0, 5.0), Quat::IDENTITY, 0.3, 0.1, 1.0);
+        assert!((c.intersect(&ray(z)) - 4.5).abs() < 1e-5);
+        // Widening away from the camera, it shows its lateral surface: a ray passing the near
+        // cap meets it where the radius is 0.1 + 0.2 (z − 4.5), at z = 16/3.
+        let c = Shape::cone(Vec3::new(0.0, 0.0, 5.0), Quat::IDENTITY, 0.1, 0.3, 1.0);
+        let d = Vec3::new(0.05, 0.0, 1.0);
+        let p = d * c.intersect(&ray(d));
+        assert!((p.z - 16.0 / 3.0).abs() < 1e-4, "hit at {p}");
+    }
+
+    #[test]
+    fn containment_and_normals_agree_with_the_surface() {
+        let s = Shape::sphere(Vec3::new(0.0, 0.0, 3.0), 0.5);
+        assert!(s.contains(Vec3::new(0.0, 0.2, 3.0)));
+        assert!(!s.contains(Vec3::new(0.0, 0.6, 3.0)));
+        let n = s.normal_at(Vec3::new(0.0, 0.0, 2.5));
+        assert!((n - Vec3::NEG_Z).length() < 1e-5, "{n}");
+        let b = Shape::cuboid(Vec3::new(0.0, 0.0, 4.0), Quat::IDENTITY, Vec3::new(0.5, 1.0, 0.5));
+        assert!(b.contains(Vec3::new(0.4, 0.9, 4.4)));
+        assert!(!b.contains(Vec3::new(0.6, 0.0, 4.0)));
+        let n = b.normal_at(Vec3::new(0.0, 0.0, 3.5));
+        assert!(n.dot(Vec3::NEG_Z) > 0.99, "{n}");
+        // The box's AABB holds every hull point.
+        let a = b.aabb();
+        for p in b.hull_points(8) {
+            let p = Vec3A::from(p);
+            assert!(p.cmpge(a.min - 1e-5).all() && p.cmple(a.max + 1e-5).all(), "{p}");
+        }
+    }
+}

@@ -64,12 +64,48 @@ pub fn axial_sigma(z: f32) -> f32 {
 /// Depth z quantised to whole steps of `step` px of disparity at focal length `f` (native
 /// pixels) and baseline `b`.
 pub fn quantise(z: f32, b: f32, f: f32, step: f32) -> f32 {
-    if step <= 0.0 {
-        return z;
+    Quantiser::new(b, f, step, 0.0).apply(z)
+}
+
+/// [`quantise`] for one frame: the depth of each disparity step up to `near`'s is tabled, so
+/// a pixel costs one division instead of three.
+pub struct Quantiser {
+    steps_m: f32,
+    bf: f32,
+    step: f32,
+    depth_at: Vec<f32>,
+}
+
+impl Quantiser {
+    pub fn new(b: f32, f: f32, step: f32, near: f32) -> Self {
+        let bf = b * f;
+        let steps_m = if step > 0.0 { bf / step } else { 0.0 };
+        let n = if near > 0.0 && step > 0.0 {
+            (steps_m / near) as usize + 64
+        } else {
+            0
+        };
+        let depth_at = (0..n).map(|k| bf / (k.max(1) as f32 * step)).collect();
+        Self {
+            steps_m,
+            bf,
+            step,
+            depth_at,
+        }
     }
-    // Round half up by truncation (the value is positive): f32::round is a libm call here.
-    let d = ((b * f / z / step + 0.5) as i64).max(1) as f32 * step;
-    b * f / d
+
+    #[inline]
+    pub fn apply(&self, z: f32) -> f32 {
+        if self.step <= 0.0 {
+            return z;
+        }
+        // Round half up by truncation (the value is positive): f32::round is a libm call here.
+        let k = ((self.steps_m / z + 0.5) as usize).max(1);
+        match self.depth_at.get(k) {
+            Some(&d) => d,
+            None => self.bf / (k as f32 * self.step),
+        }
+    }
 }
 
 /// Chance that a N(0, σ²) offset rounds to +1 (equally to −1): the tail beyond half a pixel.
@@ -187,6 +223,7 @@ pub fn apply(
     let step = p.disparity_step_px.unwrap();
     let scale = p.noise_scale.unwrap();
     let (jump, drop) = (p.edge_jump.unwrap(), p.edge_dropout.unwrap());
+    let q = Quantiser::new(b, fnative, step, near);
     let mut out = vec![0.0f32; w * h];
     for y in 0..h {
         for x in 0..w {
@@ -225,7 +262,7 @@ pub fn apply(
             let s = scale * axial_sigma(z);
             let pre = (s * s - dz * dz / 12.0).max(0.0).sqrt();
             let zn = z + pre * normal(words[2 * i]);
-            out[i] = quantise(zn.max(1e-3), b, fnative, step);
+            out[i] = q.apply(zn.max(1e-3));
         }
     }
     f.depth = out;

@@ -238,11 +238,12 @@ fn no_reading_border(f: &mut Frame, p: &SensorParams, rng: &mut impl Rng) {
     }
 }
 
-/// Random words for a frame: two u64 per pixel, drawn in one go from the sample's stream.
+/// Random words for a frame: two u64 per pixel, from a stream seeded by the sample's.
 pub(crate) fn noise_words(rng: &mut impl Rng, pixels: usize) -> Vec<u64> {
-    let mut v = vec![0u64; 2 * pixels];
-    rng.fill(&mut v[..]);
-    v
+    // One draw from the sample's stream seeds a SplitMix64 for the frame: sensor noise needs
+    // no cryptographic stream, and ChaCha8 for 600k words was 3 % of a room sample.
+    let mut s = dataset::stats::SplitMix64::new(rng.random());
+    (0..2 * pixels).map(|_| s.next_u64()).collect()
 }
 
 /// A uniform in [0, 1) from 16 bits.
