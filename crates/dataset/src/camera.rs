@@ -93,7 +93,8 @@ impl GroundPlane {
         let mut h = vec![f64::NAN; depth.len()];
         for (i, &z) in depth.iter().enumerate() {
             if z > 0.0 {
-                h[i] = self.height(k.back_project((i % width) as f64, (i / width) as f64, z as f64));
+                h[i] =
+                    self.height(k.back_project((i % width) as f64, (i / width) as f64, z as f64));
                 mask[i] = h[i] > heights.0 && h[i] < heights.1 && (z as f64) < max_depth;
             }
         }

@@ -12,10 +12,7 @@ fn main() -> anyhow::Result<()> {
     let [frame, plane, max_depth, models @ ..] = &args[..] else {
         anyhow::bail!("usage: ground_mask_score FRAME A,B,C,D MAX_DEPTH [MODEL_DIR|shipped]...");
     };
-    let plane: Vec<f64> = plane
-        .split(',')
-        .map(str::parse)
-        .collect::<Result<_, _>>()?;
+    let plane: Vec<f64> = plane.split(',').map(str::parse).collect::<Result<_, _>>()?;
     let plane = dataset::GroundPlane(
         plane
             .try_into()

@@ -92,7 +92,13 @@ impl ConfusionMatrix {
                 }
             }
         }
-        let share = |num: u64, den: u64| if den > 0 { num as f64 / den as f64 } else { 0.0 };
+        let share = |num: u64, den: u64| {
+            if den > 0 {
+                num as f64 / den as f64
+            } else {
+                0.0
+            }
+        };
         Metrics {
             person_iou: share(tp, tp + fp + fn_),
             person_precision: share(tp, tp + fp),

@@ -347,7 +347,11 @@ pub fn train(cfg: &TrainConfig, device: &Device) -> Result<TrainReport> {
         config.history.push(e.clone());
         Checkpoint::save(&cfg.out, &config, &model)?;
         if cfg.keep_epochs {
-            Checkpoint::save(&cfg.out.join(format!("epoch-{}", epoch + 1)), &config, &model)?;
+            Checkpoint::save(
+                &cfg.out.join(format!("epoch-{}", epoch + 1)),
+                &config,
+                &model,
+            )?;
         }
         opt.save(&cfg.out.join(checkpoint::OPTIMISER))?;
         report.epochs.push(e);

@@ -80,9 +80,13 @@ pub fn for_each_frame(
 
 /// Estimates the skeleton of every sample of `data` (with `pred`'s masks when given).
 pub fn estimate_file(data: &Path, pred: Option<&Path>, opts: &Options) -> Result<PoseFile> {
-    let src = Source::open(data, pred)?;
+    estimate_source(&Source::open(data, pred)?, opts)
+}
+
+/// Every frame of an open source (a samples file, or real frames with their predictions).
+pub fn estimate_source(src: &Source, opts: &Options) -> Result<PoseFile> {
     let mut samples = Vec::new();
-    for_each_frame(&src, opts, |fr, skel| {
+    for_each_frame(src, opts, |fr, skel| {
         samples.push(SamplePoses {
             slot: fr.slot,
             index: fr.index,
@@ -91,8 +95,8 @@ pub fn estimate_file(data: &Path, pred: Option<&Path>, opts: &Options) -> Result
         Ok(())
     })?;
     Ok(PoseFile {
-        data: shown(data),
-        pred: pred.map(shown),
+        data: shown(src.data_path()),
+        pred: src.pred_path().map(shown),
         masks: src.masks().into(),
         frame: "opencv camera: x right, y down, z forward; metres".into(),
         intrinsics: src.meta().intrinsics.as_array(),

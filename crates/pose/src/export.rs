@@ -157,7 +157,17 @@ pub fn export_sample(
     opts: &Options,
     fmt: PlyFormat,
 ) -> Result<Vec<PathBuf>> {
-    let src = Source::open(data, pred)?;
+    export_source(&Source::open(data, pred)?, slot, out, opts, fmt)
+}
+
+/// [`export_sample`] for an open source (a samples file, or real frames with predictions).
+pub fn export_source(
+    src: &Source,
+    slot: usize,
+    out: &Path,
+    opts: &Options,
+    fmt: PlyFormat,
+) -> Result<Vec<PathBuf>> {
     let fr = src.load_slot(slot)?;
     let meta = src.meta();
     let clouds = fr.clouds(meta, &opts.cloud)?;

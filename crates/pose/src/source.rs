@@ -4,6 +4,7 @@
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
+use dataset::frames::{open_frames, FrameFile};
 use dataset::{GroundTruth, Kind, Meta, Reader};
 
 use crate::cloud::{part_clouds, CloudParams, Frame, PartClouds};
@@ -11,10 +12,69 @@ use crate::error::{Error, Result};
 
 /// Data file plus optional predictions, validated against each other.
 pub struct Source {
-    data: Reader,
+    data: Depths,
     pred: Option<Reader>,
     /// (data slot, pred slot) per frame, in the order frames are visited.
     pairs: Vec<(usize, Option<usize>)>,
+}
+
+/// Where the depth images come from.
+enum Depths {
+    /// A samples file of the contract (depth, labels and ground truth).
+    Samples(Reader),
+    /// Real frames (PNG, PCD, HDF5; `dataset::frames`), one slot per frame in `fcn predict
+    /// --input` order; no labels or ground truth of their own. `meta` is the predictions
+    /// file's (size, the intrinsics fcn used, max depth).
+    Frames {
+        files: Vec<FrameFile>,
+        slots: Vec<(usize, usize)>,
+        meta: Meta,
+        shown: PathBuf,
+    },
+}
+
+impl Depths {
+    fn meta(&self) -> &Meta {
+        match self {
+            Depths::Samples(r) => r.meta(),
+            Depths::Frames { meta, .. } => meta,
+        }
+    }
+
+    fn path(&self) -> &Path {
+        match self {
+            Depths::Samples(r) => r.path(),
+            Depths::Frames { shown, .. } => shown,
+        }
+    }
+
+    fn len(&self) -> usize {
+        match self {
+            Depths::Samples(r) => r.len(),
+            Depths::Frames { slots, .. } => slots.len(),
+        }
+    }
+
+    fn depth(&self, slot: usize) -> Result<Vec<f32>> {
+        match self {
+            Depths::Samples(r) => Ok(r.depth(slot)?),
+            Depths::Frames { files, slots, .. } => {
+                let (f, i) = slots[slot];
+                Ok(files[f].read(i)?.depth)
+            }
+        }
+    }
+
+    /// Ground truth; a real frame has none (its index is its slot).
+    fn truth(&self, slot: usize) -> Result<GroundTruth> {
+        match self {
+            Depths::Samples(r) => Ok(r.truth(slot)?),
+            Depths::Frames { .. } => Ok(GroundTruth {
+                index: slot as u64,
+                ..GroundTruth::default()
+            }),
+        }
+    }
 }
 
 /// One frame ready to fit: depth, the mask in use and the ground truth.
@@ -34,7 +94,7 @@ impl Source {
     /// Opens `data` (a samples file) and `pred` (a predictions file of the same image size).
     /// With `pred`, only the samples it predicts are visited, matched by their `index`.
     pub fn open(data: &Path, pred: Option<&Path>) -> Result<Self> {
-        let data = Reader::open_samples(data)?;
+        let data = Depths::Samples(Reader::open_samples(data)?);
         let Some(pred_path) = pred else {
             let pairs = (0..data.len()).map(|i| (i, None)).collect();
             return Ok(Self {
@@ -62,7 +122,10 @@ impl Source {
                 ),
             ));
         }
-        let slot_of: HashMap<u64, usize> = data
+        let Depths::Samples(reader) = &data else {
+            unreachable!("opened as samples above")
+        };
+        let slot_of: HashMap<u64, usize> = reader
             .indices()?
             .into_iter()
             .enumerate()
@@ -86,6 +149,75 @@ impl Source {
             pred: Some(pred),
             pairs,
         })
+    }
+
+    /// Real depth frames (`inputs`: files, folders, globs, as `fcn predict --input` takes them)
+    /// with the predictions file `fcn predict --input` wrote for them: frame k of the inputs
+    /// pairs with prediction k, and the predictions file's intrinsics are the camera's. 16-bit
+    /// PNGs hold `png_units_per_metre` (1000: millimetres).
+    pub fn frames(inputs: &[PathBuf], pred: &Path, png_units_per_metre: f32) -> Result<Self> {
+        let pred_r = Reader::open(pred)?;
+        let ctx = pred.display().to_string();
+        if pred_r.meta().kind != Kind::Predictions {
+            return Err(Error::input(
+                ctx,
+                "is not a predictions file (the output of fcn predict --input)",
+            ));
+        }
+        let files = open_frames(inputs)?
+            .iter()
+            .map(|p| FrameFile::open_with(p, png_units_per_metre))
+            .collect::<std::result::Result<Vec<_>, _>>()?;
+        let slots: Vec<(usize, usize)> = files
+            .iter()
+            .enumerate()
+            .flat_map(|(f, file)| (0..file.len()).map(move |i| (f, i)))
+            .collect();
+        let meta = pred_r.meta().clone();
+        if slots.len() != pred_r.len() {
+            return Err(Error::input(
+                ctx,
+                format!(
+                    "holds {} predictions but the inputs hold {} frames; pass the --input of the fcn predict run that wrote it",
+                    pred_r.len(),
+                    slots.len()
+                ),
+            ));
+        }
+        for f in &files {
+            if (f.width(), f.height()) != (meta.width, meta.height) {
+                return Err(Error::input(
+                    f.path().display().to_string(),
+                    format!(
+                        "is {}×{} but the predictions are {}×{}",
+                        f.width(),
+                        f.height(),
+                        meta.width,
+                        meta.height
+                    ),
+                ));
+            }
+        }
+        let shown = match inputs {
+            [one] => one.clone(),
+            _ => PathBuf::from(format!("{} inputs", inputs.len())),
+        };
+        let pairs = (0..slots.len()).map(|k| (k, Some(k))).collect();
+        Ok(Self {
+            data: Depths::Frames {
+                files,
+                slots,
+                meta,
+                shown,
+            },
+            pred: Some(pred_r),
+            pairs,
+        })
+    }
+
+    /// Whether the depth comes from real frames (no ground truth to score against).
+    pub fn is_frames(&self) -> bool {
+        matches!(self.data, Depths::Frames { .. })
     }
 
     /// Metadata of the data file (intrinsics, size, max depth).
@@ -163,10 +295,10 @@ impl Source {
         let depth = self.data.depth(ds)?;
         let (label, context) = match (ps, &self.pred) {
             (Some(ps), Some(p)) => (p.label(ps)?, format!("{} sample {ps}", p.path().display())),
-            _ => (
-                self.data.label(ds)?,
-                format!("{} sample {ds}", self.data.path().display()),
-            ),
+            _ => match &self.data {
+                Depths::Samples(r) => (r.label(ds)?, format!("{} sample {ds}", r.path().display())),
+                Depths::Frames { .. } => unreachable!("frames always come with predictions"),
+            },
         };
         Ok(Loaded {
             slot: ds,

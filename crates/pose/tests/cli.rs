@@ -69,3 +69,88 @@ fn cli_estimate_score_export() {
         "{err}"
     );
 }
+
+/// A real-frame input: a 16-bit PNG and the predictions file `fcn predict --input` would write
+/// for it. The skeleton matches the one fitted on the samples file the frame came from (to the
+/// PNG's millimetre steps), and `score` refuses frames, which have no ground truth.
+#[test]
+fn cli_estimate_on_a_real_frame_with_its_predictions() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = fixture(dir.path());
+    let r = dataset::Reader::open_samples(&data).unwrap();
+    let (depth, label) = (r.depth(0).unwrap(), r.label(0).unwrap());
+    let png = dir.path().join("frame.png");
+    // The fixture's background is max_depth; a camera reads no return there.
+    let raw: Vec<f32> = depth
+        .iter()
+        .map(|&z| if z >= r.meta().max_depth { 0.0 } else { z })
+        .collect();
+    dataset::frames::write_png16(&png, &raw, 32, 24).unwrap();
+    let pred = dir.path().join("pred.h5");
+    let meta = dataset::Meta {
+        kind: dataset::Kind::Predictions,
+        len: 1,
+        ..r.meta().clone()
+    };
+    let mut w = dataset::Writer::create(&pred, &meta, dataset::Compression::Gzip1, false).unwrap();
+    w.write_prediction(0, 0, &label, None).unwrap();
+    w.finish().unwrap();
+    drop(r);
+
+    let (p, f) = (pred.to_str().unwrap(), png.to_str().unwrap());
+    let from_frame = dir.path().join("frame.json");
+    let o = cli(&[
+        "estimate",
+        "--input",
+        f,
+        "--pred",
+        p,
+        "--out",
+        from_frame.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let from_data = dir.path().join("data.json");
+    let o = cli(&[
+        "estimate",
+        "--data",
+        data.to_str().unwrap(),
+        "--limit",
+        "1",
+        "--out",
+        from_data.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let (a, b) = (
+        pose::PoseFile::read(&from_frame).unwrap(),
+        pose::PoseFile::read(&from_data).unwrap(),
+    );
+    assert_eq!(a.masks, "predicted");
+    // The fixture shows one part.
+    let found = a.samples[0].parts.iter().filter(|p| !p.missing).count();
+    assert_eq!(found, 1, "{found} parts found");
+    for (pa, pb) in a.samples[0].parts.iter().zip(&b.samples[0].parts) {
+        assert_eq!(pa.missing, pb.missing);
+        if let (Some(ca), Some(cb)) = (pa.centre, pb.centre) {
+            let d = (0..3).map(|k| (ca[k] - cb[k]).powi(2)).sum::<f64>().sqrt();
+            assert!(d < 0.005, "part centres {d} m apart");
+        }
+    }
+
+    let o = cli(&["score", "--input", f, "--pred", p]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("no ground truth"));
+    // Predictions of another frame count: refused with both counts named.
+    let o = cli(&[
+        "estimate",
+        "--input",
+        f,
+        f,
+        "--pred",
+        p,
+        "--out",
+        from_frame.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr)
+        .contains("holds 1 predictions but the inputs hold 2 frames"));
+}

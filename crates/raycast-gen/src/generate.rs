@@ -407,8 +407,7 @@ impl Stop {
             signal_hook::flag::register_conditional_shutdown(sig, 128 + sig, flag.clone())
                 .map_err(cannot)?;
             signal_hook::flag::register(sig, flag.clone()).map_err(cannot)?;
-            signal_hook::flag::register_usize(sig, signal.clone(), sig as usize)
-                .map_err(cannot)?;
+            signal_hook::flag::register_usize(sig, signal.clone(), sig as usize).map_err(cannot)?;
         }
         Ok(Self { flag, signal })
     }
@@ -567,7 +566,10 @@ mod tests {
             for count in 1..=6 {
                 let mut next = 0;
                 for index in 0..count {
-                    let r = format!("{index}/{count}").parse::<Shard>().unwrap().range(n);
+                    let r = format!("{index}/{count}")
+                        .parse::<Shard>()
+                        .unwrap()
+                        .range(n);
                     assert_eq!(r.start, next, "n {n}, shard {index}/{count}");
                     next = r.end;
                 }

@@ -410,7 +410,11 @@ mod tests {
         let t = if faces_camera(&t) {
             t
         } else {
-            Triangle { v1: t.v2, v2: t.v1, ..t }
+            Triangle {
+                v1: t.v2,
+                v2: t.v1,
+                ..t
+            }
         };
         let scene = Scene {
             triangles: vec![t],

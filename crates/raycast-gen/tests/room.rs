@@ -555,7 +555,10 @@ fn room_people_stand_in_everyday_poses_and_in_groups() {
     for i in 0..8 {
         let s = g.generate(i).unwrap();
         for b in &s.bodies {
-            assert!(standing.contains(&b.pose), "sample {i}: a pose outside the standing table");
+            assert!(
+                standing.contains(&b.pose),
+                "sample {i}: a pose outside the standing table"
+            );
         }
         // Everyone placed beside someone: the nearest other body centre is within 1.5 m.
         let mount = s.placement.mount.as_ref().unwrap();
@@ -581,7 +584,10 @@ fn room_people_stand_in_everyday_poses_and_in_groups() {
     }
     assert!(!gaps.is_empty(), "no sample placed a second person");
     for g in &gaps {
-        assert!(*g < 1.5, "a group member stands {g:.2} m from the nearest other");
+        assert!(
+            *g < 1.5,
+            "a group member stands {g:.2} m from the nearest other"
+        );
     }
 }
 
@@ -607,7 +613,10 @@ fn kinect_frames_can_carry_a_no_reading_band_along_the_edges() {
             for x in 0..160 {
                 let edge = x.min(159 - x).min(y).min(119 - y);
                 if f.depth[y * 160 + x] == 0.0 {
-                    assert!(edge < 8, "seed {seed}: a hole at ({x}, {y}), {edge} px inside");
+                    assert!(
+                        edge < 8,
+                        "seed {seed}: a hole at ({x}, {y}), {edge} px inside"
+                    );
                 }
             }
         }

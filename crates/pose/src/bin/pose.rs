@@ -1,12 +1,13 @@
 //! `pose`: estimate, score and export pose skeletons from a samples file (and predicted masks).
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use anyhow::Context;
 use clap::{Args, Parser, Subcommand};
 use pose::cloud::CloudParams;
 use pose::export::PlyFormat;
+use pose::source::Source;
 use pose::{FitParams, Method, Options};
 
 #[derive(Parser)]
@@ -22,11 +23,30 @@ struct Cli {
 #[derive(Args)]
 struct Common {
     /// Samples file (depth and ground truth).
-    #[arg(long)]
-    data: PathBuf,
-    /// Predictions file (fcn output) whose labels replace the ground-truth masks.
+    #[arg(long, required_unless_present = "input", conflicts_with = "input")]
+    data: Option<PathBuf>,
+    /// Real depth frames instead (16-bit PNGs in millimetres, organised PCDs, HDF5; files,
+    /// folders, globs): segmented with --model, or read with the masks of --pred.
+    #[arg(long, num_args = 1..)]
+    input: Vec<PathBuf>,
+    /// Predictions file (fcn output) whose labels replace the ground-truth masks; with
+    /// --input, the one `fcn predict --input` wrote for the same inputs.
     #[arg(long)]
     pred: Option<PathBuf>,
+    /// With --input and no --pred: the fcn checkpoint that segments the frames (default: the
+    /// shipped model, assets/models/room-skip).
+    #[arg(long, conflicts_with = "pred")]
+    model: Option<PathBuf>,
+    /// With --input: camera of frames whose file holds no intrinsics (PNGs): kinect-v1,
+    /// kinect-v2, azure-kinect, realsense-d435.
+    #[arg(long, conflicts_with = "intrinsics")]
+    camera: Option<String>,
+    /// With --input: fx,fy,cx,cy in pixels, for frames whose file holds no intrinsics.
+    #[arg(long)]
+    intrinsics: Option<String>,
+    /// Units per metre of 16-bit depth PNGs (1000: millimetres).
+    #[arg(long, default_value_t = 1000.0)]
+    png_units_per_metre: f32,
     /// Centre/axis estimator: robust (reweighted MCD) or plain (the thesis' mean and PCA).
     #[arg(long, default_value = "robust")]
     method: Method,
@@ -42,6 +62,44 @@ struct Common {
 }
 
 impl Common {
+    /// The frames to fit: a samples file (with --pred's masks when given), or real frames with
+    /// their predictions, segmenting them into `masks` first when no --pred names them.
+    fn source(&self, masks: &Path) -> anyhow::Result<Source> {
+        let Some(data) = &self.data else {
+            let pred = match &self.pred {
+                Some(p) => p.clone(),
+                None => {
+                    let camera = match (&self.camera, &self.intrinsics) {
+                        (Some(name), _) => Some(fcn::infer::CameraHint::preset(name)?),
+                        (None, Some(k)) => Some(fcn::infer::CameraHint::parse_intrinsics(k)?),
+                        (None, None) => None,
+                    };
+                    let cfg = fcn::infer::FramesConfig {
+                        model: self.model.clone(),
+                        inputs: self.input.clone(),
+                        out: masks.to_path_buf(),
+                        camera,
+                        png_units_per_metre: self.png_units_per_metre,
+                        force: true,
+                    };
+                    let r = fcn::infer::predict_frames(&cfg, &fcn::device(fcn::DeviceKind::Cpu)?)?;
+                    eprintln!(
+                        "segmented {} frames -> {}",
+                        r.frames,
+                        r.predictions.display()
+                    );
+                    r.predictions
+                }
+            };
+            return Ok(Source::frames(
+                &self.input,
+                &pred,
+                self.png_units_per_metre,
+            )?);
+        };
+        Ok(Source::open(data, self.pred.as_deref())?)
+    }
+
     /// Raw flags to the library's validated options.
     fn options(&self) -> anyhow::Result<Options> {
         anyhow::ensure!(self.min_points >= 1, "--min-points must be at least 1");
@@ -101,8 +159,8 @@ enum Cmd {
 fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.cmd {
         Cmd::Estimate { common, out } => {
-            let poses =
-                pose::estimate_file(&common.data, common.pred.as_deref(), &common.options()?)?;
+            let src = common.source(&out.with_extension("masks"))?;
+            let poses = pose::estimate::estimate_source(&src, &common.options()?)?;
             poses.write(&out)?;
             let missing: usize = poses
                 .samples
@@ -116,8 +174,13 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             );
         }
         Cmd::Score { common, json } => {
-            let report =
-                pose::score_file(&common.data, common.pred.as_deref(), &common.options()?)?;
+            let Some(data) = &common.data else {
+                anyhow::bail!(pose::Error::Input {
+                    context: "--input".into(),
+                    why: "real frames carry no ground truth to score against; pose score takes a samples file (--data)".into(),
+                });
+            };
+            let report = pose::score_file(data, common.pred.as_deref(), &common.options()?)?;
             if json {
                 println!("{}", serde_json::to_string_pretty(&report)?);
             } else {
@@ -135,15 +198,9 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             } else {
                 PlyFormat::BinaryLittleEndian
             };
-            let paths = pose::export::export_sample(
-                &common.data,
-                common.pred.as_deref(),
-                index,
-                &out,
-                &common.options()?,
-                fmt,
-            )
-            .with_context(|| format!("exporting sample {index}"))?;
+            let src = common.source(&out.join("masks"))?;
+            let paths = pose::export::export_source(&src, index, &out, &common.options()?, fmt)
+                .with_context(|| format!("exporting sample {index}"))?;
             for p in paths {
                 println!("{}", p.display());
             }

@@ -318,7 +318,9 @@ impl SetDef {
             let w = width.unwrap_or(set.camera.width);
             let h = height.unwrap_or(set.camera.height);
             if w == 0 || h == 0 {
-                return Err(Error::Invalid("image width and height must be positive".into()));
+                return Err(Error::Invalid(
+                    "image width and height must be positive".into(),
+                ));
             }
             set.camera = set.camera.resized(w, h);
         }
@@ -520,8 +522,14 @@ mod tests {
         bad(&|s| s.people = Some((1, MAX_PEOPLE + 1)), "people");
         bad(&|s| s.standing_share = Some(1.5), "standing_share");
         bad(&|s| s.group_share = Some(-0.1), "group_share");
-        bad(&|s| s.mount.as_mut().unwrap().distance_m = (0.1, 2.0), "distance_m");
-        bad(&|s| s.mount.as_mut().unwrap().pitch_deg = (-95.0, 0.0), "pitch_deg");
+        bad(
+            &|s| s.mount.as_mut().unwrap().distance_m = (0.1, 2.0),
+            "distance_m",
+        );
+        bad(
+            &|s| s.mount.as_mut().unwrap().pitch_deg = (-95.0, 0.0),
+            "pitch_deg",
+        );
         bad(&|s| s.mount = None, "mount");
         bad(&|s| s.clutter_count = (3, 1), "clutter_count");
     }

@@ -313,7 +313,11 @@ mod tests {
         assert!(!s.contains(Vec3::new(0.0, 0.6, 3.0)));
         let n = s.normal_at(Vec3::new(0.0, 0.0, 2.5));
         assert!((n - Vec3::NEG_Z).length() < 1e-5, "{n}");
-        let b = Shape::cuboid(Vec3::new(0.0, 0.0, 4.0), Quat::IDENTITY, Vec3::new(0.5, 1.0, 0.5));
+        let b = Shape::cuboid(
+            Vec3::new(0.0, 0.0, 4.0),
+            Quat::IDENTITY,
+            Vec3::new(0.5, 1.0, 0.5),
+        );
         assert!(b.contains(Vec3::new(0.4, 0.9, 4.4)));
         assert!(!b.contains(Vec3::new(0.6, 0.0, 4.0)));
         let n = b.normal_at(Vec3::new(0.0, 0.0, 3.5));
@@ -322,7 +326,10 @@ mod tests {
         let a = b.aabb();
         for p in b.hull_points(8) {
             let p = Vec3A::from(p);
-            assert!(p.cmpge(a.min - 1e-5).all() && p.cmple(a.max + 1e-5).all(), "{p}");
+            assert!(
+                p.cmpge(a.min - 1e-5).all() && p.cmple(a.max + 1e-5).all(),
+                "{p}"
+            );
         }
     }
 }

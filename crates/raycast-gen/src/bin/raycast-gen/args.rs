@@ -156,4 +156,3 @@ pub struct GenerateArgs {
     #[command(flatten)]
     pub human: HumanArgs,
 }
-

@@ -177,7 +177,14 @@ fn main() -> ExitCode {
             compression,
             repeat,
         }) => BenchOptions::presets(
-            &set, &versus, width, height, n, threads, compression, repeat,
+            &set,
+            &versus,
+            width,
+            height,
+            n,
+            threads,
+            compression,
+            repeat,
         )
         .and_then(|o| {
             let model = HumanModel::default_human()?;
