@@ -23,14 +23,24 @@ fn cli(args: &[&str]) -> std::process::Output {
         .unwrap()
 }
 
+/// Runs the binary and requires success.
+fn cli_ok(args: &[&str]) -> std::process::Output {
+    let o = cli(args);
+    assert!(
+        o.status.success(),
+        "{args:?}: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    o
+}
+
 #[test]
 fn cli_estimate_score_export() {
     let dir = tempfile::tempdir().unwrap();
     let data = fixture(dir.path());
     let d = data.to_str().unwrap();
     let poses = dir.path().join("poses.json");
-    let o = cli(&["estimate", "--data", d, "--out", poses.to_str().unwrap()]);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    cli_ok(&["estimate", "--data", d, "--out", poses.to_str().unwrap()]);
     assert_eq!(pose::PoseFile::read(&poses).unwrap().samples.len(), 3);
 
     let o = cli(&["score", "--data", d, "--method", "plain"]);
@@ -44,7 +54,7 @@ fn cli_estimate_score_export() {
     assert_eq!(r.overall.missing, 33);
 
     let out = dir.path().join("x");
-    let o = cli(&[
+    cli_ok(&[
         "export",
         "--data",
         d,
@@ -53,7 +63,6 @@ fn cli_estimate_score_export() {
         "--out",
         out.to_str().unwrap(),
     ]);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert!(out.join("skeleton.png").exists());
 
     let o = cli(&["score", "--data", d, "--method", "median"]);
@@ -99,7 +108,7 @@ fn cli_estimate_on_a_real_frame_with_its_predictions() {
 
     let (p, f) = (pred.to_str().unwrap(), png.to_str().unwrap());
     let from_frame = dir.path().join("frame.json");
-    let o = cli(&[
+    cli_ok(&[
         "estimate",
         "--input",
         f,
@@ -108,9 +117,8 @@ fn cli_estimate_on_a_real_frame_with_its_predictions() {
         "--out",
         from_frame.to_str().unwrap(),
     ]);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let from_data = dir.path().join("data.json");
-    let o = cli(&[
+    cli_ok(&[
         "estimate",
         "--data",
         data.to_str().unwrap(),
@@ -119,7 +127,6 @@ fn cli_estimate_on_a_real_frame_with_its_predictions() {
         "--out",
         from_data.to_str().unwrap(),
     ]);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let (a, b) = (
         pose::PoseFile::read(&from_frame).unwrap(),
         pose::PoseFile::read(&from_data).unwrap(),

@@ -122,16 +122,8 @@ enum Cmd {
         input: Vec<PathBuf>,
         #[arg(long)]
         out: PathBuf,
-        /// Camera of frames whose file holds no intrinsics (PNGs): kinect-v1, kinect-v2,
-        /// azure-kinect, realsense-d435 (nominal values; a calibrated camera: --intrinsics).
-        #[arg(long, conflicts_with = "intrinsics")]
-        camera: Option<String>,
-        /// fx,fy,cx,cy in pixels, for frames whose file holds no intrinsics.
-        #[arg(long)]
-        intrinsics: Option<String>,
-        /// Units per metre of 16-bit depth PNGs (1000: millimetres; the TUM RGB-D set: 5000).
-        #[arg(long, default_value_t = 1000.0)]
-        png_units_per_metre: f32,
+        #[command(flatten)]
+        frames: infer::FrameArgs,
         /// Also store per-class probabilities (u8, ×255).
         #[arg(long)]
         prob: bool,
@@ -285,9 +277,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             data,
             input,
             out,
-            camera,
-            intrinsics,
-            png_units_per_metre,
+            frames,
             prob,
             preview,
             preview_count,
@@ -297,19 +287,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         } => {
             let dev = fcn::device(device.device)?;
             let Some(data) = data else {
-                let camera = match (camera, intrinsics) {
-                    (Some(name), _) => Some(infer::CameraHint::preset(&name)?),
-                    (None, Some(k)) => Some(infer::CameraHint::parse_intrinsics(&k)?),
-                    (None, None) => None,
-                };
-                let cfg = infer::FramesConfig {
-                    model,
-                    inputs: input,
-                    out,
-                    camera,
-                    png_units_per_metre,
-                    force,
-                };
+                let cfg = frames.config(model, input, out, force)?;
                 let r = infer::predict_frames(&cfg, &dev)?;
                 let mut t = r.predict_seconds.clone();
                 let median = dataset::stats::median(&mut t).unwrap_or(0.0);

@@ -37,16 +37,8 @@ struct Common {
     /// shipped model, assets/models/room-skip).
     #[arg(long, conflicts_with = "pred")]
     model: Option<PathBuf>,
-    /// With --input: camera of frames whose file holds no intrinsics (PNGs): kinect-v1,
-    /// kinect-v2, azure-kinect, realsense-d435.
-    #[arg(long, conflicts_with = "intrinsics")]
-    camera: Option<String>,
-    /// With --input: fx,fy,cx,cy in pixels, for frames whose file holds no intrinsics.
-    #[arg(long)]
-    intrinsics: Option<String>,
-    /// Units per metre of 16-bit depth PNGs (1000: millimetres).
-    #[arg(long, default_value_t = 1000.0)]
-    png_units_per_metre: f32,
+    #[command(flatten)]
+    frames: fcn::infer::FrameArgs,
     /// Centre/axis estimator: robust (reweighted MCD) or plain (the thesis' mean and PCA).
     #[arg(long, default_value = "robust")]
     method: Method,
@@ -69,19 +61,12 @@ impl Common {
             let pred = match &self.pred {
                 Some(p) => p.clone(),
                 None => {
-                    let camera = match (&self.camera, &self.intrinsics) {
-                        (Some(name), _) => Some(fcn::infer::CameraHint::preset(name)?),
-                        (None, Some(k)) => Some(fcn::infer::CameraHint::parse_intrinsics(k)?),
-                        (None, None) => None,
-                    };
-                    let cfg = fcn::infer::FramesConfig {
-                        model: self.model.clone(),
-                        inputs: self.input.clone(),
-                        out: masks.to_path_buf(),
-                        camera,
-                        png_units_per_metre: self.png_units_per_metre,
-                        force: true,
-                    };
+                    let cfg = self.frames.config(
+                        self.model.clone(),
+                        self.input.clone(),
+                        masks.to_path_buf(),
+                        true,
+                    )?;
                     let r = fcn::infer::predict_frames(&cfg, &fcn::device(fcn::DeviceKind::Cpu)?)?;
                     eprintln!(
                         "segmented {} frames -> {}",
@@ -94,7 +79,7 @@ impl Common {
             return Ok(Source::frames(
                 &self.input,
                 &pred,
-                self.png_units_per_metre,
+                self.frames.png_units_per_metre,
             )?);
         };
         Ok(Source::open(data, self.pred.as_deref())?)
