@@ -188,17 +188,12 @@ fn cli_predicts_a_folder_of_png16_frames_and_refuses_bad_input_clearly() {
         write_png16(&frames.join(format!("{name}.png")), &depth, 40, 30).unwrap();
     }
     let out = d.join("out");
-    let o = fcn_cli(&[
-        "predict",
-        "--model",
+    let o = fcn_cli(&predict_args(
         &model,
-        "--input",
         &s(&frames),
-        "--out",
         &s(&out),
-        "--camera",
-        "kinect-v1",
-    ]);
+        &["--camera", "kinect-v1"],
+    ));
     assert!(o.status.success(), "{}", stderr(&o));
     let stdout = String::from_utf8_lossy(&o.stdout);
     assert!(
@@ -242,17 +237,12 @@ fn cli_predicts_a_folder_of_png16_frames_and_refuses_bad_input_clearly() {
     write_png16(&big.join("x.png"), &twice(&depth, 40, 30), 80, 60).unwrap();
     let k = Intrinsics::kinect(40, 30).scaled((40, 30), (80, 60));
     let ks = format!("{},{},{},{}", k.fx, k.fy, k.cx, k.cy);
-    let o = fcn_cli(&[
-        "predict",
-        "--model",
+    let o = fcn_cli(&predict_args(
         &model,
-        "--input",
         &s(&big.join("*.png")),
-        "--out",
         &s(&d.join("out-big")),
-        "--intrinsics",
-        &ks,
-    ]);
+        &["--intrinsics", &ks],
+    ));
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(
         stderr(&o).contains("80×60 resampled to the model's pixel size: 40×30 network input"),
@@ -277,15 +267,7 @@ fn cli_predicts_a_folder_of_png16_frames_and_refuses_bad_input_clearly() {
     };
     let o2 = s(&d.join("o2"));
     bad(
-        &[
-            "predict",
-            "--model",
-            &model,
-            "--input",
-            &s(&frames),
-            "--out",
-            &o2,
-        ],
+        &predict_args(&model, &s(&frames), &o2, &[]),
         &[
             "a.png",
             "holds no camera intrinsics",
@@ -294,62 +276,27 @@ fn cli_predicts_a_folder_of_png16_frames_and_refuses_bad_input_clearly() {
         ],
     );
     bad(
-        &[
-            "predict",
-            "--model",
-            &model,
-            "--input",
-            &s(&frames),
-            "--out",
-            &o2,
-            "--camera",
-            "kinect-v9",
-        ],
+        &predict_args(&model, &s(&frames), &o2, &["--camera", "kinect-v9"]),
         &[
             "unknown camera preset 'kinect-v9'",
             "kinect-v1, kinect-v2, azure-kinect, realsense-d435",
         ],
     );
     bad(
-        &[
-            "predict",
-            "--model",
-            &model,
-            "--input",
-            &s(&frames),
-            "--out",
-            &o2,
-            "--camera",
-            "kinect-v2",
-        ],
+        &predict_args(&model, &s(&frames), &o2, &["--camera", "kinect-v2"]),
         &["a.png", "preset kinect-v2 is 512×424"],
     );
     bad(
-        &[
-            "predict",
-            "--model",
-            &model,
-            "--input",
-            &s(&frames),
-            "--out",
-            &s(&out),
-            "--camera",
-            "kinect-v1",
-        ],
+        &predict_args(&model, &s(&frames), &s(&out), &["--camera", "kinect-v1"]),
         &["predictions.h5", "already exists", "--force"],
     );
     bad(
-        &[
-            "predict",
-            "--model",
+        &predict_args(
             &model,
-            "--input",
             &s(&frames),
-            "--out",
             &o2,
-            "--intrinsics",
-            "2000,2000,19.5,14.5",
-        ],
+            &["--intrinsics", "2000,2000,19.5,14.5"],
+        ),
         &[
             "a.png",
             "cannot be brought to the model's pixel size",
@@ -357,17 +304,7 @@ fn cli_predicts_a_folder_of_png16_frames_and_refuses_bad_input_clearly() {
         ],
     );
     bad(
-        &[
-            "predict",
-            "--model",
-            &model,
-            "--input",
-            &s(&frames),
-            "--out",
-            &o2,
-            "--intrinsics",
-            "525,525",
-        ],
+        &predict_args(&model, &s(&frames), &o2, &["--intrinsics", "525,525"]),
         &["--intrinsics '525,525'", "fx,fy,cx,cy"],
     );
     // An 8-bit PNG among the frames; mixed sizes; an unorganised PCD; a missing input.
@@ -375,59 +312,23 @@ fn cli_predicts_a_folder_of_png16_frames_and_refuses_bad_input_clearly() {
         .save(frames.join("c8.png"))
         .unwrap();
     bad(
-        &[
-            "predict",
-            "--model",
-            &model,
-            "--input",
-            &s(&frames),
-            "--out",
-            &o2,
-            "--camera",
-            "kinect-v1",
-        ],
+        &predict_args(&model, &s(&frames), &o2, &["--camera", "kinect-v1"]),
         &["c8.png", "16-bit single-channel millimetres", "8-bit grey"],
     );
     std::fs::remove_file(frames.join("c8.png")).unwrap();
     write_png16(&frames.join("c.png"), &vec![2.0; 48 * 30], 48, 30).unwrap();
     bad(
-        &[
-            "predict",
-            "--model",
-            &model,
-            "--input",
-            &s(&frames),
-            "--out",
-            &o2,
-            "--camera",
-            "kinect-v1",
-        ],
+        &predict_args(&model, &s(&frames), &o2, &["--camera", "kinect-v1"]),
         &["c.png", "48×30", "share a size"],
     );
     let flat = d.join("flat.pcd");
     write_pcd(&flat, &[[0.0, 0.0, 2.0]; 12], 12, 1, PcdData::Binary).unwrap();
     bad(
-        &[
-            "predict",
-            "--model",
-            &model,
-            "--input",
-            &s(&flat),
-            "--out",
-            &o2,
-        ],
+        &predict_args(&model, &s(&flat), &o2, &[]),
         &["flat.pcd", "not an organised point cloud"],
     );
     bad(
-        &[
-            "predict",
-            "--model",
-            &model,
-            "--input",
-            &s(&d.join("nope.pcd")),
-            "--out",
-            &o2,
-        ],
+        &predict_args(&model, &s(&d.join("nope.pcd")), &o2, &[]),
         &["nope.pcd", "no such file"],
     );
 }
@@ -449,15 +350,7 @@ fn a_pcd_gives_its_own_intrinsics_and_one_that_fits_no_pinhole_needs_them_given(
         .collect();
     let pcd = d.join("cloud.pcd");
     write_pcd(&pcd, &pts, 40, 30, PcdData::BinaryCompressed).unwrap();
-    let o = fcn_cli(&[
-        "predict",
-        "--model",
-        &s(&model),
-        "--input",
-        &s(&pcd),
-        "--out",
-        &s(&d.join("o")),
-    ]);
+    let o = fcn_cli(&predict_args(&s(&model), &s(&pcd), &s(&d.join("o")), &[]));
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(!stderr(&o).contains("resampled"), "{}", stderr(&o));
     let native = Predictor::load(&model, &Device::Cpu)
@@ -473,19 +366,23 @@ fn a_pcd_gives_its_own_intrinsics_and_one_that_fits_no_pinhole_needs_them_given(
         .map(|(i, p)| [((i * 7919) % 97) as f32 * 0.01, p[1], p[2]])
         .collect();
     write_pcd(&pcd, &odd, 40, 30, PcdData::Binary).unwrap();
-    let o = fcn_cli(&[
-        "predict",
-        "--model",
-        &s(&model),
-        "--input",
-        &s(&pcd),
-        "--out",
-        &s(&d.join("o2")),
-    ]);
+    let o = fcn_cli(&predict_args(&s(&model), &s(&pcd), &s(&d.join("o2")), &[]));
     assert_eq!(o.status.code(), Some(2));
     assert!(
         stderr(&o).contains("cloud.pcd") && stderr(&o).contains("imply no pinhole intrinsics"),
         "{}",
         stderr(&o)
     );
+}
+
+/// `fcn predict --model MODEL --input INPUT --out OUT` and `extra`.
+fn predict_args<'a>(
+    model: &'a str,
+    input: &'a str,
+    out: &'a str,
+    extra: &[&'a str],
+) -> Vec<&'a str> {
+    let mut v = vec!["predict", "--model", model, "--input", input, "--out", out];
+    v.extend_from_slice(extra);
+    v
 }

@@ -12,7 +12,7 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
 use crate::error::{Error, Result};
-use crate::generate::{run, sample_seed, Generator, RunConfig, Shard};
+use crate::generate::{run, sample_seed, Generator, RunConfig};
 use crate::human::HumanModel;
 use crate::render::{trace, Bvh, Pixels};
 use crate::scene::compose;
@@ -259,15 +259,11 @@ fn generation(g: &Generator, o: &BenchOptions, out: &mut dyn Write) -> Result<()
         for (k, (name, g, durability)) in runs.iter().enumerate() {
             let path = dir.file(&format!("bench{r}-{k}.h5"));
             let cfg = RunConfig {
-                out: path.clone(),
-                n: o.n,
-                shard: Shard::WHOLE,
                 threads: o.threads,
                 force: true,
-                resume: false,
                 compression: o.compression,
                 durability: *durability,
-                stop: None,
+                ..RunConfig::new(path.clone(), o.n)
             };
             let s = run(g, &cfg, |_| {}, None)?;
             ips[k].push(s.images_per_second());

@@ -289,6 +289,22 @@ pub struct RunConfig {
 }
 
 impl RunConfig {
+    /// `n` samples into a new file `out`: the whole set, all cores, gzip level 1, ordered
+    /// commits with fsync, no stop flag.
+    pub fn new(out: PathBuf, n: usize) -> Self {
+        Self {
+            out,
+            n,
+            shard: Shard::WHOLE,
+            threads: default_threads(),
+            force: false,
+            resume: false,
+            compression: Compression::Gzip1,
+            durability: Durability::default(),
+            stop: None,
+        }
+    }
+
     /// Refuses settings a run could only fail on later: no samples, an output that exists
     /// (unless forced or resumed), an output folder that does not.
     pub fn check(&self) -> Result<()> {

@@ -252,15 +252,10 @@ fn gen_file(
     let g = Generator::new(m, small(2, 80, 60), 77).unwrap();
     let out = dir.join(name);
     let cfg = RunConfig {
-        out: out.clone(),
-        n,
         shard,
         threads,
-        force: false,
         resume,
-        compression: Compression::Gzip1,
-        durability: Default::default(),
-        stop: None,
+        ..RunConfig::new(out.clone(), n)
     };
     run(&g, &cfg, |_| {}, stop).unwrap();
     out

@@ -2,12 +2,12 @@
 //! These digests were taken from files written before the durability, room and sensor work;
 //! a change here means set 1–4 data changed and is a bug unless the change is intended and said.
 
-use raycast_gen::generate::{run, Generator, RunConfig, Shard};
+use raycast_gen::generate::{run, Generator, RunConfig};
 use raycast_gen::human::HumanModel;
 use raycast_gen::scene::sets::SetDef;
 use sha2::{Digest, Sha256};
 
-use dataset::{Compression, Reader};
+use dataset::Reader;
 
 /// SHA-256 over every dataset's values in a fixed order (depth, label, then ground truth).
 fn content_digest(path: &std::path::Path) -> String {
@@ -41,15 +41,8 @@ fn digest_of(set: u32) -> String {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join(format!("set{set}.h5"));
     let cfg = RunConfig {
-        out: out.clone(),
-        n: 6,
-        shard: Shard::WHOLE,
         threads: 2,
-        force: false,
-        resume: false,
-        compression: Compression::Gzip1,
-        durability: Default::default(),
-        stop: None,
+        ..RunConfig::new(out.clone(), 6)
     };
     run(&g, &cfg, |_| {}, None).unwrap();
     content_digest(&out)

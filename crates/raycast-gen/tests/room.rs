@@ -312,15 +312,10 @@ fn room_presets_do_not_depend_on_threads_shards_or_resume() {
         let gen = |name: &str, shard: Shard, threads: usize, stop: Option<usize>, resume: bool| {
             let out = dir.path().join(format!("{preset}-{name}.h5"));
             let cfg = RunConfig {
-                out: out.clone(),
-                n: 6,
                 shard,
                 threads,
-                force: false,
                 resume,
-                compression: Compression::Gzip1,
-                durability: Default::default(),
-                stop: None,
+                ..RunConfig::new(out.clone(), 6)
             };
             run(&g, &cfg, |_| {}, stop).unwrap();
             out

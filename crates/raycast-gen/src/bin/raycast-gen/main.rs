@@ -8,7 +8,6 @@ use anyhow::{bail, Result};
 use clap::Parser;
 use indicatif::{ProgressBar, ProgressStyle};
 
-use dataset::Durability;
 use raycast_gen::bench::BenchOptions;
 use raycast_gen::generate::{default_threads, run, Generator, RunConfig, Shard, Stop};
 use raycast_gen::human::body::PoseChoice;
@@ -42,15 +41,13 @@ fn generate(a: GenerateArgs) -> Result<()> {
     let threads = a.threads.unwrap_or_else(default_threads);
     let stop = Stop::on_signals()?;
     let cfg = RunConfig {
-        out: a.out.clone(),
-        n: a.n,
         shard,
         threads,
         force: a.force,
         resume: a.resume,
         compression: a.compression,
-        durability: Durability::default(),
         stop: Some(stop.flag.clone()),
+        ..RunConfig::new(a.out.clone(), a.n)
     };
     cfg.check()?;
     let model = a.human.load()?;
