@@ -227,18 +227,21 @@ pub(super) fn place_beside(
     let ahead = world_from_camera.transform_vector3(Vec3::Z);
     let heading = ahead.x.atan2(-ahead.z);
     let eye = Vec3::from(world_from_camera.translation);
-    // A group member stands 0.45–0.9 m to either side of its neighbour and up to 0.5 m nearer
+    // A group member stands 0.5–1.2 m to either side of its neighbour and up to 0.5 m nearer
     // or farther (the footprint test below still keeps bodies apart).
     let beside = near.map(|fp| {
         let c = Vec3::new(0.5 * (fp.0 + fp.1), 0.0, 0.5 * (fp.2 + fp.3)) - eye;
         (c.x.hypot(c.z), c.x.atan2(-c.z))
     });
-    for _ in 0..40 {
-        let (d, az) = match beside {
+    // 40 tries beside the neighbour (if any), then 40 anywhere in view, so a neighbour at the
+    // image edge does not cost the person their place.
+    let tries = if beside.is_some() { 80 } else { 40 };
+    for attempt in 0..tries {
+        let (d, az) = match beside.filter(|_| attempt < 40) {
             Some((d0, az0)) => {
                 let d = (d0 + uniform(rng, (-0.5, 0.5))).max(m.distance_m.0);
                 let side = if rng.random::<bool>() { 1.0 } else { -1.0 };
-                (d, az0 + side * uniform(rng, (0.45, 0.9)) / d)
+                (d, az0 + side * uniform(rng, (0.5, 1.2)) / d)
             }
             None => (
                 uniform(rng, m.distance_m),
