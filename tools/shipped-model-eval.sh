@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Evaluates a model on the validation files of tools/shipped-model-data.sh and prints the
-# README's table (per-class accuracy and IoU per preset). Usage: tools/shipped-model-eval.sh DATA_DIR [MODEL_DIR]
+# README's table (per-class accuracy and IoU per preset): the room presets' stage-3 validation
+# files (val3-*) and sets 1–4 (val-*). Usage: tools/shipped-model-eval.sh DATA_DIR [MODEL_DIR]
 set -euo pipefail
 data=${1:?usage: tools/shipped-model-eval.sh DATA_DIR [MODEL_DIR]}
 fcn=${FCN:-target/release/fcn}
@@ -9,7 +10,9 @@ model=()
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
 for set in room room-people room-tof 1 2 3 4; do
-  "$fcn" eval "${model[@]}" --data "$data/val-$set.h5" --confusion "$tmp/$set" --json > "$tmp/$set.json"
+  file="$data/val-$set.h5"
+  case $set in room*) file="$data/val3-$set.h5" ;; esac
+  "$fcn" eval "${model[@]}" --data "$file" --confusion "$tmp/$set" --json > "$tmp/$set.json"
 done
 python3 - "$tmp" <<'PY'
 import json, sys, os

@@ -10,6 +10,11 @@ use std::process::Command;
 
 use dataset::test_util;
 
+/// The tests here write HDF5 files and spawn children: a child forked between libhdf5's open
+/// and our close-on-exec mark inherits the lock of a file another test is writing, whose next
+/// open then fails ("unable to lock file"). So they take turns.
+static TURNS: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
 fn fixture(dir: &Path) -> PathBuf {
     let p = dir.join("set.h5");
     test_util::write_file(&p, 3, 32, 24).unwrap();
@@ -36,6 +41,7 @@ fn cli_ok(args: &[&str]) -> std::process::Output {
 
 #[test]
 fn cli_estimate_score_export() {
+    let _turn = TURNS.lock().unwrap_or_else(|e| e.into_inner());
     let dir = tempfile::tempdir().unwrap();
     let data = fixture(dir.path());
     let d = data.to_str().unwrap();
@@ -84,6 +90,7 @@ fn cli_estimate_score_export() {
 /// PNG's millimetre steps), and `score` refuses frames, which have no ground truth.
 #[test]
 fn cli_estimate_on_a_real_frame_with_its_predictions() {
+    let _turn = TURNS.lock().unwrap_or_else(|e| e.into_inner());
     let dir = tempfile::tempdir().unwrap();
     let data = fixture(dir.path());
     let r = dataset::Reader::open_samples(&data).unwrap();
