@@ -46,11 +46,12 @@ fn the_shipped_model_finds_the_five_people_of_a_raw_kinect_frame() {
     eprintln!(
         "five_people.pcd: person IoU {iou:.3} against the above-the-floor mask (precision {precision:.3}, recall {recall:.3})"
     );
-    // The shipped model gives 0.58 here (precision 0.95, recall 0.60). For scale: a set-2 model
-    // scored 0.03 person IoU on other raw Kinect frames (../shared/notes), not measured here.
-    assert!(iou > 0.5, "person IoU {iou:.3}");
+    // The shipped model gives 0.83 here (precision 0.89, recall 0.93); the first shipped model
+    // (random poses, bare skin) gave 0.58. For scale: a set-2 model scored 0.03 person IoU on
+    // other raw Kinect frames (../shared/notes), not measured here.
+    assert!(iou > 0.75, "person IoU {iou:.3}");
     assert!(
-        precision > 0.85 && recall > 0.5,
+        precision > 0.85 && recall > 0.85,
         "precision {precision:.3}, recall {recall:.3}"
     );
 
