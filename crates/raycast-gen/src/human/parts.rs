@@ -195,23 +195,34 @@ mod tests {
             Vec3::new(0.05, 1.7, 0.0),  // head, person's left (+x)
             Vec3::new(-0.05, 1.7, 0.0), // head, right
         ];
-        let parts = t
-            .vertex_parts(&joints, &[j, j], &[w, w], &p)
-            .unwrap();
+        let parts = t.vertex_parts(&joints, &[j, j], &[w, w], &p).unwrap();
         assert_eq!(parts, vec![1, 2]);
         // The torso outweighs the head here; a limb's side comes from its bone, not from x.
         let parts = t
             .vertex_parts(
                 &joints,
                 &[j, j, j],
-                &[[0.2, 0.8, 0.0, 0.0], [0.0, 0.1, 0.9, 0.0], [0.0, 0.0, 0.0, 1.0]],
-                &[Vec3::new(-0.1, 1.2, 0.0), Vec3::new(-0.3, 1.3, 0.0), Vec3::new(0.2, 0.3, 0.0)],
+                &[
+                    [0.2, 0.8, 0.0, 0.0],
+                    [0.0, 0.1, 0.9, 0.0],
+                    [0.0, 0.0, 0.0, 1.0],
+                ],
+                &[
+                    Vec3::new(-0.1, 1.2, 0.0),
+                    Vec3::new(-0.3, 1.3, 0.0),
+                    Vec3::new(0.2, 0.3, 0.0),
+                ],
             )
             .unwrap();
         assert_eq!(parts, vec![4, 5, 12]);
         // A weighted bone the table lacks is named.
         let e = t
-            .vertex_parts(&names(&["tail"]), &[[0, 0, 0, 0]], &[[1.0, 0.0, 0.0, 0.0]], &[Vec3::ZERO])
+            .vertex_parts(
+                &names(&["tail"]),
+                &[[0, 0, 0, 0]],
+                &[[1.0, 0.0, 0.0, 0.0]],
+                &[Vec3::ZERO],
+            )
             .unwrap_err();
         assert!(e.contains("tail"), "{e}");
     }
