@@ -229,11 +229,12 @@ fn no_reading_border(f: &mut Frame, p: &SensorParams, rng: &mut impl Rng) {
     let px = max * w as f32 / p.native_width.unwrap_or(w as f32);
     let mut side = |n: usize| ((rng.random::<f32>() * px) as usize).min(n / 4);
     let (left, right, top, bottom) = (side(w), side(w), side(h), side(h));
-    for y in 0..h {
-        for x in 0..w {
-            if x < left || x >= w - right || y < top || y >= h - bottom {
-                f.depth[y * w + x] = 0.0;
-            }
+    for (y, row) in f.depth.chunks_exact_mut(w).enumerate() {
+        if y < top || y >= h - bottom {
+            row.fill(0.0);
+        } else {
+            row[..left].fill(0.0);
+            row[w - right..].fill(0.0);
         }
     }
 }
