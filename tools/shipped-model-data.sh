@@ -7,8 +7,10 @@
 #            grazing dropout), as of commit 04b5f58.
 #   stage 3: the same with loose clothing on 80 % of people, as of commit 5bdfe2f (since then
 #            a group member who finds no room beside its neighbour stands elsewhere).
+#   stage 5 E: fresh data for epoch E alone (E = 15, 16, ...): every epoch of stage 5 trains on
+#            samples it has never seen, of all seven presets, as of commit e26fb3d.
 set -euo pipefail
-out=${1:?usage: tools/shipped-model-data.sh OUT_DIR [1|2|3]}
+out=${1:?usage: tools/shipped-model-data.sh OUT_DIR [1|2|3|5 EPOCH]}
 stage=${2:-3}
 gen=${RAYCAST_GEN:-target/release/raycast-gen}
 mkdir -p "$out"
@@ -25,6 +27,11 @@ if [ "$stage" = 1 ]; then
 elif [ "$stage" = 2 ]; then
   run train2 room-people:4000:12000 room:3000:11000 room-tof:1000:13000
   run val2 room-people:200:92100 room:200:91100 room-tof:100:93100
+elif [ "$stage" = 5 ]; then
+  e=${3:?stage 5 needs the epoch}
+  b=$((e * 1000))
+  run "train5-e$e" room-people:4000:$((b + 100)) room:3000:$((b + 200)) room-tof:1000:$((b + 300)) \
+    1:800:$((b + 400)) 2:800:$((b + 500)) 3:400:$((b + 600)) 4:400:$((b + 700))
 else
   run train3 room-people:4000:22000 room:3000:21000 room-tof:1000:23000
   run val3 room-people:200:92200 room:200:91200 room-tof:100:93200

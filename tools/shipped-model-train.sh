@@ -1,14 +1,18 @@
 #!/usr/bin/env bash
 # Trains the shipped model (assets/models/room-skip) on the data of tools/shipped-model-data.sh.
-# Usage: tools/shipped-model-train.sh DATA_DIR OUT_DIR [1|2|3|4]
+# Usage: tools/shipped-model-train.sh DATA_DIR OUT_DIR [1|2|3|4|5 EPOCH]
 #   stage 1: 5 epochs from scratch on the stage-1 data (65 min on 2 CPU cores).
 #   stage 2: continues OUT_DIR (the stage-1 checkpoint) on the stage-2 data plus sets 1–4 at
 #            half the learning rate, keeping every epoch in OUT_DIR/epoch-N (epochs 6–7).
 #   stage 3: continues it on the stage-3 data (clothed people) plus sets 1–4 (epochs 8–10).
 #   stage 4: the same data at 2e-4 (epochs 11–12).
+#   stage 5 E: one epoch (E = 15, 16, ...) on the fresh data of `shipped-model-data.sh DIR 5 E`,
+#            half of it mirrored (--mirror), 2e-4 up to epoch 18 and 1e-4 after,
+#            continuing epoch E-1 (the first continues epoch 14, see the model's README).
 set -euo pipefail
-data=${1:?usage: tools/shipped-model-train.sh DATA_DIR OUT_DIR [1|2|3|4]}
-out=${2:?usage: tools/shipped-model-train.sh DATA_DIR OUT_DIR [1|2|3|4]}
+usage="usage: tools/shipped-model-train.sh DATA_DIR OUT_DIR [1|2|3|4|5 EPOCH]"
+data=${1:?$usage}
+out=${2:?$usage}
 stage=${3:-3}
 fcn=${FCN:-target/release/fcn}
 thesis=("$data"/train-1.h5 "$data"/train-2.h5 "$data"/train-3.h5 "$data"/train-4.h5)
@@ -22,6 +26,15 @@ elif [ "$stage" = 2 ]; then
   "$fcn" train --resume --keep-epochs --epochs 7 --lr 5e-4 \
     --data "$data"/train2-room-people.h5 "$data"/train2-room.h5 "$data"/train2-room-tof.h5 "${thesis[@]}" \
     --val-data "$data"/val2-room.h5 "$data"/val2-room-people.h5 \
+    --arch skip --out "$out"
+elif [ "$stage" = 5 ]; then
+  e=${4:?stage 5 needs the epoch}
+  lr=2e-4
+  [ "$e" -gt 18 ] && lr=1e-4
+  d="$data/train5-e$e"
+  "$fcn" train --resume --keep-epochs --mirror --epochs "$e" --lr $lr \
+    --data "$d"-room-people.h5 "$d"-room.h5 "$d"-room-tof.h5 "$d"-1.h5 "$d"-2.h5 "$d"-3.h5 "$d"-4.h5 \
+    --val-data "$data"/val3-room.h5 "$data"/val3-room-people.h5 \
     --arch skip --out "$out"
 else
   epochs=10 lr=5e-4

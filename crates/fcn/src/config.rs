@@ -77,6 +77,9 @@ pub struct Settings {
     pub seed: u64,
     /// Median-frequency class weights, when enabled.
     pub class_weights: Option<Vec<f32>>,
+    /// Mirror half the training samples left to right (labels swap sides), drawn per epoch.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub mirror: bool,
 }
 
 /// One epoch's numbers.

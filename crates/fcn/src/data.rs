@@ -429,6 +429,32 @@ pub fn epoch_order(items: &[usize], seed: u64, epoch: usize) -> Vec<usize> {
     order
 }
 
+/// Whether sample `item` is mirrored in epoch `epoch` of a run seeded `seed` (half of them are).
+pub fn flipped(seed: u64, epoch: usize, item: usize) -> bool {
+    let h = dataset::stats::mix64(
+        seed ^ (epoch as u64).wrapping_mul(0xA24B_AED4_963E_E407)
+            ^ (item as u64).wrapping_mul(dataset::stats::GOLDEN_GAMMA),
+    );
+    h >> 63 == 1
+}
+
+impl Batch {
+    /// Mirrors sample `b` left to right: its pixels and its part labels (a person's left arm
+    /// seen in a mirror is a right arm). Pixels without a reading stay without one.
+    pub fn mirror(&mut self, b: usize) {
+        let (w, hw) = (self.width, self.width * self.height);
+        for row in self.input[b * hw..(b + 1) * hw].chunks_exact_mut(w) {
+            row.reverse();
+        }
+        for row in self.label[b * hw..(b + 1) * hw].chunks_exact_mut(w) {
+            row.reverse();
+            for l in row {
+                *l = dataset::classes::mirror(*l);
+            }
+        }
+    }
+}
+
 /// Mini-batches of `order`, read and prepared on a background thread a few batches ahead.
 pub struct Loader {
     rx: mpsc::Receiver<Result<Batch>>,
@@ -439,6 +465,18 @@ pub struct Loader {
 impl Loader {
     /// Starts the prefetch thread; the last batch may be smaller than `batch`.
     pub fn spawn(set: &DataSet, order: Vec<usize>, batch: usize, prep: Prep, ahead: usize) -> Self {
+        Self::spawn_mirrored(set, order, batch, prep, ahead, None)
+    }
+
+    /// As [`Loader::spawn`], mirroring the samples that [`flipped`] picks for `(seed, epoch)`.
+    pub fn spawn_mirrored(
+        set: &DataSet,
+        order: Vec<usize>,
+        batch: usize,
+        prep: Prep,
+        ahead: usize,
+        mirror: Option<(u64, usize)>,
+    ) -> Self {
         let (tx, rx) = mpsc::sync_channel(ahead.max(1));
         let set = set.clone();
         let batches = order.len().div_ceil(batch.max(1));
@@ -451,7 +489,14 @@ impl Loader {
                 }
             };
             for items in order.chunks(batch.max(1)) {
-                let b = set.batch(&readers, items, &prep);
+                let mut b = set.batch(&readers, items, &prep);
+                if let (Ok(b), Some((seed, epoch))) = (&mut b, mirror) {
+                    for (k, &item) in items.iter().enumerate() {
+                        if flipped(seed, epoch, item) {
+                            b.mirror(k);
+                        }
+                    }
+                }
                 let stop = b.is_err();
                 if tx.send(b).is_err() || stop {
                     return;
@@ -585,6 +630,52 @@ mod tests {
         c[2] = 10;
         let w = median_frequency_weights(&c);
         assert!((w[0] - 0.125).abs() < 1e-6 && (w[1] - 1.0).abs() < 1e-6 && w[3] == 1.0);
+    }
+
+    #[test]
+    fn mirrored_loader_flips_half_the_samples_pixels_and_sides() {
+        let dir = tempfile::tempdir().unwrap();
+        let a = dir.path().join("a.h5");
+        dataset::test_util::write_file(&a, 8, 16, 12).unwrap();
+        let set = DataSet::open(&[a]).unwrap();
+        let prep = Prep {
+            factor: 1,
+            norm: Normalisation::from_max_depth(10.0),
+        };
+        let order: Vec<usize> = (0..8).collect();
+        let plain: Vec<Batch> = Loader::spawn(&set, order.clone(), 8, prep, 1)
+            .map(|b| b.unwrap())
+            .collect();
+        let seeded = |seed| -> Batch {
+            Loader::spawn_mirrored(&set, order.clone(), 8, prep, 1, Some((seed, 3)))
+                .next()
+                .unwrap()
+                .unwrap()
+        };
+        let m = seeded(7);
+        assert_eq!(m.input, seeded(7).input, "reproducible");
+        let (p, hw, w) = (&plain[0], 16 * 12, 16);
+        let mut flips = 0;
+        for b in 0..8 {
+            let flip = flipped(7, 3, b);
+            flips += flip as usize;
+            for px in 0..hw {
+                let (r, c) = (px / w, px % w);
+                let src = if flip { r * w + (w - 1 - c) } else { px };
+                assert_eq!(m.input[b * hw + px], p.input[b * hw + src]);
+                let l = p.label[b * hw + src];
+                let want = if flip { dataset::classes::mirror(l) } else { l };
+                assert_eq!(m.label[b * hw + px], want);
+            }
+        }
+        assert!((1..8).contains(&flips), "{flips} of 8 mirrored");
+        assert!(p.label.iter().any(|&l| l > 0), "the test file has parts");
+        let mut twice = m.clone();
+        for b in 0..8 {
+            twice.mirror(b);
+            twice.mirror(b);
+        }
+        assert_eq!((twice.input, twice.label), (m.input, m.label));
     }
 
     #[test]

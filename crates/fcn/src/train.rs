@@ -40,6 +40,9 @@ pub struct TrainConfig {
     /// A learning rate for a resumed run (fine-tuning on new data, lower rate); a fresh run
     /// takes its rate from `optimiser`.
     pub resume_lr: Option<f64>,
+    /// Mirror half the training samples each epoch (see [`Settings::mirror`]); on a resumed run,
+    /// `true` turns it on from now.
+    pub mirror: bool,
     /// Also keep each epoch's weights in `out/epoch-N/` (a later epoch is not always better).
     pub keep_epochs: bool,
     /// Overwrite an existing checkpoint in `out`.
@@ -66,6 +69,7 @@ impl TrainConfig {
             class_weights: data::ClassWeighting::None,
             resume: false,
             resume_lr: None,
+            mirror: false,
             keep_epochs: false,
             force: false,
             progress: true,
@@ -189,6 +193,7 @@ pub fn train(cfg: &TrainConfig, device: &Device) -> Result<TrainReport> {
             });
         }
         config.training.epochs = cfg.epochs;
+        config.training.mirror |= cfg.mirror;
         if let Some(lr) = cfg.resume_lr {
             config.training.optimiser = config.training.optimiser.clone().with_lr(lr);
         }
@@ -236,6 +241,7 @@ pub fn train(cfg: &TrainConfig, device: &Device) -> Result<TrainReport> {
                 epochs: cfg.epochs,
                 seed: cfg.seed,
                 class_weights: weights,
+                mirror: cfg.mirror,
             },
             epochs_done: 0,
             steps_done: 0,
@@ -273,7 +279,11 @@ pub fn train(cfg: &TrainConfig, device: &Device) -> Result<TrainReport> {
 
     for epoch in config.epochs_done..config.training.epochs {
         let order = data::epoch_order(&train_items, config.training.seed, epoch);
-        let loader = Loader::spawn(&set, order, batch, prep, 3);
+        let mirror = config
+            .training
+            .mirror
+            .then_some((config.training.seed, epoch));
+        let loader = Loader::spawn_mirrored(&set, order, batch, prep, 3, mirror);
         let bar = if cfg.progress {
             ProgressBar::new(loader.len() as u64)
         } else {

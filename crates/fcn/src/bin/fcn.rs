@@ -73,6 +73,10 @@ enum Cmd {
         /// epochs on them are recorded in the history).
         #[arg(long)]
         resume: bool,
+        /// Mirror half the training images left to right each epoch, swapping the labels' sides
+        /// (recorded in the checkpoint; with --resume it turns mirroring on from now).
+        #[arg(long)]
+        mirror: bool,
         /// Also keep every epoch's weights in OUT/epoch-N/ (each a model directory for --model).
         #[arg(long)]
         keep_epochs: bool,
@@ -175,6 +179,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             val_data,
             val_range,
             resume,
+            mirror,
             keep_epochs,
             force,
             device,
@@ -222,6 +227,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 class_weights,
                 resume,
                 resume_lr: lr.filter(|_| resume),
+                mirror,
                 keep_epochs,
                 force,
                 progress: true,
