@@ -12,9 +12,9 @@ pub enum Error {
     },
     #[error("{path}: no such file")]
     Missing { path: PathBuf },
-    #[error("{path}: already exists (pass --force to overwrite)")]
+    #[error("{path}: already exists")]
     Exists { path: PathBuf },
-    #[error("{path}: incomplete file ({done} of {total} samples written); finish it with --resume or regenerate it")]
+    #[error("{path}: incomplete file ({done} of {total} samples written); resume the run that writes it, or regenerate it")]
     Incomplete {
         path: PathBuf,
         done: usize,

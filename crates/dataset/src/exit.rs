@@ -28,6 +28,19 @@ pub fn finish<E>(r: anyhow::Result<()>) -> ExitCode
 where
     E: Coded + Display + Debug + Send + Sync + 'static,
 {
+    finish_with::<E>(r, |_| None)
+}
+
+/// As [`finish`], followed by a `help:` line where `hint` has advice for the error. Libraries
+/// describe what went wrong in their own words; only the binary knows its flags, so the advice
+/// that names them ("pass --force …") comes from here.
+pub fn finish_with<E>(
+    r: anyhow::Result<()>,
+    hint: impl Fn(&anyhow::Error) -> Option<&'static str>,
+) -> ExitCode
+where
+    E: Coded + Display + Debug + Send + Sync + 'static,
+{
     let Err(e) = r else {
         return ExitCode::SUCCESS;
     };
@@ -37,5 +50,8 @@ where
         _ => FAILURE,
     };
     eprintln!("error: {e:#}");
+    if let Some(h) = hint(&e) {
+        eprintln!("help: {h}");
+    }
     ExitCode::from(code)
 }

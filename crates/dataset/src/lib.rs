@@ -39,6 +39,7 @@
 mod attrs;
 mod camera;
 pub mod classes;
+mod digest;
 mod error;
 pub mod exit;
 pub mod frames;
@@ -55,13 +56,14 @@ mod writer;
 
 pub use camera::{Camera, GroundPlane, Intrinsics, Pinhole32};
 pub use classes::{label_image, ClassInfo, BACKGROUND, CLASSES, NUM_CLASSES, NUM_PARTS};
+pub use digest::digest;
 pub use error::{Error, Result};
 pub use merge::merge;
 pub use meta::{Compression, Kind, Meta, FORMAT, OLDER_FORMATS};
 pub use pack::{pack, Packed};
 pub use reader::Reader;
 pub use records::{GroundTruth, PersonTruth, Sample};
-pub use verify::{digest, verify, BadSample, VerifyReport};
+pub use verify::{verify, BadSample, VerifyReport};
 pub use writer::{Durability, Writer};
 
 /// Dataset and attribute names, defined once.

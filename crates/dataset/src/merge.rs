@@ -78,12 +78,12 @@ pub fn merge(
             };
             // A damaged shard must not become a merged file that looks whole.
             if let Some(d) = &digests {
-                if crate::verify::sample_digest(&sample) != d[i] {
+                if crate::digest::sample_digest(&sample) != d[i] {
                     return Err(Error::Dataset {
                         path: r.path().into(),
                         dataset: crate::names::DEPTH.into(),
                         why: format!(
-                            "sample {} does not match its digest; run `raycast-gen verify` on it and regenerate with --resume",
+                            "sample {} does not match its digest; `raycast-gen verify` lists the bad samples, and resuming the run that wrote the file rewrites them",
                             sample.truth.index
                         ),
                     });

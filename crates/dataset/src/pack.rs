@@ -61,7 +61,30 @@ pub fn pack(sample: &Sample, compression: Compression) -> Option<Packed> {
         instance,
         pixels: sample.depth.len(),
         compression,
-        digest: crate::verify::sample_digest(sample),
+        digest: crate::digest::sample_digest(sample),
         truth: sample.truth.clone(),
     })
+}
+
+/// How many chunks of `ds` are stored in the file (`None` where the library cannot say).
+pub(crate) fn stored_chunks(ds: &hdf5::Dataset) -> Option<u64> {
+    ds.num_chunks().map(|n| n as u64)
+}
+
+/// The filter mask and stored size of image `slot`'s chunk, or `None` where none is stored
+/// (an unstored chunk reads as the fill value 0).
+pub(crate) fn chunk_info(ds: &hdf5::Dataset, slot: usize) -> Option<(u32, u64)> {
+    let offset: [u64; 3] = [slot as u64, 0, 0];
+    let (mut mask, mut addr, mut size) = (0u32, 0 as hdf5_sys::h5::haddr_t, 0);
+    // SAFETY: valid dataset id, an offset of the dataset's rank, valid out pointers.
+    let rc = hdf5::sync::sync(|| unsafe {
+        hdf5_sys::h5d::H5Dget_chunk_info_by_coord(
+            ds.id(),
+            offset.as_ptr(),
+            &mut mask,
+            &mut addr,
+            &mut size,
+        )
+    });
+    (rc >= 0 && size > 0 && addr != hdf5_sys::h5::HADDR_UNDEF).then_some((mask, size))
 }

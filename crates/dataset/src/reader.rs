@@ -141,7 +141,7 @@ impl Reader {
                 dataset: name.into(),
                 why: "missing".into(),
             })?;
-            if let Some(n) = crate::verify::stored_chunks(&ds) {
+            if let Some(n) = crate::pack::stored_chunks(&ds) {
                 if n != meta.len as u64 {
                     return Err(Error::Dataset {
                         path: path.into(),

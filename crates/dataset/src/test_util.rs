@@ -99,7 +99,7 @@ pub fn damage(path: &Path, slot: usize, how: Damage) -> Result<()> {
         }
         Damage::Truncated => {
             let offset: [u64; 3] = [slot as u64, 0, 0];
-            let Some((mut mask, size)) = crate::verify::chunk_info(&ds, slot) else {
+            let Some((mut mask, size)) = crate::pack::chunk_info(&ds, slot) else {
                 return Ok(());
             };
             let mut buf = vec![0u8; size as usize];

@@ -1,41 +1,14 @@
-//! Per-sample digests and the check that a file's done samples hold the data they claim.
-//!
-//! A sample's digest is XXH3-64 over its depth as little-endian f32 bytes followed by its label
-//! and instance bytes (labels alone in prediction files, depth alone in frame files). It is
-//! computed from the values, not the stored chunks, so it does not depend on the compression.
+//! The check that a file's done samples hold the data they claim (their [`digest`]s and
+//! stored chunks).
 
 use std::path::{Path, PathBuf};
 
 use ndarray::s;
-use xxhash_rust::xxh3::Xxh3;
 
+use crate::digest::digest;
 use crate::error::{Context, Error, Result};
 use crate::meta::Kind;
 use crate::names::*;
-
-/// The digest of one sample's images: `depth` (if the kind has it), then each byte image.
-pub fn digest(depth: Option<&[f32]>, images: &[&[u8]]) -> u64 {
-    let mut h = Xxh3::new();
-    if let Some(depth) = depth {
-        // Little-endian bytes, in blocks, without one big copy.
-        let mut buf = [0u8; 4096];
-        for block in depth.chunks(1024) {
-            for (b, d) in buf.chunks_exact_mut(4).zip(block) {
-                b.copy_from_slice(&d.to_le_bytes());
-            }
-            h.update(&buf[..block.len() * 4]);
-        }
-    }
-    for im in images {
-        h.update(im);
-    }
-    h.digest()
-}
-
-/// The digest of a generated sample (depth, label, instance).
-pub fn sample_digest(s: &crate::Sample) -> u64 {
-    digest(Some(&s.depth), &[&s.label, &s.instance])
-}
 
 /// One sample marked done whose data does not check out.
 #[derive(Debug, Clone, PartialEq)]
@@ -99,38 +72,12 @@ impl std::fmt::Display for VerifyReport {
         if self.bad.len() > 20 {
             writeln!(f, "  … and {} more", self.bad.len() - 20)?;
         }
-        write!(
-            f,
-            "  a run with the same settings and --resume rewrites them"
-        )
+        write!(f, "  resuming the run with the same settings rewrites them")
     }
 }
 
-/// How many chunks of `ds` are stored in the file (`None` where the library cannot say).
-pub(crate) fn stored_chunks(ds: &hdf5::Dataset) -> Option<u64> {
-    ds.num_chunks().map(|n| n as u64)
-}
-
-/// The filter mask and stored size of image `slot`'s chunk, or `None` where none is stored
-/// (an unstored chunk reads as the fill value 0).
-pub(crate) fn chunk_info(ds: &hdf5::Dataset, slot: usize) -> Option<(u32, u64)> {
-    let offset: [u64; 3] = [slot as u64, 0, 0];
-    let (mut mask, mut addr, mut size) = (0u32, 0 as hdf5_sys::h5::haddr_t, 0);
-    // SAFETY: valid dataset id, an offset of the dataset's rank, valid out pointers.
-    let rc = hdf5::sync::sync(|| unsafe {
-        hdf5_sys::h5d::H5Dget_chunk_info_by_coord(
-            ds.id(),
-            offset.as_ptr(),
-            &mut mask,
-            &mut addr,
-            &mut size,
-        )
-    });
-    (rc >= 0 && size > 0 && addr != hdf5_sys::h5::HADDR_UNDEF).then_some((mask, size))
-}
-
 fn chunk_stored(ds: &hdf5::Dataset, slot: usize) -> bool {
-    chunk_info(ds, slot).is_some()
+    crate::pack::chunk_info(ds, slot).is_some()
 }
 
 /// Checks every sample marked done in `path` (complete or not) without changing the file:

@@ -356,7 +356,7 @@ impl Writer {
                 self.write_image(DEPTH, slot, &sample.depth)?;
                 self.write_image(LABEL, slot, &sample.label)?;
                 self.write_image(INSTANCE, slot, &sample.instance)?;
-                let digest = crate::verify::sample_digest(sample);
+                let digest = crate::digest::sample_digest(sample);
                 self.write_truth(slot, &sample.truth, digest)
             }
         }
@@ -372,7 +372,7 @@ impl Writer {
         }
         self.check_slot(slot, depth.len(), DEPTH)?;
         self.write_image(DEPTH, slot, depth)?;
-        self.mark_done(slot, index, crate::verify::digest(Some(depth), &[]))
+        self.mark_done(slot, index, crate::digest::digest(Some(depth), &[]))
     }
 
     /// Refuses a sample that does not fit this file: wrong kind, size, skeleton or head count.
@@ -529,7 +529,7 @@ impl Writer {
             })?;
             ds.write_slice(view, s![slot, .., .., ..]).at(&p)?;
         }
-        self.mark_done(slot, index, crate::verify::digest(None, &[label]))
+        self.mark_done(slot, index, crate::digest::digest(None, &[label]))
     }
 
     fn mark_done(&mut self, slot: usize, index: u64, digest: u64) -> Result<()> {

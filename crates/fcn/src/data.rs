@@ -63,13 +63,13 @@ impl Normalisation {
 pub fn scale_factor(scale: f32) -> Result<usize> {
     if !(scale > 0.0 && scale <= 1.0) {
         return Err(Error::Invalid(format!(
-            "--scale {scale}: must be in (0, 1]"
+            "input scale {scale}: must be in (0, 1]"
         )));
     }
     let k = (1.0 / scale).round();
     if ((1.0 / scale) - k).abs() > 1e-3 {
         return Err(Error::Invalid(format!(
-            "--scale {scale}: must be 1/k for an integer k (1, 0.5, 0.25, ...)"
+            "input scale {scale}: must be 1/k for an integer k (1, 0.5, 0.25, ...)"
         )));
     }
     Ok(k as usize)
@@ -169,7 +169,7 @@ impl DataSet {
     pub fn open(paths: &[PathBuf]) -> Result<Self> {
         let first = paths
             .first()
-            .ok_or_else(|| Error::Invalid("no --data file given".into()))?;
+            .ok_or_else(|| Error::Invalid("no data file given".into()))?;
         let mut files = Vec::new();
         let mut meta: Option<Meta> = None;
         for p in paths {
@@ -423,7 +423,7 @@ impl Batch {
 pub fn epoch_order(items: &[usize], seed: u64, epoch: usize) -> Vec<usize> {
     let mut order = items.to_vec();
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(
-        seed ^ (0x9e37_79b9_7f4a_7c15u64.wrapping_mul(epoch as u64 + 1)),
+        seed ^ dataset::stats::GOLDEN_GAMMA.wrapping_mul(epoch as u64 + 1),
     );
     order.shuffle(&mut rng);
     order

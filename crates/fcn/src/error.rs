@@ -24,6 +24,9 @@ pub enum Error {
     },
     #[error("{path}: {why}")]
     Checkpoint { path: PathBuf, why: String },
+    /// A fresh training run whose output already holds a checkpoint.
+    #[error("{path}: a checkpoint is already there")]
+    CheckpointExists { path: PathBuf },
     #[error(
         "{path}: checkpoint holds a '{found}' network, but a '{expected}' network was asked for"
     )]
@@ -47,7 +50,7 @@ pub enum Error {
         #[source]
         source: image::ImageError,
     },
-    #[error("--device cuda: this build has no CUDA support; rebuild with `cargo build -p fcn --release --features cuda`")]
+    #[error("the CUDA device: this build has no CUDA support; rebuild with `cargo build -p fcn --release --features cuda`")]
     CudaUnavailable,
     #[error("invalid setting: {0}")]
     Invalid(String),

@@ -143,12 +143,12 @@ fn range_items(r: &Option<Range<usize>>, len: usize, what: &str) -> Result<Vec<u
 pub fn train(cfg: &TrainConfig, device: &Device) -> Result<TrainReport> {
     if cfg.batch == 0 || cfg.epochs == 0 {
         return Err(Error::Invalid(
-            "--batch and --epochs must be at least 1".into(),
+            "the batch size and the number of epochs must be at least 1".into(),
         ));
     }
     let set = DataSet::open(&cfg.data)?;
     let meta = set.meta().clone();
-    let mut train_items = range_items(&cfg.train_range, set.len(), "--train-range")?;
+    let mut train_items = range_items(&cfg.train_range, set.len(), "training range")?;
     let (val_set, val_items) = if !cfg.val_data.is_empty() {
         let v = DataSet::open(&cfg.val_data)?;
         if (v.meta().width, v.meta().height) != (meta.width, meta.height) {
@@ -161,10 +161,10 @@ pub fn train(cfg: &TrainConfig, device: &Device) -> Result<TrainReport> {
                 first_height: meta.height,
             });
         }
-        let items = range_items(&cfg.val_range, v.len(), "--val-range")?;
+        let items = range_items(&cfg.val_range, v.len(), "validation range")?;
         (Some(v), items)
     } else if cfg.val_range.is_some() {
-        let items = range_items(&cfg.val_range, set.len(), "--val-range")?;
+        let items = range_items(&cfg.val_range, set.len(), "validation range")?;
         train_items.retain(|i| !items.contains(i));
         (Some(set.clone()), items)
     } else {
@@ -206,7 +206,7 @@ pub fn train(cfg: &TrainConfig, device: &Device) -> Result<TrainReport> {
         (ck.model, config, opt)
     } else {
         if config_path.exists() && !cfg.force {
-            return Err(Error::Checkpoint { path: config_path, why: "a checkpoint is already there (pass --resume to continue it or --force to start over)".into() });
+            return Err(Error::CheckpointExists { path: config_path });
         }
         let factor = data::scale_factor(cfg.scale)?;
         let prep = Prep {
@@ -303,7 +303,7 @@ pub fn train(cfg: &TrainConfig, device: &Device) -> Result<TrainReport> {
             let loss = step(&model, &mut opt, &b, &weights)?;
             if !loss.is_finite() {
                 return Err(Error::Invalid(format!(
-                    "loss became {loss} at step {}: lower --lr or raise --warmup",
+                    "loss became {loss} at step {}: lower the learning rate or lengthen the warm-up",
                     opt.step
                 )));
             }

@@ -242,7 +242,7 @@ fn bad_input_gets_clear_errors() {
     );
     // Retraining into an existing checkpoint without --resume/--force.
     let e = train(&tiny_run(d, "t", &data, Arch::Thesis), &Device::Cpu).unwrap_err();
-    assert!(e.to_string().contains("--resume"), "{e}");
+    assert!(matches!(e, fcn::Error::CheckpointExists { .. }), "{e}");
 }
 
 fn fcn_cli(args: &[&str]) -> std::process::Output {

@@ -106,7 +106,7 @@ impl Source {
         let pred = Reader::open(pred_path)?;
         let ctx = pred_path.display().to_string();
         if pred.meta().kind != Kind::Predictions {
-            return Err(Error::input(ctx, "is a samples file; --pred takes a predictions file (the output of fcn), whose labels replace the ground truth"));
+            return Err(Error::input(ctx, "is a samples file, not a predictions file (the output of fcn), whose labels would replace the ground truth"));
         }
         let (dm, pm) = (data.meta(), pred.meta());
         if (dm.width, dm.height) != (pm.width, pm.height) {
@@ -178,7 +178,7 @@ impl Source {
             return Err(Error::input(
                 ctx,
                 format!(
-                    "holds {} predictions but the inputs hold {} frames; pass the --input of the fcn predict run that wrote it",
+                    "holds {} predictions but the inputs hold {} frames; use the inputs of the fcn predict run that wrote it",
                     pred_r.len(),
                     slots.len()
                 ),

@@ -293,7 +293,10 @@ fn bad_inputs_get_messages_that_name_the_file() {
     let e = pose::score_file(&data, Some(&data), &opts)
         .unwrap_err()
         .to_string();
-    assert!(e.contains("set.h5") && e.contains("--pred"), "{e}");
+    assert!(
+        e.contains("set.h5") && e.contains("not a predictions file"),
+        "{e}"
+    );
     // Masks of another size.
     let small = dir.path().join("small.h5");
     predictions(&small, &[vec![0u8; 16 * 12]], &[0], 16, 12);

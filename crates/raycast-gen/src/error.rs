@@ -10,6 +10,9 @@ pub enum Error {
     Config { path: PathBuf, why: String },
     #[error("invalid setting: {0}")]
     Invalid(String),
+    /// A set definition (preset or TOML) whose values cannot work, and why.
+    #[error("set '{set}': {why}")]
+    Set { set: String, why: String },
     #[error(transparent)]
     Dataset(#[from] dataset::Error),
     #[error("{path}: {source}")]

@@ -67,8 +67,7 @@ pub struct Generated {
 
 impl<'m> Generator<'m> {
     pub fn new(model: &'m HumanModel, set: SetDef, seed: u64) -> Result<Self> {
-        set.validate()
-            .map_err(|why| Error::Invalid(format!("set '{}': {why}", set.name)))?;
+        set.validate()?;
         Ok(Self {
             model,
             bodies: BodySampler::new(model),
@@ -312,10 +311,10 @@ impl RunConfig {
             return Err(Error::Invalid("a run needs at least one sample".into()));
         }
         if self.out.exists() && !self.force && !self.resume {
-            return Err(Error::Invalid(format!(
-                "{}: already exists (overwrite it with --force, or continue it with --resume)",
-                self.out.display()
-            )));
+            return Err(dataset::Error::Exists {
+                path: self.out.clone(),
+            }
+            .into());
         }
         if let Some(dir) = self.out.parent().filter(|d| !d.as_os_str().is_empty()) {
             if !dir.is_dir() {

@@ -15,8 +15,8 @@ use obvhs::ray::{Ray, RayHit};
 use obvhs::triangle::Triangle;
 use obvhs::{Boundable, BvhBuildParams};
 
-use crate::scene::sets::Camera;
 use crate::scene::shapes::Shape;
+use dataset::Camera;
 
 /// Everything to render, in the camera frame (OpenCV axes, metres).
 #[derive(Debug, Clone, Default)]

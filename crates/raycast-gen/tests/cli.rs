@@ -127,6 +127,8 @@ fn bad_input_fails_clearly_and_leaves_no_finished_file() {
     assert!(!d.join("x.h5").exists(), "a failed run left x.h5 behind");
     std::fs::write(d.join("taken.h5"), b"precious").unwrap();
     expect_fail(&["--n", "2", "--out", "taken.h5"], "already exists");
+    // The library says what is wrong; the binary adds the flags that help.
+    expect_fail(&["--n", "2", "--out", "taken.h5"], "help: pass --force");
     assert_eq!(std::fs::read(d.join("taken.h5")).unwrap(), b"precious");
     expect_fail(&["preview", "taken.h5"], "taken.h5");
 

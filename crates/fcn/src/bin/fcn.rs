@@ -379,5 +379,23 @@ fn run(cli: Cli) -> anyhow::Result<()> {
 fn main() -> ExitCode {
     fcn::ops::tune_allocator();
     let cli = Cli::parse();
-    dataset::exit::finish::<fcn::Error>(run(cli))
+    dataset::exit::finish_with::<fcn::Error>(run(cli), hint)
+}
+
+/// This binary's advice, naming flags, for errors the library reports in its own words.
+fn hint(e: &anyhow::Error) -> Option<&'static str> {
+    let data = match e.downcast_ref::<fcn::Error>() {
+        Some(fcn::Error::CheckpointExists { .. }) => {
+            return Some("pass --resume to continue it, or --force to start over")
+        }
+        Some(fcn::Error::Data(d)) => Some(d),
+        _ => e.downcast_ref::<dataset::Error>(),
+    };
+    match data? {
+        dataset::Error::Exists { .. } => Some("pass --force to overwrite it"),
+        dataset::Error::Incomplete { .. } => {
+            Some("finish it with the raycast-gen command that began it and --resume")
+        }
+        _ => None,
+    }
 }

@@ -219,7 +219,7 @@ impl SetDef {
                 ..base
             })),
             _ => Err(Error::Invalid(format!(
-                "unknown set {n}: the presets are 1, 2, 3, 4, room, room-tof and room-people (or pass --config my-set.toml)"
+                "unknown set {n}: the presets are 1, 2, 3, 4, room, room-tof and room-people (or describe a set in a TOML file)"
             ))),
         }
     }
@@ -240,7 +240,7 @@ impl SetDef {
                 ..Self::room(SensorKind::KinectV1, "room-people")
             }),
             _ => Err(Error::Invalid(format!(
-                "unknown set '{name}': the presets are 1, 2, 3, 4, room, room-tof and room-people (or pass --config my-set.toml)"
+                "unknown set '{name}': the presets are 1, 2, 3, 4, room, room-tof and room-people (or describe a set in a TOML file)"
             ))),
         }
     }
@@ -345,12 +345,20 @@ impl SetDef {
         };
         let text = std::fs::read_to_string(path).map_err(|e| bad(e.to_string()))?;
         let s: SetDef = toml::from_str(&text).map_err(|e| bad(e.to_string()))?;
-        s.validate().map_err(bad)?;
+        s.check().map_err(bad)?;
         Ok(s)
     }
 
     /// Checks ranges are ordered, finite and physically sensible.
-    pub fn validate(&self) -> std::result::Result<(), String> {
+    pub fn validate(&self) -> Result<()> {
+        self.check().map_err(|why| Error::Set {
+            set: self.name.clone(),
+            why,
+        })
+    }
+
+    /// [`SetDef::validate`]'s findings, for callers that name the set their own way (a file).
+    fn check(&self) -> std::result::Result<(), String> {
         let ranges = [
             ("yaw_deg", self.yaw_deg),
             ("pitch_deg", self.pitch_deg),
@@ -472,7 +480,7 @@ impl SetDef {
             }
         }
         if let Some(p) = &self.sensor_params {
-            p.validate()?;
+            p.check()?;
         }
         let c = &self.camera;
         if c.width == 0
@@ -515,7 +523,7 @@ mod tests {
         let bad = |f: &dyn Fn(&mut SetDef), want: &str| {
             let mut s = SetDef::preset_named("room-people").unwrap();
             f(&mut s);
-            let e = s.validate().unwrap_err();
+            let e = s.validate().unwrap_err().to_string();
             assert!(e.contains(want), "wanted '{want}' in: {e}");
         };
         bad(&|s| s.people = Some((0, 2)), "people");

@@ -34,7 +34,7 @@ use rand::Rng;
 
 use super::{cos_incidence, grazing_loss, noise_words, normal, unit16, SensorParams};
 use crate::render::{Bvh, Frame, Scene};
-use crate::scene::sets::Camera;
+use dataset::Camera;
 
 pub fn defaults() -> SensorParams {
     SensorParams {

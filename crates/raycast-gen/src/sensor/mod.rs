@@ -16,7 +16,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
 use crate::render::{render, trace_normals, Bvh, Frame, Scene};
-use crate::scene::sets::Camera;
+use dataset::Camera;
 
 /// Which device a set is seen through.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
@@ -99,7 +99,13 @@ pub struct SensorParams {
 }
 
 impl SensorParams {
-    pub fn validate(&self) -> std::result::Result<(), String> {
+    /// Checks the overrides are finite and within their ranges.
+    pub fn validate(&self) -> Result<()> {
+        self.check().map_err(Error::Invalid)
+    }
+
+    /// [`SensorParams::validate`]'s findings, as a line a set's check can quote.
+    pub(crate) fn check(&self) -> std::result::Result<(), String> {
         let non_neg = [
             ("min_range_m", self.min_range_m),
             ("max_range_m", self.max_range_m),
@@ -169,7 +175,7 @@ pub fn capture(
 ) -> Result<Frame> {
     let merged = |defaults: SensorParams| -> Result<SensorParams> {
         let p = defaults.overridden_by(params);
-        p.validate().map_err(Error::Invalid)?;
+        p.validate()?;
         Ok(p)
     };
     Ok(match kind {

@@ -26,7 +26,7 @@ use rand::Rng;
 
 use super::{cos_incidence, grazing_loss, noise_words, normal, unit16, SensorParams};
 use crate::render::Frame;
-use crate::scene::sets::Camera;
+use dataset::Camera;
 
 pub fn defaults() -> SensorParams {
     SensorParams {

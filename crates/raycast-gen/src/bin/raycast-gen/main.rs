@@ -190,5 +190,22 @@ fn main() -> ExitCode {
         .map_err(Into::into),
         Some(Command::Verify { files }) => verify(&files),
     };
-    dataset::exit::finish::<raycast_gen::Error>(r)
+    dataset::exit::finish_with::<raycast_gen::Error>(r, hint)
+}
+
+/// This binary's advice, naming its flags, for errors the library reports in its own words.
+fn hint(e: &anyhow::Error) -> Option<&'static str> {
+    let data = match e.downcast_ref::<raycast_gen::Error>() {
+        Some(raycast_gen::Error::Dataset(d)) => Some(d),
+        _ => e.downcast_ref::<dataset::Error>(),
+    };
+    match data? {
+        dataset::Error::Exists { .. } => {
+            Some("pass --force to overwrite it, or --resume to continue it")
+        }
+        dataset::Error::Incomplete { .. } => {
+            Some("run the command that began it again with --resume to finish it")
+        }
+        _ => None,
+    }
 }
