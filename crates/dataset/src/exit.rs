@@ -49,9 +49,42 @@ where
         (None, Some(d)) => d.exit_code(),
         _ => FAILURE,
     };
-    eprintln!("error: {e:#}");
+    eprintln!("error: {}", message(&e));
     if let Some(h) = hint(&e) {
         eprintln!("help: {h}");
     }
     ExitCode::from(code)
+}
+
+/// The error and its causes on one line, `outer: cause: …`. A cause the message before it
+/// already ends with (an error that prints its source and also returns it) is said once.
+pub fn message(e: &anyhow::Error) -> String {
+    let mut line = String::new();
+    for cause in e.chain() {
+        let s = cause.to_string();
+        if line.is_empty() {
+            line = s;
+        } else if !line.ends_with(&s) {
+            line.push_str(": ");
+            line.push_str(&s);
+        }
+    }
+    line
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_cause_is_said_once() {
+        let io = std::io::Error::new(std::io::ErrorKind::NotFound, "no such file");
+        let e = anyhow::Error::new(crate::Error::Hdf5 {
+            path: "a.h5".into(),
+            source: hdf5::Error::Internal("bad superblock".into()),
+        });
+        assert_eq!(message(&e), "a.h5: bad superblock");
+        let e = anyhow::Error::new(io).context("reading b.png");
+        assert_eq!(message(&e), "reading b.png: no such file");
+    }
 }

@@ -18,8 +18,11 @@ struct Args {
     out: PathBuf,
 }
 
-fn main() -> anyhow::Result<()> {
-    let a = Args::parse();
+fn main() -> std::process::ExitCode {
+    dataset::exit::finish::<raycast_gen::Error>(run(Args::parse()))
+}
+
+fn run(a: Args) -> anyhow::Result<()> {
     let s = raycast_gen::human::makehuman::export(&a.mpfb2, &a.out)?;
     println!(
         "wrote {}: {} vertices, {} triangles, {} joints, {} morph targets, {} bytes",

@@ -17,33 +17,23 @@
 
 use std::collections::BTreeMap;
 use std::io::Read;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use glam::{Mat3, Mat4, Quat, Vec3};
 use serde_json::{json, Value};
 
-/// Exporter failure, naming the file it concerns.
-#[derive(Debug, thiserror::Error)]
-pub enum ExportError {
-    #[error("{path}: {why}")]
-    Input { path: PathBuf, why: String },
-    #[error("{path}: {source}")]
-    Io {
-        path: PathBuf,
-        #[source]
-        source: std::io::Error,
-    },
-}
+use crate::error::{Error, Result};
 
-fn io(path: &Path) -> impl Fn(std::io::Error) -> ExportError + '_ {
-    move |source| ExportError::Io {
+fn io(path: &Path) -> impl Fn(std::io::Error) -> Error + '_ {
+    move |source| Error::Io {
         path: path.to_path_buf(),
         source,
     }
 }
 
-fn bad(path: &Path, why: impl Into<String>) -> ExportError {
-    ExportError::Input {
+/// A MakeHuman input file that is not what the exporter expects.
+fn bad(path: &Path, why: impl Into<String>) -> Error {
+    Error::Human {
         path: path.to_path_buf(),
         why: why.into(),
     }
@@ -67,7 +57,7 @@ struct Obj {
     body_faces: Vec<Vec<u32>>,
 }
 
-fn read_obj(path: &Path) -> Result<Obj, ExportError> {
+fn read_obj(path: &Path) -> Result<Obj> {
     let text = std::fs::read_to_string(path).map_err(io(path))?;
     let mut verts = Vec::new();
     let mut body_faces = Vec::new();
@@ -106,7 +96,7 @@ fn read_obj(path: &Path) -> Result<Obj, ExportError> {
 }
 
 /// A MakeHuman `.target.gz`: sparse per-vertex offsets in decimetres.
-fn read_target(path: &Path, nverts: usize) -> Result<Vec<Vec3>, ExportError> {
+fn read_target(path: &Path, nverts: usize) -> Result<Vec<Vec3>> {
     let f = std::fs::File::open(path).map_err(io(path))?;
     let mut text = String::new();
     flate2::read::GzDecoder::new(f)
@@ -133,13 +123,13 @@ fn read_target(path: &Path, nverts: usize) -> Result<Vec<Vec3>, ExportError> {
     Ok(d)
 }
 
-fn read_json(path: &Path) -> Result<Value, ExportError> {
+fn read_json(path: &Path) -> Result<Value> {
     let text = std::fs::read_to_string(path).map_err(io(path))?;
     serde_json::from_str(&text).map_err(|e| bad(path, e.to_string()))
 }
 
 /// Vertex indices a rig end-point averages (`CUBE`: a joint cube's vertices; `MEAN`: a list).
-fn endpoint_vertices(end: &Value, groups: &Value, path: &Path) -> Result<Vec<usize>, ExportError> {
+fn endpoint_vertices(end: &Value, groups: &Value, path: &Path) -> Result<Vec<usize>> {
     match end["strategy"].as_str() {
         Some("CUBE") => {
             let name = end["cube_name"].as_str().unwrap_or("");
@@ -213,7 +203,7 @@ pub struct ExportSummary {
 }
 
 /// Exports `mpfb2` (the folder `anny/data/mpfb2` of the anny wheel) to `out` (.glb).
-pub fn export(mpfb2: &Path, out: &Path) -> Result<ExportSummary, ExportError> {
+pub fn export(mpfb2: &Path, out: &Path) -> Result<ExportSummary> {
     let obj_path = mpfb2.join("3dobjs/base.obj");
     let obj = read_obj(&obj_path)?;
     let groups_path = mpfb2.join("mesh_metadata/basemesh_vertex_groups.json");
