@@ -9,6 +9,7 @@
 use glam::{Vec3, Vec3A};
 use obvhs::aabb::Aabb;
 use obvhs::bvh2::leaf_collapser::collapse;
+use obvhs::bvh2::node::Bvh2Node;
 use obvhs::bvh2::Bvh2;
 use obvhs::ploc::PlocBuilder;
 use obvhs::ray::{Ray, RayHit};
@@ -156,9 +157,10 @@ impl Bvh {
     /// the room's planes never block (both ends lie inside the convex room).
     pub fn occluded(&self, scene: &Scene, from: Vec3, to: Vec3) -> bool {
         let ray = Ray::new(Vec3A::from(from), Vec3A::from(to - from), 1e-4, 1.0 - 1e-4);
-        let mut hit = RayHit::none();
-        self.bvh
-            .ray_traverse(ray, &mut hit, |r, slot| match &self.items[slot] {
+        // Any hit answers the question: stop at the first, not the nearest.
+        !self
+            .bvh
+            .ray_traverse_miss(ray, |r, slot| match &self.items[slot] {
                 Item::Tri(t, _) => t.intersect(r),
                 Item::Shape(k) => scene.shapes[*k as usize].intersect(r),
             })
@@ -337,6 +339,9 @@ fn trace_with(
     };
     let k = cam.pinhole32();
     let mut rays = 0;
+    // One traversal stack for the whole frame (obvhs's `ray_traverse` zeroes a new one per
+    // ray); the traversal and its closest-hit rule are `Bvh2::ray_traverse`'s.
+    let mut stack: Vec<u32> = Vec::with_capacity(bvh.bvh.max_depth.max(64));
     for y in 0..h {
         for x in 0..w {
             let dir = Vec3A::from(k.ray(x as f32, y as f32));
@@ -348,12 +353,27 @@ fn trace_with(
                 rays += 1;
                 let ray = Ray::new(Vec3A::ZERO, dir, 0.0, tmax);
                 let mut hit = RayHit::none();
-                found = bvh
-                    .bvh
-                    .ray_traverse(ray, &mut hit, |r, slot| match &bvh.items[slot] {
-                        Item::Tri(t, _) => t.intersect(r),
-                        Item::Shape(k) => scene.shapes[*k as usize].intersect(r),
-                    });
+                stack.clear();
+                bvh.bvh.ray_traverse_dynamic(
+                    &mut stack,
+                    ray,
+                    &mut hit,
+                    |node: &Bvh2Node, r: &mut Ray, hit: &mut RayHit| {
+                        for slot in node.first_index..node.first_index + node.prim_count {
+                            let t = match &bvh.items[slot as usize] {
+                                Item::Tri(t, _) => t.intersect(r),
+                                Item::Shape(k) => scene.shapes[*k as usize].intersect(r),
+                            };
+                            if t < r.tmax {
+                                hit.primitive_id = slot;
+                                hit.t = t;
+                                r.tmax = t;
+                            }
+                        }
+                        true
+                    },
+                );
+                found = hit.t < tmax;
                 if found {
                     depth[y * w + x] = hit.t.min(cam.max_depth);
                     let item = &bvh.items[hit.primitive_id as usize];
