@@ -23,10 +23,14 @@ use crate::cloud::PartClouds;
 #[serde(rename_all = "lowercase")]
 pub enum Method {
     /// Reweighted MCD: outlier-resistant centre and axis.
-    #[default]
     Robust,
     /// The thesis' estimator: mean and PCA of every point.
     Plain,
+    /// Robust, then the centre moved from the visible surface onto the part's axis: the
+    /// camera sees only the near half of a limb, so its points' centroid lies nearer the camera
+    /// than the limb's centre (see [`surface_offset`]).
+    #[default]
+    Surface,
 }
 
 impl Method {
@@ -34,6 +38,7 @@ impl Method {
         match self {
             Method::Robust => "robust",
             Method::Plain => "plain",
+            Method::Surface => "surface",
         }
     }
 }
@@ -44,7 +49,8 @@ impl FromStr for Method {
         match s {
             "robust" => Ok(Method::Robust),
             "plain" => Ok(Method::Plain),
-            _ => Err(format!("unknown method '{s}' (robust, plain)")),
+            "surface" => Ok(Method::Surface),
+            _ => Err(format!("unknown method '{s}' (robust, plain, surface)")),
         }
     }
 }
@@ -106,8 +112,9 @@ impl FitParams {
 }
 
 impl Default for FitParams {
+    /// The surface fit (robust, centres moved onto the parts' axes).
     fn default() -> Self {
-        Self::robust()
+        Self::with_method(Method::Surface)
     }
 }
 
@@ -337,11 +344,56 @@ pub fn fit_points(points: &[DVec3], params: &FitParams) -> Option<Fit> {
     if points.len() < params.min_points.max(1) {
         return None;
     }
+    // Too few points for a covariance worth trimming: the plain fit is all there is.
+    let robust_fit = |points: &[DVec3]| {
+        if points.len() >= 8 {
+            robust(points, params)
+        } else {
+            fit_from(points, None)
+        }
+    };
     Some(match params.method {
-        // Too few points for a covariance worth trimming: the plain fit is all there is.
-        Method::Robust if points.len() >= 8 => robust(points, params),
-        _ => fit_from(points, None),
+        Method::Robust => robust_fit(points),
+        Method::Surface => {
+            let mut f = robust_fit(points);
+            f.centre += surface_offset(&f, SURFACE_DEPTH_PER_RADIUS);
+            f
+        }
+        Method::Plain => fit_from(points, None),
     })
+}
+
+/// How far behind its visible surface a round part's centre lies, in radii. A cylinder of
+/// radius R seen side-on shows its near half; its pixels sample the width evenly, so the
+/// visible points' centroid lies R·π/4 in front of the axis, and their spread across the
+/// image (perpendicular to axis and view ray) has variance R²/3.
+pub const SURFACE_DEPTH_PER_RADIUS: f64 = std::f64::consts::FRAC_PI_4;
+
+/// The surface fit's depth per radius for each part (classes 1..=12), measured on generated
+/// people: the shift that zeroes the mean toward-camera error of the robust fit on ground-truth
+/// masks of `train-1.h5` (800 set-1 samples, seed 4000; README "Pose"). Limbs come out a little
+/// under π/4 (they are not quite round), head and torso halves above it (flatter than round:
+/// their depth exceeds what their width implies), and the lower leg 0: it holds the foot, whose
+/// surface reaches toward the camera and cancels the bias.
+pub const PART_SURFACE_DEPTH_PER_RADIUS: [f64; NUM_PARTS] = [
+    1.40, 1.40, 1.25, 1.25, 0.70, 0.70, 0.72, 0.72, 0.93, 0.93, 0.0, 0.0,
+];
+
+/// The shift from a fit of visible points onto the part's axis: along the view ray through
+/// the centre, by `per_radius` times the radius implied by the spread across the image. Zero
+/// where the axis points along the view ray (no side to see).
+pub fn surface_offset(f: &Fit, per_radius: f64) -> DVec3 {
+    let ray = f.centre.normalize_or_zero();
+    let across = f.axis().cross(ray);
+    if across.length() < 0.3 {
+        return DVec3::ZERO;
+    }
+    let across = across.normalize();
+    // Variance along `across`: Σ λ_i (e_i·across)².
+    let var: f64 = (0..3)
+        .map(|i| f.eigenvalues[i].max(0.0) * f.eigenvectors[i].dot(across).powi(2))
+        .sum();
+    ray * per_radius * (3.0 * var).sqrt()
 }
 
 /// One part of the skeleton as written to JSON. A missing part has `missing: true` and nulls,
@@ -415,7 +467,22 @@ pub fn fit_parts(clouds: &PartClouds, params: &FitParams) -> Skeleton {
     let parts = (0..NUM_PARTS)
         .map(|k| {
             let pts = &clouds.parts[k];
-            PartPose::new(k as u8 + 1, pts.len(), fit_points(pts, params).as_ref())
+            let fit = match params.method {
+                // Each part with its own measured depth per radius.
+                Method::Surface => fit_points(
+                    pts,
+                    &FitParams {
+                        method: Method::Robust,
+                        ..*params
+                    },
+                )
+                .map(|mut f| {
+                    f.centre += surface_offset(&f, PART_SURFACE_DEPTH_PER_RADIUS[k]);
+                    f
+                }),
+                _ => fit_points(pts, params),
+            };
+            PartPose::new(k as u8 + 1, pts.len(), fit.as_ref())
         })
         .collect();
     Skeleton { parts }
@@ -425,6 +492,7 @@ pub fn fit_parts(clouds: &PartClouds, params: &FitParams) -> Skeleton {
 mod tests {
     use super::*;
     use crate::synth::{self, Rng};
+    use dataset::Intrinsics;
 
     fn angle_deg(a: DVec3, b: DVec3) -> f64 {
         crate::score::axis_angle_deg(a, b).unwrap()
@@ -455,6 +523,57 @@ mod tests {
             [5.0, 2.0, 1.0]
         );
         assert_eq!(sym_eigen3(DMat3::ZERO).0, [0.0; 3]);
+    }
+
+    /// Limbs ray-cast from one side: the plain and robust centres sit on the visible surface,
+    /// about π/4 of a radius nearer the camera; the surface fit puts them back on the axis.
+    #[test]
+    fn the_surface_fit_removes_the_visible_side_bias_of_cylinders() {
+        let (w, h) = (320, 240);
+        let k = Intrinsics::kinect(w, h);
+        let mut rng = Rng::new(21);
+        let (mut before, mut after) = (Vec::new(), Vec::new());
+        for _ in 0..12 {
+            let radius = 0.03 + 0.05 * rng.uniform();
+            // Axes across the view, tilted up to 40° out of the image plane.
+            let tilt = (rng.uniform() - 0.5) * 80f64.to_radians();
+            let turn = rng.uniform() * std::f64::consts::PI;
+            let axis = DVec3::new(turn.cos() * tilt.cos(), turn.sin() * tilt.cos(), tilt.sin());
+            let centre = DVec3::new(
+                0.3 * (rng.uniform() - 0.5),
+                0.3 * (rng.uniform() - 0.5),
+                1.5 + 2.0 * rng.uniform(),
+            );
+            let tube = synth::Tube {
+                centre,
+                axis,
+                length: 0.35,
+                radius,
+                class: 5,
+            };
+            let (depth, label) = synth::render(w, h, &k, 10.0, &[tube]);
+            let pts: Vec<DVec3> = (0..w * h)
+                .filter(|&i| label[i] == 5)
+                .map(|i| {
+                    let (u, v) = ((i % w) as f64, (i / w) as f64);
+                    crate::cloud::back_project(&k, u, v, depth[i] as f64)
+                })
+                .collect();
+            // Distance from the limb's axis, in radii (perspective also shifts a tilted
+            // limb's centroid along its axis, toward its nearer end; that is not this bias).
+            let err = |m| {
+                let f = fit_points(&pts, &FitParams::with_method(m)).unwrap();
+                let d = f.centre - centre;
+                (d - axis * d.dot(axis)).length() / radius
+            };
+            before.push(err(Method::Robust));
+            after.push(err(Method::Surface));
+            assert!(err(Method::Plain) > 0.6, "the plain fit is biased");
+        }
+        let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
+        // In radii: about π/4 before, a small fraction after.
+        assert!(mean(&before) > 0.6, "robust {before:?}");
+        assert!(mean(&after) < 0.12, "surface {after:?}");
     }
 
     #[test]

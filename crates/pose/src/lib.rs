@@ -4,7 +4,7 @@
 //!
 //! ```no_run
 //! use std::path::Path;
-//! let opts = pose::Options::default(); // robust fit, §5.1 depth trim
+//! let opts = pose::Options::default(); // surface fit, §5.1 depth trim
 //! let gt = pose::score::score_file(Path::new("set1.h5"), None, &opts)?;
 //! let sys = pose::score::score_file(Path::new("set1.h5"), Some(Path::new("pred.h5")), &opts)?;
 //! println!("{gt}\n{sys}");
@@ -20,7 +20,8 @@ mod error;
 pub mod estimate;
 /// PLY, PCD and PNG output of a frame's cloud and skeleton.
 pub mod export;
-/// Centre and PCA axis per part (eq 5.3), plain or robust (reweighted MCD).
+/// Centre and PCA axis per part (eq 5.3): plain, robust (reweighted MCD), or surface (robust,
+/// centres moved from the visible surface onto the axis).
 pub mod fit;
 /// Centre and axis errors against ground truth, per part and summarised.
 pub mod score;

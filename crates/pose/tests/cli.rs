@@ -72,7 +72,10 @@ fn cli_estimate_score_export() {
     assert!(out.join("skeleton.png").exists());
 
     let o = cli(&["score", "--data", d, "--method", "median"]);
-    assert!(!o.status.success() && String::from_utf8_lossy(&o.stderr).contains("robust, plain"));
+    assert!(
+        !o.status.success()
+            && String::from_utf8_lossy(&o.stderr).contains("robust, plain, surface")
+    );
     let o = cli(&[
         "score",
         "--data",

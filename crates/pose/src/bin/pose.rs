@@ -39,8 +39,10 @@ struct Common {
     model: Option<PathBuf>,
     #[command(flatten)]
     frames: fcn::infer::FrameArgs,
-    /// Centre/axis estimator: robust (reweighted MCD) or plain (the thesis' mean and PCA).
-    #[arg(long, default_value = "robust")]
+    /// Centre/axis estimator: surface (robust, then each centre moved from the visible surface
+    /// onto the part's axis), robust (reweighted MCD of the visible points) or plain (the
+    /// thesis' mean and PCA).
+    #[arg(long, default_value = "surface")]
     method: Method,
     /// Parts with fewer points are reported missing.
     #[arg(long, default_value_t = FitParams::robust().min_points)]
