@@ -6,27 +6,77 @@ use serde::{Deserialize, Serialize};
 
 use crate::cloud::CloudParams;
 use crate::error::{Error, Result};
-use crate::fit::{fit_parts, FitParams, PartPose};
-use crate::source::{shown, Source};
+use crate::fit::{fit_parts, FitParams, PartPose, Skeleton};
+use crate::persons::{Person, SplitParams};
+use crate::source::{shown, Loaded, Source};
 
 /// Settings of the whole stage.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct Options {
     pub cloud: CloudParams,
     pub fit: FitParams,
+    /// How predicted masks are split into people.
+    #[serde(default)]
+    pub split: SplitParams,
     /// Visit at most this many frames (quick looks at big sets).
     pub limit: Option<usize>,
 }
 
-/// Skeleton of one sample.
+/// One person's skeleton in a sample.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PersonPoses {
+    /// The ground-truth person (instance id − 1) this is, where the data says.
+    pub truth: Option<usize>,
+    /// Labelled pixels of this person.
+    pub pixels: usize,
+    /// Parts 1..=12 in order.
+    pub parts: Vec<PartPose>,
+}
+
+/// Skeletons of one sample, one per person found (largest first, or in instance order).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct SamplePoses {
     /// Position in the data file.
     pub slot: usize,
     /// Global index in the set.
     pub index: u64,
-    /// Parts 1..=12 in order.
-    pub parts: Vec<PartPose>,
+    pub people: Vec<PersonPoses>,
+}
+
+/// A person found in a frame and their skeleton.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Found {
+    pub person: Person,
+    pub skeleton: Skeleton,
+}
+
+impl Found {
+    pub fn poses(&self) -> PersonPoses {
+        PersonPoses {
+            truth: self.person.truth,
+            pixels: self.person.pixels.len(),
+            parts: self.skeleton.parts.clone(),
+        }
+    }
+}
+
+/// Every person of a loaded frame with their skeleton.
+pub fn people_of(src: &Source, fr: &Loaded, opts: &Options) -> Result<Vec<Found>> {
+    let meta = src.meta();
+    fr.people(
+        meta,
+        src.pred_path().is_none() && !src.is_frames(),
+        &opts.split,
+    )
+    .into_iter()
+    .map(|person| {
+        let clouds = fr.person_clouds(meta, &person, &opts.cloud)?;
+        Ok(Found {
+            skeleton: fit_parts(&clouds, &opts.fit),
+            person,
+        })
+    })
+    .collect()
 }
 
 /// Contents of `poses.json`.
@@ -62,18 +112,17 @@ impl PoseFile {
     }
 }
 
-/// Calls `f` with every visited frame's skeleton (and its truth), in file order.
+/// Calls `f` with every visited frame and the people found in it, in file order.
 pub fn for_each_frame(
     src: &Source,
     opts: &Options,
-    mut f: impl FnMut(&crate::source::Loaded, crate::fit::Skeleton) -> Result<()>,
+    mut f: impl FnMut(&Loaded, Vec<Found>) -> Result<()>,
 ) -> Result<()> {
     let n = opts.limit.map_or(src.len(), |l| l.min(src.len()));
     for k in 0..n {
         let frame = src.load(k)?;
-        let clouds = frame.clouds(src.meta(), &opts.cloud)?;
-        let skel = fit_parts(&clouds, &opts.fit);
-        f(&frame, skel)?;
+        let found = people_of(src, &frame, opts)?;
+        f(&frame, found)?;
     }
     Ok(())
 }
@@ -86,11 +135,11 @@ pub fn estimate_file(data: &Path, pred: Option<&Path>, opts: &Options) -> Result
 /// Every frame of an open source (a samples file, or real frames with their predictions).
 pub fn estimate_source(src: &Source, opts: &Options) -> Result<PoseFile> {
     let mut samples = Vec::new();
-    for_each_frame(src, opts, |fr, skel| {
+    for_each_frame(src, opts, |fr, found| {
         samples.push(SamplePoses {
             slot: fr.slot,
             index: fr.index,
-            parts: skel.parts,
+            people: found.iter().map(Found::poses).collect(),
         });
         Ok(())
     })?;

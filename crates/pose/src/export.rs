@@ -11,8 +11,9 @@ use image::{Rgb, RgbImage};
 
 use crate::cloud::{project, PartClouds};
 use crate::error::{Error, Result};
-use crate::estimate::Options;
-use crate::fit::{fit_parts, Skeleton};
+use crate::estimate::{people_of, Found, Options, PersonPoses};
+
+use crate::fit::Skeleton;
 use crate::source::Source;
 
 /// PLY body encoding.
@@ -57,10 +58,12 @@ pub fn write_cloud_ply(path: &Path, clouds: &PartClouds, fmt: PlyFormat) -> Resu
     write_ply(path, &verts, &[], fmt)
 }
 
-/// Per fitted part: the centre and both ends of its axis segment (± half length).
-fn skeleton_segments(skel: &Skeleton) -> Vec<(u8, DVec3, DVec3, DVec3)> {
-    skel.parts
+/// Per fitted part of every skeleton: the centre and both ends of its axis segment (± half
+/// length).
+fn skeleton_segments(skels: &[Skeleton]) -> Vec<(u8, DVec3, DVec3, DVec3)> {
+    skels
         .iter()
+        .flat_map(|s| &s.parts)
         .filter_map(|p| {
             let (c, a) = (p.centre()?, p.axis()?);
             let h = p.half_length.unwrap_or(0.0);
@@ -71,10 +74,10 @@ fn skeleton_segments(skel: &Skeleton) -> Vec<(u8, DVec3, DVec3, DVec3)> {
 
 /// The skeleton as PLY: three vertices per fitted part (centre, axis ends) and one edge between
 /// the ends, so Open3D's `read_line_set` and MeshLab show the axes.
-pub fn write_skeleton_ply(path: &Path, skel: &Skeleton, fmt: PlyFormat) -> Result<()> {
+pub fn write_skeleton_ply(path: &Path, skels: &[Skeleton], fmt: PlyFormat) -> Result<()> {
     let mut verts = Vec::new();
     let mut edges = Vec::new();
-    for (c, centre, a, b) in skeleton_segments(skel) {
+    for (c, centre, a, b) in skeleton_segments(skels) {
         let i = verts.len() as u32;
         verts.extend([(centre, c), (a, c), (b, c)]);
         edges.push((i + 1, i + 2));
@@ -131,9 +134,9 @@ fn line(img: &mut RgbImage, a: (f64, f64), b: (f64, f64), r: f64, c: Rgb<u8>) {
 
 /// Draws the skeleton over `img`: each axis a white segment, each centre a white-ringed dot in
 /// its part's colour (white keeps both visible on their own part's colour).
-pub fn draw_skeleton(img: &mut RgbImage, k: &Intrinsics, skel: &Skeleton) {
+pub fn draw_skeleton(img: &mut RgbImage, k: &Intrinsics, skels: &[Skeleton]) {
     let scale = (img.width().max(img.height()) as f64 / 640.0).max(0.25);
-    let segs = skeleton_segments(skel);
+    let segs = skeleton_segments(skels);
     for &(_, _, a, b) in &segs {
         if let (Some(pa), Some(pb)) = (project(k, a), project(k, b)) {
             line(img, pa, pb, 1.0 * scale, Rgb([255, 255, 255]));
@@ -171,7 +174,8 @@ pub fn export_source(
     let fr = src.load_slot(slot)?;
     let meta = src.meta();
     let clouds = fr.clouds(meta, &opts.cloud)?;
-    let skel = fit_parts(&clouds, &opts.fit);
+    let found = people_of(src, &fr, opts)?;
+    let skels: Vec<Skeleton> = found.iter().map(|f| f.skeleton.clone()).collect();
     std::fs::create_dir_all(out).map_err(Error::io(out))?;
     let paths: Vec<PathBuf> = [
         "cloud.ply",
@@ -185,14 +189,15 @@ pub fn export_source(
     .collect();
     write_cloud_ply(&paths[0], &clouds, fmt)?;
     write_cloud_pcd(&paths[1], &clouds)?;
-    write_skeleton_ply(&paths[2], &skel, fmt)?;
-    let json = serde_json::to_string_pretty(&skel).map_err(|source| Error::Json {
+    write_skeleton_ply(&paths[2], &skels, fmt)?;
+    let people: Vec<PersonPoses> = found.iter().map(Found::poses).collect();
+    let json = serde_json::to_string_pretty(&people).map_err(|source| Error::Json {
         path: paths[3].clone(),
         source,
     })?;
     std::fs::write(&paths[3], json).map_err(Error::io(&paths[3]))?;
     let mut img = label_image(&fr.label, meta.width, meta.height);
-    draw_skeleton(&mut img, &meta.intrinsics, &skel);
+    draw_skeleton(&mut img, &meta.intrinsics, &skels);
     img.save(&paths[4]).map_err(|source| Error::Image {
         path: paths[4].clone(),
         source,

@@ -453,6 +453,15 @@ pub struct Skeleton {
 }
 
 impl Skeleton {
+    /// A skeleton with every part missing (a person nobody found).
+    pub fn none_found() -> Self {
+        Self {
+            parts: (1..=NUM_PARTS as u8)
+                .map(|c| PartPose::new(c, 0, None))
+                .collect(),
+        }
+    }
+
     pub fn part(&self, class: u8) -> &PartPose {
         &self.parts[class as usize - 1]
     }

@@ -133,12 +133,16 @@ pub struct ScoreReport {
     pub masks: String,
     pub method: Method,
     pub samples: usize,
+    /// Ground-truth people scored (every visible one of every sample).
+    #[serde(default)]
+    pub people: usize,
     pub parts: Vec<PartSummary>,
     pub overall: Summary,
 }
 
 impl ScoreReport {
-    /// Builds the report from per-sample errors (each `NUM_PARTS` long).
+    /// Builds the report from per-person errors (each `NUM_PARTS` long), one person per sample
+    /// unless the caller says otherwise.
     pub fn from_errors(
         data: String,
         pred: Option<String>,
@@ -160,27 +164,61 @@ impl ScoreReport {
             masks,
             method,
             samples: errors.len(),
+            people: errors.len(),
             parts,
             overall,
         }
     }
 }
 
-/// Estimates and scores every sample of `data` (with `pred`'s masks when given).
+/// The ground-truth people of a frame worth scoring: those with at least `min_pixels` pixels
+/// in its instance map (people out of view or hidden behind others are not).
+pub fn visible_people(instance: &[u8], people: usize, min_pixels: usize) -> Vec<usize> {
+    let mut count = vec![0usize; people];
+    for &id in instance {
+        if let Some(c) = (id as usize).checked_sub(1).and_then(|k| count.get_mut(k)) {
+            *c += 1;
+        }
+    }
+    (0..people)
+        .filter(|&k| count[k] >= min_pixels.max(1))
+        .collect()
+}
+
+/// Estimates and scores every sample of `data` (with `pred`'s masks when given): every
+/// visible ground-truth person against the person found for them (all parts missing where
+/// none was).
 pub fn score_file(data: &Path, pred: Option<&Path>, opts: &Options) -> Result<ScoreReport> {
     let src = Source::open(data, pred)?;
     let mut errors = Vec::new();
-    for_each_frame(&src, opts, |fr, skel| {
-        errors.push(score_skeleton(&skel, fr.truth.person()));
+    let mut frames = 0;
+    for_each_frame(&src, opts, |fr, found| {
+        frames += 1;
+        let instance = fr.instance.as_deref().unwrap_or(&[]);
+        for k in visible_people(
+            instance,
+            fr.truth.people.len(),
+            opts.split.min_pixels(instance.len()),
+        ) {
+            let skel = found
+                .iter()
+                .filter(|f| f.person.truth == Some(k))
+                .max_by_key(|f| f.person.pixels.len())
+                .map(|f| f.skeleton.clone())
+                .unwrap_or_else(Skeleton::none_found);
+            errors.push(score_skeleton(&skel, &fr.truth.people[k]));
+        }
         Ok(())
     })?;
-    Ok(ScoreReport::from_errors(
+    let mut report = ScoreReport::from_errors(
         shown(data),
         pred.map(shown),
         src.masks().into(),
         opts.fit.method,
         &errors,
-    ))
+    );
+    report.samples = frames;
+    Ok(report)
 }
 
 struct Cell(Option<f64>, usize);
@@ -198,7 +236,7 @@ impl fmt::Display for ScoreReport {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         writeln!(
             f,
-            "{} masks of {}{}, method {}, {} samples",
+            "{} masks of {}{}, method {}, {} samples, {} people",
             self.masks,
             self.data,
             self.pred
@@ -206,7 +244,8 @@ impl fmt::Display for ScoreReport {
                 .map(|p| format!(" (labels from {p})"))
                 .unwrap_or_default(),
             self.method,
-            self.samples
+            self.samples,
+            self.people
         )?;
         writeln!(
             f,

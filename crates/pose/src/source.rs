@@ -9,6 +9,7 @@ use dataset::{GroundTruth, Kind, Meta, Reader};
 
 use crate::cloud::{part_clouds, CloudParams, Frame, PartClouds};
 use crate::error::{Error, Result};
+use crate::persons::{self, Person, SplitParams};
 
 /// Data file plus optional predictions, validated against each other.
 pub struct Source {
@@ -85,6 +86,8 @@ pub struct Loaded {
     pub index: u64,
     pub depth: Vec<f32>,
     pub label: Vec<u8>,
+    /// The ground truth's instance map (samples files; real frames have none).
+    pub instance: Option<Vec<u8>>,
     pub truth: GroundTruth,
     /// Names the frame in messages ("pred.h5 sample 3").
     pub context: String,
@@ -300,11 +303,16 @@ impl Source {
                 Depths::Frames { .. } => unreachable!("frames always come with predictions"),
             },
         };
+        let instance = match &self.data {
+            Depths::Samples(r) => Some(r.instance(ds)?),
+            Depths::Frames { .. } => None,
+        };
         Ok(Loaded {
             slot: ds,
             index: truth.index,
             depth,
             label,
+            instance,
             truth,
             context,
         })
@@ -325,6 +333,52 @@ impl Loaded {
     pub fn clouds(&self, meta: &Meta, params: &CloudParams) -> Result<PartClouds> {
         part_clouds(
             &self.frame(meta),
+            &meta.intrinsics,
+            meta.max_depth,
+            params,
+            &self.context,
+        )
+    }
+
+    /// The people of this frame: by the instance map where the mask is the ground truth's,
+    /// else split by depth continuity (and matched to the ground truth where there is one).
+    pub fn people(&self, meta: &Meta, truth_masks: bool, params: &SplitParams) -> Vec<Person> {
+        match (&self.instance, truth_masks) {
+            (Some(inst), true) => {
+                persons::by_instance(&self.label, inst, params.min_pixels(inst.len()))
+            }
+            (inst, _) => {
+                let mut people = persons::by_depth(
+                    &self.label,
+                    &self.depth,
+                    meta.width,
+                    &meta.intrinsics,
+                    meta.max_depth,
+                    params,
+                );
+                if let Some(inst) = inst {
+                    persons::match_truth(&mut people, inst);
+                }
+                people
+            }
+        }
+    }
+
+    /// Back-projects one person's pixels.
+    pub fn person_clouds(
+        &self,
+        meta: &Meta,
+        person: &Person,
+        params: &CloudParams,
+    ) -> Result<PartClouds> {
+        let label = persons::masked(&self.label, person);
+        part_clouds(
+            &Frame {
+                width: meta.width,
+                height: meta.height,
+                depth: &self.depth,
+                label: &label,
+            },
             &meta.intrinsics,
             meta.max_depth,
             params,

@@ -143,9 +143,17 @@ fn cli_estimate_on_a_real_frame_with_its_predictions() {
     );
     assert_eq!(a.masks, "predicted");
     // The fixture shows one part.
-    let found = a.samples[0].parts.iter().filter(|p| !p.missing).count();
+    let found = a.samples[0].people[0]
+        .parts
+        .iter()
+        .filter(|p| !p.missing)
+        .count();
     assert_eq!(found, 1, "{found} parts found");
-    for (pa, pb) in a.samples[0].parts.iter().zip(&b.samples[0].parts) {
+    for (pa, pb) in a.samples[0].people[0]
+        .parts
+        .iter()
+        .zip(&b.samples[0].people[0].parts)
+    {
         assert_eq!(pa.missing, pb.missing);
         if let (Some(ca), Some(cb)) = (pa.centre, pb.centre) {
             let d = (0..3).map(|k| (ca[k] - cb[k]).powi(2)).sum::<f64>().sqrt();

@@ -269,11 +269,11 @@ fn score_file_on_ground_truth_and_predictions() {
     let back = pose::PoseFile::read(&out).unwrap();
     assert_eq!(back.samples.len(), 2);
     let (a, b) = (
-        back.samples[1].parts[0].centre.unwrap(),
-        est.samples[1].parts[0].centre.unwrap(),
+        back.samples[1].people[0].parts[0].centre.unwrap(),
+        est.samples[1].people[0].parts[0].centre.unwrap(),
     );
     assert!((0..3).all(|i| (a[i] - b[i]).abs() < 1e-12));
-    assert_eq!(back.samples[1].parts[4].centre, None);
+    assert_eq!(back.samples[1].people[0].parts[4].centre, None);
 }
 
 #[test]
@@ -406,6 +406,8 @@ fn figure_file(path: &Path) -> dataset::Meta {
     let (depth, label) = synth::render(m.width, m.height, &m.intrinsics, m.max_depth, &tubes);
     let mut s = test_util::sample(&m, 0);
     s.depth = depth;
+    // One person: the instance map covers every labelled pixel, as the contract says.
+    s.instance = label.iter().map(|&l| (l > 0) as u8).collect();
     s.label = label;
     for t in &tubes {
         s.truth.people[0].part_centre[t.class as usize - 1] = t.centre.as_vec3().to_array();
@@ -433,7 +435,7 @@ fn stick_figure_scores_every_part_with_only_the_visible_surface_bias() {
         let r = pose::score_file(&data, None, &opts).unwrap();
         eprint!("{r}");
         let est = pose::estimate_file(&data, None, &opts).unwrap();
-        let (n, kept) = est.samples[0]
+        let (n, kept) = est.samples[0].people[0]
             .parts
             .iter()
             .fold((0, 0), |(n, k), p| (n + p.points, k + p.inliers));
@@ -474,5 +476,74 @@ fn stick_figure_scores_every_part_with_only_the_visible_surface_bias() {
         ] {
             std::fs::copy(out.join(f), Path::new(&keep).join(f)).unwrap();
         }
+    }
+}
+
+/// Two stick figures standing apart (one 0.7 m left at 2.5 m, one 0.7 m right at 3.2 m): two
+/// skeletons, each scored against its own person, from the instance map (ground-truth masks)
+/// and from depth alone (the same labels given as predictions).
+#[test]
+fn two_people_standing_apart_give_two_skeletons() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = dir.path().join("two.h5");
+    let mut m = test_util::meta(1, 320, 240);
+    m.max_people = 2;
+    let shifted = |dx: f64, z: f64| -> Vec<Tube> {
+        synth::figure(z)
+            .into_iter()
+            .map(|t| Tube {
+                centre: t.centre + DVec3::X * dx,
+                ..t
+            })
+            .collect()
+    };
+    let people = [shifted(-0.7, 2.5), shifted(0.7, 3.2)];
+    let mut s = test_util::sample(&m, 0);
+    s.depth = vec![m.max_depth; m.pixels()];
+    s.label = vec![0; m.pixels()];
+    s.instance = vec![0; m.pixels()];
+    s.truth.people = vec![s.truth.people[0].clone(); 2];
+    for (k, tubes) in people.iter().enumerate() {
+        let (d, l) = synth::render(m.width, m.height, &m.intrinsics, m.max_depth, tubes);
+        for i in 0..m.pixels() {
+            if l[i] > 0 && d[i] < s.depth[i] {
+                (s.depth[i], s.label[i], s.instance[i]) = (d[i], l[i], k as u8 + 1);
+            }
+        }
+        for t in tubes {
+            s.truth.people[k].part_centre[t.class as usize - 1] = t.centre.as_vec3().to_array();
+            s.truth.people[k].part_axis[t.class as usize - 1] = t.axis.as_vec3().to_array();
+        }
+    }
+    let mut w = Writer::create(&data, &m, Compression::Gzip1, true).unwrap();
+    w.write_sample(0, &s).unwrap();
+    w.finish().unwrap();
+    let pred = dir.path().join("pred.h5");
+    predictions(&pred, &[s.label.clone()], &[0], m.width, m.height);
+
+    for p in [None, Some(pred.as_path())] {
+        let est = pose::estimate_file(&data, p, &Options::default()).unwrap();
+        let found = &est.samples[0].people;
+        assert_eq!(
+            found.len(),
+            2,
+            "{p:?}: {:?}",
+            found
+                .iter()
+                .map(|f| (f.pixels, f.truth))
+                .collect::<Vec<_>>()
+        );
+        let mut truths: Vec<_> = found.iter().map(|f| f.truth).collect();
+        truths.sort();
+        assert_eq!(truths, vec![Some(0), Some(1)], "{p:?}");
+        for f in found {
+            assert!(f.parts.iter().all(|q| !q.missing), "{p:?}");
+        }
+        let r = pose::score_file(&data, p, &Options::default()).unwrap();
+        assert_eq!((r.samples, r.people), (1, 2));
+        let o = &r.overall;
+        assert_eq!((o.scored, o.missing), (24, 0), "{p:?}");
+        // Every part lands on its own person: the surface fit leaves a few cm, a mix-up metres.
+        assert!(o.centre_mean_mm.unwrap() < 30.0, "{p:?}: {r}");
     }
 }

@@ -106,6 +106,7 @@ impl Common {
             cloud,
             fit,
             limit: self.limit,
+            ..Options::default()
         })
     }
 }
@@ -149,15 +150,16 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             let src = common.source(&out.with_extension("masks"))?;
             let poses = pose::estimate::estimate_source(&src, &common.options()?)?;
             poses.write(&out)?;
-            let missing: usize = poses
-                .samples
+            let people: Vec<_> = poses.samples.iter().flat_map(|s| &s.people).collect();
+            let missing: usize = people
                 .iter()
-                .map(|s| s.parts.iter().filter(|p| p.missing).count())
+                .map(|p| p.parts.iter().filter(|p| p.missing).count())
                 .sum();
             eprintln!(
-                "{}: {} samples, {missing} missing parts",
+                "{}: {} samples, {} people, {missing} missing parts",
                 out.display(),
-                poses.samples.len()
+                poses.samples.len(),
+                people.len()
             );
         }
         Cmd::Score { common, json } => {

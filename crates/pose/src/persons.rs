@@ -1,0 +1,402 @@
+//! Splits a frame's labelled pixels into people, so that each person gets a skeleton.
+//!
+//! With ground-truth masks the instance map says who is who. A predicted mask has no instance
+//! map: its labelled pixels are split into image regions whose neighbouring depths are
+//! continuous (two people overlap in the image only when one stands behind the other, and a
+//! depth step of [`SplitParams::max_step`] parts them); regions that come within
+//! [`SplitParams::join_within`] of each other in 3D are one person again (a forearm seen apart
+//! from its upper arm, a head above a collar); and each person is matched to the ground-truth
+//! person it overlaps most where the file has one.
+
+use std::collections::HashMap;
+
+use dataset::Intrinsics;
+use serde::{Deserialize, Serialize};
+
+/// One person of a frame: its pixels, and the ground-truth person it is where known.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Person {
+    /// Row-major pixel indices.
+    pub pixels: Vec<usize>,
+    /// Index into the sample's ground-truth people (instance id − 1).
+    pub truth: Option<usize>,
+}
+
+/// How a predicted mask is split into people.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct SplitParams {
+    /// Largest depth step (metres) between 4-neighbouring pixels of one person. An arm in
+    /// front of its own torso steps 0.1–0.25 m at its edge; people standing one behind the
+    /// other are at least half a metre apart.
+    pub max_step: f32,
+    /// Regions whose points lie in the same or neighbouring cubes of this size (metres) are
+    /// joined: about this close, never more than twice √3 times it apart. People standing
+    /// apart are further from each other than that.
+    pub join_within: f32,
+    /// People with a smaller share of the image's pixels are dropped: stray or mislabelled
+    /// pixels, not people (0.5 %: 1,536 pixels at 640×480; a whole person 6 m away covers
+    /// about 4,000).
+    pub min_share: f32,
+}
+
+impl SplitParams {
+    /// The fewest pixels a person may have in an image of `pixels` pixels.
+    pub fn min_pixels(&self, pixels: usize) -> usize {
+        ((self.min_share as f64 * pixels as f64).ceil() as usize).max(1)
+    }
+}
+
+impl Default for SplitParams {
+    fn default() -> Self {
+        Self {
+            max_step: 0.3,
+            join_within: 0.08,
+            min_share: 0.005,
+        }
+    }
+}
+
+/// The people of an instance map (person k has id k + 1), each with its labelled pixels.
+pub fn by_instance(label: &[u8], instance: &[u8], min_pixels: usize) -> Vec<Person> {
+    let n = instance.iter().copied().max().unwrap_or(0) as usize;
+    let mut people: Vec<Person> = (0..n)
+        .map(|k| Person {
+            pixels: Vec::new(),
+            truth: Some(k),
+        })
+        .collect();
+    for (i, (&l, &id)) in label.iter().zip(instance).enumerate() {
+        if l > 0 && id > 0 {
+            people[id as usize - 1].pixels.push(i);
+        }
+    }
+    people.retain(|p| p.pixels.len() >= min_pixels.max(1));
+    people
+}
+
+/// Splits the labelled pixels into people, largest first: 4-connected regions of continuous
+/// depth, joined where they come close in 3D. Pixels without a reading (depth 0, NaN or at
+/// `max_depth`) belong to no one.
+pub fn by_depth(
+    label: &[u8],
+    depth: &[f32],
+    width: usize,
+    k: &Intrinsics,
+    max_depth: f32,
+    params: &SplitParams,
+) -> Vec<Person> {
+    let regions = regions(label, depth, width, max_depth, params.max_step);
+    let mut people: Vec<Person> = join_close(regions, depth, width, k, params.join_within)
+        .into_iter()
+        .flat_map(|r| split_by_heads(r, label, depth, width, k, max_depth, params))
+        .filter(|p| p.len() >= params.min_pixels(label.len()))
+        .map(|mut pixels| {
+            pixels.sort_unstable();
+            Person {
+                pixels,
+                truth: None,
+            }
+        })
+        .collect();
+    people.sort_by_key(|p| std::cmp::Reverse(p.pixels.len()));
+    people
+}
+
+/// Head width (metres) a head blob is sliced by: blobs 1⅓ to 4 heads wide are taken for heads
+/// side by side (people standing shoulder to shoulder touch in the image and in depth).
+const HEAD_WIDTH: f64 = 0.24;
+
+/// Splits a region holding several heads into one person per head: each pixel goes to the
+/// head nearest to it across the floor (camera x and z; height is ignored, so a person's feet
+/// go with the head above them). A region with one head or none stays whole.
+fn split_by_heads(
+    region: Vec<usize>,
+    label: &[u8],
+    depth: &[f32],
+    width: usize,
+    k: &Intrinsics,
+    max_depth: f32,
+    params: &SplitParams,
+) -> Vec<Vec<usize>> {
+    let point = |i: usize| {
+        crate::cloud::back_project(k, (i % width) as f64, (i / width) as f64, depth[i] as f64)
+    };
+    let mut heads = vec![0u8; label.len()];
+    for &i in &region {
+        if matches!(label[i], 1 | 2) {
+            heads[i] = 1;
+        }
+    }
+    let min_head = ((params.min_share as f64 / 10.0) * label.len() as f64).ceil() as usize;
+    let mut seeds: Vec<glam::DVec2> = Vec::new();
+    for blob in regions(&heads, depth, width, max_depth, params.max_step) {
+        if blob.len() < min_head.max(1) {
+            continue;
+        }
+        let ground: Vec<glam::DVec2> = blob
+            .iter()
+            .map(|&i| {
+                let p = point(i);
+                glam::DVec2::new(p.x, p.z)
+            })
+            .collect();
+        let mean = ground.iter().copied().sum::<glam::DVec2>() / ground.len() as f64;
+        // The blob's long direction across the floor (2×2 PCA).
+        let (mut sxx, mut sxz, mut szz) = (0.0, 0.0, 0.0);
+        for g in &ground {
+            let d = *g - mean;
+            (sxx, sxz, szz) = (sxx + d.x * d.x, sxz + d.x * d.y, szz + d.y * d.y);
+        }
+        let angle = 0.5 * (2.0 * sxz).atan2(sxx - szz);
+        let u = glam::DVec2::new(angle.cos(), angle.sin());
+        let t: Vec<f64> = ground.iter().map(|g| (*g - mean).dot(u)).collect();
+        let (lo, hi) = t
+            .iter()
+            .fold((f64::MAX, f64::MIN), |(a, b), &x| (a.min(x), b.max(x)));
+        // Up to four heads side by side; anything wider is no row of heads.
+        let n = if (HEAD_WIDTH * 4.0 / 3.0..HEAD_WIDTH * 4.0).contains(&(hi - lo)) {
+            ((hi - lo) / HEAD_WIDTH).round().max(2.0) as usize
+        } else {
+            1
+        };
+        let mut sums = vec![(glam::DVec2::ZERO, 0usize); n];
+        for (g, &x) in ground.iter().zip(&t) {
+            let s = (((x - lo) / (hi - lo).max(1e-9)) * n as f64)
+                .floor()
+                .min(n as f64 - 1.0);
+            let e = &mut sums[s as usize];
+            (e.0, e.1) = (e.0 + *g, e.1 + 1);
+        }
+        seeds.extend(sums.iter().filter(|s| s.1 > 0).map(|s| s.0 / s.1 as f64));
+    }
+    if seeds.len() < 2 {
+        return vec![region];
+    }
+    let mut out = vec![Vec::new(); seeds.len()];
+    for i in region {
+        let p = point(i);
+        let g = glam::DVec2::new(p.x, p.z);
+        let best = (0..seeds.len())
+            .min_by(|&a, &b| {
+                seeds[a]
+                    .distance_squared(g)
+                    .total_cmp(&seeds[b].distance_squared(g))
+            })
+            .unwrap();
+        out[best].push(i);
+    }
+    out
+}
+
+/// Joins regions with points in the same or 26-neighbouring cubes of side `cube` (union-find
+/// over a hash grid of the back-projected pixels).
+fn join_close(
+    regions: Vec<Vec<usize>>,
+    depth: &[f32],
+    width: usize,
+    k: &Intrinsics,
+    cube: f32,
+) -> Vec<Vec<usize>> {
+    let mut parent: Vec<usize> = (0..regions.len()).collect();
+    fn root(parent: &mut [usize], mut a: usize) -> usize {
+        while parent[a] != a {
+            parent[a] = parent[parent[a]];
+            a = parent[a];
+        }
+        a
+    }
+    let mut grid: HashMap<[i32; 3], usize> = HashMap::new();
+    for (r, pixels) in regions.iter().enumerate() {
+        for &i in pixels {
+            let z = depth[i] as f64;
+            let p = crate::cloud::back_project(k, (i % width) as f64, (i / width) as f64, z);
+            let c = (p / cube as f64).floor().as_ivec3().to_array();
+            let owner = *grid.entry(c).or_insert(r);
+            if owner != r {
+                let (a, b) = (root(&mut parent, owner), root(&mut parent, r));
+                parent[a.max(b)] = a.min(b);
+            }
+        }
+    }
+    // Neighbouring cubes of different regions join them too.
+    let cells: Vec<([i32; 3], usize)> = grid.iter().map(|(&c, &r)| (c, r)).collect();
+    for (c, r) in cells {
+        for d in 0..27 {
+            let n = [c[0] + d % 3 - 1, c[1] + (d / 3) % 3 - 1, c[2] + d / 9 - 1];
+            if let Some(&o) = grid.get(&n) {
+                let (a, b) = (root(&mut parent, o), root(&mut parent, r));
+                if a != b {
+                    parent[a.max(b)] = a.min(b);
+                }
+            }
+        }
+    }
+    let mut joined: Vec<Vec<usize>> = vec![Vec::new(); regions.len()];
+    for (r, pixels) in regions.into_iter().enumerate() {
+        let to = root(&mut parent, r);
+        joined[to].extend(pixels);
+    }
+    joined.retain(|p| !p.is_empty());
+    joined
+}
+
+/// 4-connected regions of labelled pixels whose neighbouring depths differ by at most
+/// `max_step`.
+fn regions(
+    label: &[u8],
+    depth: &[f32],
+    width: usize,
+    max_depth: f32,
+    max_step: f32,
+) -> Vec<Vec<usize>> {
+    let n = label.len();
+    let valid = |i: usize| label[i] > 0 && depth[i] > 0.0 && depth[i] < max_depth;
+    let mut seen = vec![false; n];
+    let mut out = Vec::new();
+    let mut stack = Vec::new();
+    for start in 0..n {
+        if seen[start] || !valid(start) {
+            continue;
+        }
+        seen[start] = true;
+        stack.push(start);
+        let mut pixels = Vec::new();
+        while let Some(i) = stack.pop() {
+            pixels.push(i);
+            let (x, z) = (i % width, depth[i]);
+            let mut visit = |j: usize| {
+                if !seen[j] && valid(j) && (depth[j] - z).abs() <= max_step {
+                    seen[j] = true;
+                    stack.push(j);
+                }
+            };
+            if x > 0 {
+                visit(i - 1);
+            }
+            if x + 1 < width {
+                visit(i + 1);
+            }
+            if i >= width {
+                visit(i - width);
+            }
+            if i + width < n {
+                visit(i + width);
+            }
+        }
+        out.push(pixels);
+    }
+    out
+}
+
+/// Names each person by the ground-truth person whose instance pixels it overlaps most (none
+/// where it overlaps no one); a ground-truth person is given to one region only, the one that
+/// overlaps it most.
+pub fn match_truth(people: &mut [Person], instance: &[u8]) {
+    let n = instance.iter().copied().max().unwrap_or(0) as usize;
+    // overlap[p][k]: pixels of region p on person k.
+    let overlap: Vec<Vec<usize>> = people
+        .iter()
+        .map(|p| {
+            let mut o = vec![0usize; n];
+            for &i in &p.pixels {
+                if let Some(k) = (instance[i] as usize).checked_sub(1) {
+                    o[k] += 1;
+                }
+            }
+            o
+        })
+        .collect();
+    for p in people.iter_mut() {
+        p.truth = None;
+    }
+    for k in 0..n {
+        let best = (0..people.len())
+            .filter(|&p| overlap[p][k] > 0)
+            .max_by_key(|&p| (overlap[p][k], std::cmp::Reverse(p)));
+        if let Some(p) = best {
+            // A region that is mostly someone else stays that someone's.
+            let own = overlap[p]
+                .iter()
+                .enumerate()
+                .max_by_key(|&(j, &o)| (o, std::cmp::Reverse(j)));
+            if own.map(|(j, _)| j) == Some(k) {
+                people[p].truth = Some(k);
+            }
+        }
+    }
+}
+
+/// `label` with every pixel outside `person` set to 0 (background).
+pub fn masked(label: &[u8], person: &Person) -> Vec<u8> {
+    let mut out = vec![0u8; label.len()];
+    for &i in &person.pixels {
+        out[i] = label[i];
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Two people side by side at 2 m and 3.5 m, and a few stray pixels.
+    fn frame() -> (Vec<u8>, Vec<f32>, Vec<u8>, usize) {
+        let (w, h) = (40, 30);
+        let mut label = vec![0u8; w * h];
+        let mut depth = vec![10f32; w * h];
+        let mut inst = vec![0u8; w * h];
+        for y in 5..25 {
+            for x in 5..15 {
+                let i = y * w + x;
+                label[i] = 3;
+                depth[i] = 2.0 + 0.001 * x as f32;
+                inst[i] = 1;
+            }
+            // The second person overlaps the first's right edge, 1.5 m behind it.
+            for x in 14..26 {
+                let i = y * w + x;
+                if inst[i] == 0 {
+                    label[i] = 4;
+                    depth[i] = 3.5;
+                    inst[i] = 2;
+                }
+            }
+        }
+        label[w * h - 1] = 5;
+        depth[w * h - 1] = 1.0;
+        (label, depth, inst, w)
+    }
+
+    #[test]
+    fn depth_steps_part_people_that_touch_in_the_image() {
+        let (label, depth, inst, w) = frame();
+        let k = Intrinsics::kinect(w, depth.len() / w);
+        let mut people = by_depth(&label, &depth, w, &k, 10.0, &SplitParams::default());
+        assert_eq!(people.len(), 2, "the stray pixel is no person");
+        assert_eq!(people[0].pixels.len(), 20 * 11);
+        assert_eq!(people[1].pixels.len(), 20 * 10);
+        match_truth(&mut people, &inst);
+        assert_eq!((people[0].truth, people[1].truth), (Some(1), Some(0)));
+        let by_id = by_instance(&label, &inst, 1);
+        assert_eq!(by_id.len(), 2);
+        assert_eq!(by_id[0].pixels, people[1].pixels);
+        let m = masked(&label, &people[1]);
+        assert_eq!(m.iter().filter(|&&l| l > 0).count(), 200);
+    }
+
+    #[test]
+    fn a_region_is_given_to_one_person_only() {
+        let (label, depth, inst, w) = frame();
+        // Everything at one depth: the two people merge into one region, which is person 2's
+        // (more of its pixels are person 2's); person 1 is left without one.
+        let flat: Vec<f32> = depth
+            .iter()
+            .map(|&d| if d < 10.0 { 2.0 } else { d })
+            .collect();
+        let k = Intrinsics::kinect(w, flat.len() / w);
+        let mut people = by_depth(&label, &flat, w, &k, 10.0, &SplitParams::default());
+        assert_eq!(people.len(), 1);
+        match_truth(&mut people, &inst);
+        assert_eq!(people[0].truth, Some(1));
+    }
+}
