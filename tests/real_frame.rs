@@ -55,6 +55,21 @@ fn the_shipped_model_finds_the_five_people_of_a_raw_kinect_frame() {
         "precision {precision:.3}, recall {recall:.3}"
     );
 
+    // Every person: PCL's people detector finds exactly five in this cloud; so does the pose
+    // stage's split of the predicted mask, each with a head and most of its parts.
+    let people = pose::persons::by_depth(labels, &frame.depth, w, &k, 20.0, &Default::default());
+    let sizes: Vec<usize> = people.iter().map(|p| p.pixels.len()).collect();
+    eprintln!("people found: {} ({sizes:?} pixels)", people.len());
+    assert_eq!(people.len(), 5, "{sizes:?}");
+    for p in &people {
+        let parts: std::collections::BTreeSet<u8> = p.pixels.iter().map(|&i| labels[i]).collect();
+        assert!(
+            parts.contains(&1) || parts.contains(&2),
+            "a person without a head"
+        );
+        assert!(parts.len() >= 8, "a person with only {} parts", parts.len());
+    }
+
     // Heads above feet: head pixels stand far higher above the ground than lower legs.
     let mean_height = |classes: &[u8]| {
         let v: Vec<f64> = labels

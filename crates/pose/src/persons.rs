@@ -11,6 +11,7 @@
 use std::collections::HashMap;
 
 use dataset::Intrinsics;
+use glam::DVec2;
 use serde::{Deserialize, Serialize};
 
 /// One person of a frame: its pixels, and the ground-truth person it is where known.
@@ -85,11 +86,50 @@ pub fn by_depth(
     max_depth: f32,
     params: &SplitParams,
 ) -> Vec<Person> {
+    let ground = |i: usize| {
+        let p =
+            crate::cloud::back_project(k, (i % width) as f64, (i / width) as f64, depth[i] as f64);
+        DVec2::new(p.x, p.z)
+    };
     let regions = regions(label, depth, width, max_depth, params.max_step);
-    let mut people: Vec<Person> = join_close(regions, depth, width, k, params.join_within)
+    // One person per head: a region with several heads is split between them, a region with
+    // none (legs below a table, a torso whose head is out of view) goes to the nearest head
+    // across the floor when it is close enough, else stands alone.
+    let (mut headed, mut orphans) = (Vec::new(), Vec::new());
+    for r in join_close(regions, depth, width, k, params.join_within) {
+        let seeds = head_seeds(&r, label, depth, width, max_depth, params, ground);
+        match seeds.len() {
+            0 => orphans.push(r),
+            1 => headed.push((seeds[0], r)),
+            _ => {
+                let mut parts = vec![Vec::new(); seeds.len()];
+                for i in r {
+                    parts[nearest(&seeds, ground(i)).0].push(i);
+                }
+                headed.extend(seeds.into_iter().zip(parts));
+            }
+        }
+    }
+    let mut alone = Vec::new();
+    for r in orphans {
+        let centre = r.iter().map(|&i| ground(i)).sum::<DVec2>() / r.len() as f64;
+        let heads: Vec<DVec2> = headed.iter().map(|h| h.0).collect();
+        match (!heads.is_empty()).then(|| nearest(&heads, centre)) {
+            Some((h, d)) if d <= ORPHAN_REACH => headed[h].1.extend(r),
+            _ => alone.push(r),
+        }
+    }
+    let mut people: Vec<Person> = headed
         .into_iter()
-        .flat_map(|r| split_by_heads(r, label, depth, width, k, max_depth, params))
+        .map(|h| h.1)
+        .chain(alone)
         .filter(|p| p.len() >= params.min_pixels(label.len()))
+        // Limbs alone, with hardly a head or torso pixel, are mislabelled things (a chair's
+        // legs), not a person: anyone in view shows a torso or a head.
+        .filter(|p| {
+            let core = p.iter().filter(|&&i| (1..=4).contains(&label[i])).count();
+            core as f64 >= CORE_SHARE * p.len() as f64
+        })
         .map(|mut pixels| {
             pixels.sort_unstable();
             Person {
@@ -106,41 +146,48 @@ pub fn by_depth(
 /// side by side (people standing shoulder to shoulder touch in the image and in depth).
 const HEAD_WIDTH: f64 = 0.24;
 
-/// Splits a region holding several heads into one person per head: each pixel goes to the
-/// head nearest to it across the floor (camera x and z; height is ignored, so a person's feet
-/// go with the head above them). A region with one head or none stays whole.
-fn split_by_heads(
-    region: Vec<usize>,
+/// Least share of a person's pixels on head or torso.
+const CORE_SHARE: f64 = 0.1;
+
+/// How far across the floor (metres) a headless region may lie from a head to be that
+/// person's: about a torso's half width plus an arm.
+const ORPHAN_REACH: f64 = 0.45;
+
+/// The seed nearest to `g` and its distance.
+fn nearest(seeds: &[DVec2], g: DVec2) -> (usize, f64) {
+    seeds
+        .iter()
+        .enumerate()
+        .map(|(k, s)| (k, s.distance(g)))
+        .min_by(|a, b| a.1.total_cmp(&b.1))
+        .unwrap_or((0, f64::INFINITY))
+}
+
+/// Where across the floor (camera x, z) the heads of a region stand: one seed per head blob,
+/// or one per head width of a blob of heads side by side.
+fn head_seeds(
+    region: &[usize],
     label: &[u8],
     depth: &[f32],
     width: usize,
-    k: &Intrinsics,
     max_depth: f32,
     params: &SplitParams,
-) -> Vec<Vec<usize>> {
-    let point = |i: usize| {
-        crate::cloud::back_project(k, (i % width) as f64, (i / width) as f64, depth[i] as f64)
-    };
+    ground: impl Fn(usize) -> DVec2,
+) -> Vec<DVec2> {
     let mut heads = vec![0u8; label.len()];
-    for &i in &region {
+    for &i in region {
         if matches!(label[i], 1 | 2) {
             heads[i] = 1;
         }
     }
     let min_head = ((params.min_share as f64 / 10.0) * label.len() as f64).ceil() as usize;
-    let mut seeds: Vec<glam::DVec2> = Vec::new();
+    let mut seeds = Vec::new();
     for blob in regions(&heads, depth, width, max_depth, params.max_step) {
         if blob.len() < min_head.max(1) {
             continue;
         }
-        let ground: Vec<glam::DVec2> = blob
-            .iter()
-            .map(|&i| {
-                let p = point(i);
-                glam::DVec2::new(p.x, p.z)
-            })
-            .collect();
-        let mean = ground.iter().copied().sum::<glam::DVec2>() / ground.len() as f64;
+        let ground: Vec<DVec2> = blob.iter().map(|&i| ground(i)).collect();
+        let mean = ground.iter().copied().sum::<DVec2>() / ground.len() as f64;
         // The blob's long direction across the floor (2×2 PCA).
         let (mut sxx, mut sxz, mut szz) = (0.0, 0.0, 0.0);
         for g in &ground {
@@ -148,7 +195,7 @@ fn split_by_heads(
             (sxx, sxz, szz) = (sxx + d.x * d.x, sxz + d.x * d.y, szz + d.y * d.y);
         }
         let angle = 0.5 * (2.0 * sxz).atan2(sxx - szz);
-        let u = glam::DVec2::new(angle.cos(), angle.sin());
+        let u = DVec2::new(angle.cos(), angle.sin());
         let t: Vec<f64> = ground.iter().map(|g| (*g - mean).dot(u)).collect();
         let (lo, hi) = t
             .iter()
@@ -159,7 +206,7 @@ fn split_by_heads(
         } else {
             1
         };
-        let mut sums = vec![(glam::DVec2::ZERO, 0usize); n];
+        let mut sums = vec![(DVec2::ZERO, 0usize); n];
         for (g, &x) in ground.iter().zip(&t) {
             let s = (((x - lo) / (hi - lo).max(1e-9)) * n as f64)
                 .floor()
@@ -169,23 +216,7 @@ fn split_by_heads(
         }
         seeds.extend(sums.iter().filter(|s| s.1 > 0).map(|s| s.0 / s.1 as f64));
     }
-    if seeds.len() < 2 {
-        return vec![region];
-    }
-    let mut out = vec![Vec::new(); seeds.len()];
-    for i in region {
-        let p = point(i);
-        let g = glam::DVec2::new(p.x, p.z);
-        let best = (0..seeds.len())
-            .min_by(|&a, &b| {
-                seeds[a]
-                    .distance_squared(g)
-                    .total_cmp(&seeds[b].distance_squared(g))
-            })
-            .unwrap();
-        out[best].push(i);
-    }
-    out
+    seeds
 }
 
 /// Joins regions with points in the same or 26-neighbouring cubes of side `cube` (union-find
