@@ -7,6 +7,7 @@ use serde::{Deserialize, Serialize};
 use crate::cloud::CloudParams;
 use crate::error::{Error, Result};
 use crate::fit::{fit_parts, FitParams, PartPose, Skeleton};
+use crate::joints::{estimate_joints, Joint};
 use crate::persons::{Person, SplitParams};
 use crate::source::{shown, Loaded, Source};
 
@@ -31,6 +32,9 @@ pub struct PersonPoses {
     pub pixels: usize,
     /// Parts 1..=12 in order.
     pub parts: Vec<PartPose>,
+    /// The joints of [`crate::joints::JOINTS`], in order.
+    #[serde(default)]
+    pub joints: Vec<Joint>,
 }
 
 /// Skeletons of one sample, one per person found (largest first, or in instance order).
@@ -48,6 +52,7 @@ pub struct SamplePoses {
 pub struct Found {
     pub person: Person,
     pub skeleton: Skeleton,
+    pub joints: Vec<Joint>,
 }
 
 impl Found {
@@ -56,6 +61,7 @@ impl Found {
             truth: self.person.truth,
             pixels: self.person.pixels.len(),
             parts: self.skeleton.parts.clone(),
+            joints: self.joints.clone(),
         }
     }
 }
@@ -71,8 +77,10 @@ pub fn people_of(src: &Source, fr: &Loaded, opts: &Options) -> Result<Vec<Found>
     .into_iter()
     .map(|person| {
         let clouds = fr.person_clouds(meta, &person, &opts.cloud)?;
+        let skeleton = fit_parts(&clouds, &opts.fit);
         Ok(Found {
-            skeleton: fit_parts(&clouds, &opts.fit),
+            joints: estimate_joints(&clouds, &skeleton),
+            skeleton,
             person,
         })
     })

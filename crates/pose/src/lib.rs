@@ -23,6 +23,8 @@ pub mod export;
 /// Centre and PCA axis per part (eq 5.3): plain, robust (reweighted MCD), or surface (robust,
 /// centres moved from the visible surface onto the axis).
 pub mod fit;
+/// The fourteen Kinect-style joints from a person's labelled cloud.
+pub mod joints;
 /// Splits a frame's labelled pixels into people (instance map, or depth continuity).
 pub mod persons;
 /// Centre and axis errors against ground truth, per part and summarised.

@@ -11,9 +11,11 @@ use dataset::{PersonTruth, CLASSES, NUM_PARTS};
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
 
+use crate::cloud::project;
 use crate::error::Result;
 use crate::estimate::{for_each_frame, Options};
 use crate::fit::{Method, Skeleton};
+use crate::joints::{JointDef, JOINTS};
 use crate::source::{shown, Source};
 
 /// Centre errors up to this count as "within 10 cm".
@@ -138,6 +140,12 @@ pub struct ScoreReport {
     pub people: usize,
     pub parts: Vec<PartSummary>,
     pub overall: Summary,
+    /// Per joint of [`JOINTS`]; empty where the file's ground truth has none of their bones.
+    #[serde(default)]
+    pub joints: Vec<JointSummary>,
+    /// Mean of the joints' average precisions.
+    #[serde(default)]
+    pub joint_map: Option<f64>,
 }
 
 impl ScoreReport {
@@ -167,8 +175,79 @@ impl ScoreReport {
             people: errors.len(),
             parts,
             overall,
+            joints: Vec::new(),
+            joint_map: None,
         }
     }
+}
+
+/// Joints within this distance of the truth count as found (Shotton et al. 2011).
+pub const JOINT_HIT_M: f64 = 0.1;
+
+/// One joint over a file: Kinect-style detection scores.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct JointSummary {
+    pub name: String,
+    /// Ground-truth joints of scored people that lie in the image.
+    pub truths: usize,
+    /// Estimates made for them.
+    pub estimates: usize,
+    /// Estimates within 0.1 m.
+    pub found: usize,
+    pub precision: Option<f64>,
+    pub recall: Option<f64>,
+    /// Average precision, estimates ranked by their support.
+    pub average_precision: Option<f64>,
+    pub error_mean_mm: Option<f64>,
+    pub error_median_mm: Option<f64>,
+}
+
+/// Per joint: (support, error in metres) of every estimate, and the truths count.
+#[derive(Debug, Clone, Default)]
+struct JointTally {
+    hits: Vec<(usize, f64)>,
+    truths: usize,
+}
+
+impl JointTally {
+    fn summary(&self, name: &str) -> JointSummary {
+        let found = self.hits.iter().filter(|h| h.1 <= JOINT_HIT_M).count();
+        let mut ranked = self.hits.clone();
+        ranked.sort_by(|a, b| b.0.cmp(&a.0));
+        let (mut tp, mut ap) = (0usize, 0.0);
+        for (i, h) in ranked.iter().enumerate() {
+            if h.1 <= JOINT_HIT_M {
+                tp += 1;
+                ap += tp as f64 / (i + 1) as f64;
+            }
+        }
+        let mm: Vec<f64> = self.hits.iter().map(|h| h.1 * 1e3).collect();
+        JointSummary {
+            name: name.into(),
+            truths: self.truths,
+            estimates: self.hits.len(),
+            found,
+            precision: (!self.hits.is_empty()).then(|| found as f64 / self.hits.len() as f64),
+            recall: (self.truths > 0).then(|| found as f64 / self.truths as f64),
+            average_precision: (self.truths > 0).then(|| ap / self.truths as f64),
+            error_mean_mm: mean(&mm),
+            error_median_mm: median(&mm),
+        }
+    }
+}
+
+/// The ground-truth position of joint `def` of `truth`: its bone's head, or for the head the
+/// centre of the head halves; `None` where the file has no such bone.
+pub fn true_joint(def: &JointDef, truth: &PersonTruth, joint_names: &[String]) -> Option<DVec3> {
+    if def.bone.is_empty() {
+        let c = |k: usize| DVec3::from_array(truth.part_centre[k].map(f64::from));
+        return Some((c(0) + c(1)) / 2.0);
+    }
+    let i = joint_names.iter().position(|n| n == def.bone)?;
+    truth
+        .joints
+        .get(i)
+        .map(|p| DVec3::from_array(p.map(f64::from)))
 }
 
 /// The ground-truth people of a frame worth scoring: those with at least `min_pixels` pixels
@@ -190,23 +269,41 @@ pub fn visible_people(instance: &[u8], people: usize, min_pixels: usize) -> Vec<
 /// none was).
 pub fn score_file(data: &Path, pred: Option<&Path>, opts: &Options) -> Result<ScoreReport> {
     let src = Source::open(data, pred)?;
+    let meta = src.meta().clone();
     let mut errors = Vec::new();
+    let mut tallies = vec![JointTally::default(); JOINTS.len()];
     let mut frames = 0;
     for_each_frame(&src, opts, |fr, found| {
         frames += 1;
         let instance = fr.instance.as_deref().unwrap_or(&[]);
-        for k in visible_people(
-            instance,
-            fr.truth.people.len(),
-            opts.split.min_pixels(instance.len()),
-        ) {
-            let skel = found
+        let min = opts.split.min_pixels(instance.len());
+        for k in visible_people(instance, fr.truth.people.len(), min) {
+            let mine = found
                 .iter()
                 .filter(|f| f.person.truth == Some(k))
-                .max_by_key(|f| f.person.pixels.len())
+                .max_by_key(|f| f.person.pixels.len());
+            let truth = &fr.truth.people[k];
+            let skel = mine
                 .map(|f| f.skeleton.clone())
                 .unwrap_or_else(Skeleton::none_found);
-            errors.push(score_skeleton(&skel, &fr.truth.people[k]));
+            errors.push(score_skeleton(&skel, truth));
+            for (j, def) in JOINTS.iter().enumerate() {
+                let Some(t) = true_joint(def, truth, &meta.joint_names) else {
+                    continue;
+                };
+                let in_view = project(&meta.intrinsics, t).is_some_and(|(u, v)| {
+                    (0.0..meta.width as f64).contains(&u) && (0.0..meta.height as f64).contains(&v)
+                });
+                if !in_view {
+                    continue;
+                }
+                tallies[j].truths += 1;
+                if let Some(f) = mine {
+                    if let Some(e) = f.joints[j].position() {
+                        tallies[j].hits.push((f.joints[j].support, e.distance(t)));
+                    }
+                }
+            }
         }
         Ok(())
     })?;
@@ -218,6 +315,17 @@ pub fn score_file(data: &Path, pred: Option<&Path>, opts: &Options) -> Result<Sc
         &errors,
     );
     report.samples = frames;
+    report.joints = JOINTS
+        .iter()
+        .zip(&tallies)
+        .map(|(d, t)| t.summary(d.name))
+        .collect();
+    let aps: Vec<f64> = report
+        .joints
+        .iter()
+        .filter_map(|j| j.average_precision)
+        .collect();
+    report.joint_map = mean(&aps);
     Ok(report)
 }
 
@@ -285,6 +393,42 @@ impl fmt::Display for ScoreReport {
                 "within 10 cm counting missing parts as failures: {:.1}%",
                 x * 100.0
             )?;
+        }
+        let pct = |x: Option<f64>| Cell(x.map(|v| v * 100.0), 8);
+        if self.joints.iter().any(|j| j.truths > 0) {
+            writeln!(
+                f,
+                "{:<16} {:>6} {:>9} {:>8} {:>8} {:>8} {:>10} {:>10}",
+                "joint",
+                "truths",
+                "estimates",
+                "prec. %",
+                "recall %",
+                "AP %",
+                "error mm",
+                "median mm"
+            )?;
+            for j in &self.joints {
+                writeln!(
+                    f,
+                    "{:<16} {:>6} {:>9} {} {} {} {} {}",
+                    j.name,
+                    j.truths,
+                    j.estimates,
+                    pct(j.precision),
+                    pct(j.recall),
+                    pct(j.average_precision),
+                    Cell(j.error_mean_mm, 10),
+                    Cell(j.error_median_mm, 10)
+                )?;
+            }
+            if let Some(m) = self.joint_map {
+                writeln!(
+                    f,
+                    "mean average precision (joint within 0.1 m): {:.1}%",
+                    m * 100.0
+                )?;
+            }
         }
         Ok(())
     }

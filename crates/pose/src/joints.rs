@@ -1,0 +1,233 @@
+//! Body joints from a person's labelled cloud: the fourteen joints a Kinect-style tracker
+//! reports (head, neck, shoulders, elbows, wrists, hips, knees, ankles).
+//!
+//! A joint between two parts (neck, shoulder, elbow, hip, knee) lies where their clouds meet:
+//! the mean of the points of each part within [`CONTACT`] of the other. A joint at the free end
+//! of a part (wrist, ankle) lies along the part's axis from the joint at its other end, a
+//! measured share of the way to the part's far end (the hand and the foot carry the labels of
+//! the lower arm and leg). Both are moved from the visible surface into the body like the
+//! surface fit's centres. The head is the head halves' centre.
+
+use std::collections::HashMap;
+
+use glam::DVec3;
+use serde::{Deserialize, Serialize};
+
+use crate::cloud::PartClouds;
+use crate::fit::{fit_points, FitParams, Skeleton, PART_SURFACE_DEPTH_PER_RADIUS};
+
+/// Points of two parts closer than this (metres) are where the parts meet.
+pub const CONTACT: f64 = 0.04;
+
+/// How a joint is found.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Rule {
+    /// The centre of the head halves (classes 1 and 2).
+    HeadCentre,
+    /// Where the parts of the first list meet those of the second.
+    Between(&'static [u8], &'static [u8]),
+    /// On the axis of `part`, from joint `from` (an index into [`JOINTS`]) a share of the way to
+    /// the part's far end.
+    Beyond { part: u8, from: usize, share: f64 },
+}
+
+/// One joint: its name, the generator's bone whose head is its ground truth (the head joint's
+/// truth is the centre of the head halves), and how it is found.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct JointDef {
+    pub name: &'static str,
+    pub bone: &'static str,
+    pub rule: Rule,
+}
+
+const fn j(name: &'static str, bone: &'static str, rule: Rule) -> JointDef {
+    JointDef { name, bone, rule }
+}
+
+/// The wrist's share of the way from elbow to fingertips, and the ankle's from knee to the
+/// far end of the foot, measured on generated people (README "Pose").
+pub const WRIST_SHARE: f64 = 0.62;
+pub const ANKLE_SHARE: f64 = 0.82;
+
+/// The joints, in output order. Left is the person's left (odd classes).
+pub const JOINTS: [JointDef; 14] = [
+    j("head", "", Rule::HeadCentre),
+    j("neck", "neck_01", Rule::Between(&[1, 2], &[3, 4])),
+    j("shoulder_left", "upperarm_l", Rule::Between(&[3], &[5])),
+    j("shoulder_right", "upperarm_r", Rule::Between(&[4], &[6])),
+    j("elbow_left", "lowerarm_l", Rule::Between(&[5], &[7])),
+    j("elbow_right", "lowerarm_r", Rule::Between(&[6], &[8])),
+    j(
+        "wrist_left",
+        "hand_l",
+        Rule::Beyond {
+            part: 7,
+            from: 4,
+            share: WRIST_SHARE,
+        },
+    ),
+    j(
+        "wrist_right",
+        "hand_r",
+        Rule::Beyond {
+            part: 8,
+            from: 5,
+            share: WRIST_SHARE,
+        },
+    ),
+    j("hip_left", "thigh_l", Rule::Between(&[3], &[9])),
+    j("hip_right", "thigh_r", Rule::Between(&[4], &[10])),
+    j("knee_left", "calf_l", Rule::Between(&[9], &[11])),
+    j("knee_right", "calf_r", Rule::Between(&[10], &[12])),
+    j(
+        "ankle_left",
+        "foot_l",
+        Rule::Beyond {
+            part: 11,
+            from: 10,
+            share: ANKLE_SHARE,
+        },
+    ),
+    j(
+        "ankle_right",
+        "foot_r",
+        Rule::Beyond {
+            part: 12,
+            from: 11,
+            share: ANKLE_SHARE,
+        },
+    ),
+];
+
+/// An estimated joint.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Joint {
+    pub name: String,
+    /// Camera frame, metres; `None` where the parts it needs were not seen.
+    pub position: Option<[f64; 3]>,
+    /// How many points support it (contact points, or the part's points); ranks joints for
+    /// average precision.
+    pub support: usize,
+}
+
+impl Joint {
+    pub fn position(&self) -> Option<DVec3> {
+        self.position.map(DVec3::from_array)
+    }
+}
+
+/// Points of `a` within [`CONTACT`] of some point of `b` (a hash grid of `b`'s points).
+fn touching(a: &[DVec3], b: &[DVec3]) -> Vec<DVec3> {
+    let cell = |p: &DVec3| (*p / CONTACT).floor().as_ivec3().to_array();
+    let mut grid: HashMap<[i32; 3], Vec<DVec3>> = HashMap::new();
+    for p in b {
+        grid.entry(cell(p)).or_default().push(*p);
+    }
+    a.iter()
+        .filter(|p| {
+            let c = cell(p);
+            (0..27).any(|d| {
+                let n = [c[0] + d % 3 - 1, c[1] + (d / 3) % 3 - 1, c[2] + d / 9 - 1];
+                grid.get(&n).is_some_and(|v| {
+                    v.iter()
+                        .any(|q| q.distance_squared(**p) < CONTACT * CONTACT)
+                })
+            })
+        })
+        .copied()
+        .collect()
+}
+
+/// How far to move a point of part `class`'s visible surface into the part, along its view
+/// ray (the surface fit's offset for that part; zero where the part was not fitted).
+fn inward(skel: &Skeleton, class: u8, at: DVec3) -> DVec3 {
+    let p = skel.part(class);
+    let (Some(axis), Some(ev)) = (p.axis(), p.eigenvalues) else {
+        return DVec3::ZERO;
+    };
+    let ray = at.normalize_or_zero();
+    let across = axis.cross(ray);
+    if across.length() < 0.3 {
+        return DVec3::ZERO;
+    }
+    // The spread across the image is the middle eigenvalue for a limb seen side-on.
+    ray * PART_SURFACE_DEPTH_PER_RADIUS[class as usize - 1] * (3.0 * ev[1].max(0.0)).sqrt()
+}
+
+/// The joints of one person from their part clouds and fitted skeleton, in [`JOINTS`] order.
+pub fn estimate_joints(clouds: &PartClouds, skel: &Skeleton) -> Vec<Joint> {
+    let mut out: Vec<Joint> = Vec::with_capacity(JOINTS.len());
+    for def in &JOINTS {
+        let (position, support) = match def.rule {
+            Rule::HeadCentre => {
+                let c: Vec<DVec3> = [1u8, 2]
+                    .iter()
+                    .filter_map(|&c| skel.part(c).centre())
+                    .collect();
+                let n = clouds.part(1).len() + clouds.part(2).len();
+                match c.len() {
+                    0 => (None, 0),
+                    k => (Some(c.iter().sum::<DVec3>() / k as f64), n),
+                }
+            }
+            Rule::Between(a, b) => {
+                let pa: Vec<DVec3> = a.iter().flat_map(|&c| clouds.part(c)).copied().collect();
+                let pb: Vec<DVec3> = b.iter().flat_map(|&c| clouds.part(c)).copied().collect();
+                let mut contact = touching(&pa, &pb);
+                contact.extend(touching(&pb, &pa));
+                if contact.is_empty() {
+                    (None, 0)
+                } else {
+                    let m = contact.iter().sum::<DVec3>() / contact.len() as f64;
+                    // Into the thinner of the two parts (the joint sits inside both).
+                    let (ca, cb) = (a[0], b[0]);
+                    let (da, db) = (inward(skel, ca, m), inward(skel, cb, m));
+                    let d = if da.length() < db.length() { da } else { db };
+                    (Some(m + d), contact.len())
+                }
+            }
+            Rule::Beyond { part, from, share } => {
+                let pts = clouds.part(part);
+                match (out[from].position(), skel.part(part).axis(), pts.is_empty()) {
+                    (Some(base), Some(axis), false) => {
+                        let centre = pts.iter().sum::<DVec3>() / pts.len() as f64;
+                        let axis = if (centre - base).dot(axis) < 0.0 {
+                            -axis
+                        } else {
+                            axis
+                        };
+                        let far = |axis: DVec3| {
+                            let mut t: Vec<f64> =
+                                pts.iter().map(|p| (*p - base).dot(axis)).collect();
+                            t.sort_by(f64::total_cmp);
+                            // The far end, robust to a few stray points.
+                            t[(t.len() - 1) * 98 / 100]
+                        };
+                        // The direction of the limb's near half alone: the hand or foot at
+                        // the far end bends the whole part's axis away from the forearm or shin.
+                        let reach = far(axis);
+                        let near: Vec<DVec3> = pts
+                            .iter()
+                            .filter(|p| {
+                                (0.05 * reach..0.6 * reach).contains(&(**p - base).dot(axis))
+                            })
+                            .copied()
+                            .collect();
+                        let axis = fit_points(&near, &FitParams::plain())
+                            .map(|f| f.axis())
+                            .map(|a| if a.dot(axis) < 0.0 { -a } else { a })
+                            .unwrap_or(axis);
+                        (Some(base + axis * far(axis) * share), pts.len())
+                    }
+                    _ => (None, 0),
+                }
+            }
+        };
+        out.push(Joint {
+            name: def.name.into(),
+            position: position.map(|p: DVec3| p.to_array()),
+            support,
+        });
+    }
+    out
+}
