@@ -52,6 +52,8 @@ pub struct Generator<'m> {
     pub bodies: BodySampler<'m>,
     pub set: SetDef,
     pub seed: u64,
+    /// Every body in this pose instead of drawn ones (tests of the pose stage: a T-pose).
+    pub fixed_pose: Option<crate::human::body::PoseChoice>,
 }
 
 /// One generated sample with its intermediate products, for tests and previews.
@@ -73,6 +75,7 @@ impl<'m> Generator<'m> {
             bodies: BodySampler::new(model),
             set,
             seed,
+            fixed_pose: None,
         })
     }
 
@@ -104,6 +107,9 @@ impl<'m> Generator<'m> {
     /// `standing_share` and `clothing_share` draw (no draws without them: sets 1–4 keep their
     /// streams).
     fn body(&self, rng: &mut ChaCha8Rng, i: u64) -> Result<PosedBody> {
+        if let Some(pose) = &self.fixed_pose {
+            return self.bodies.sample_with(rng, i, pose);
+        }
         let mut b = match self.set.standing_share {
             Some(s) if rng.random::<f32>() < s => {
                 self.bodies.sample_within(rng, i, &self.bodies.standing)?
