@@ -8,13 +8,12 @@
 //! the lower arm and leg). Both are moved from the visible surface into the body like the
 //! surface fit's centres. The head is the head halves' centre.
 
-use std::collections::HashMap;
-
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
 
 use crate::cloud::PartClouds;
 use crate::fit::{fit_points, FitParams, Skeleton, PART_SURFACE_DEPTH_PER_RADIUS};
+use crate::grid::{around, cell, CellMap};
 
 /// Points of two parts closer than this (metres) are where the parts meet.
 pub const CONTACT: f64 = 0.04;
@@ -116,18 +115,24 @@ impl Joint {
     }
 }
 
+/// Most points of a part the contact search looks at: an even subsample of larger parts (the
+/// contact's mean hardly moves, and a torso at 1 m has 30,000 points).
+const CONTACT_SAMPLE: usize = 1500;
+
+/// Every `k`-th point, so that at most [`CONTACT_SAMPLE`] remain.
+fn thinned(p: &[DVec3]) -> impl Iterator<Item = &DVec3> {
+    p.iter().step_by(p.len().div_ceil(CONTACT_SAMPLE).max(1))
+}
+
 /// Points of `a` within [`CONTACT`] of some point of `b` (a hash grid of `b`'s points).
 fn touching(a: &[DVec3], b: &[DVec3]) -> Vec<DVec3> {
-    let cell = |p: &DVec3| (*p / CONTACT).floor().as_ivec3().to_array();
-    let mut grid: HashMap<[i32; 3], Vec<DVec3>> = HashMap::new();
-    for p in b {
-        grid.entry(cell(p)).or_default().push(*p);
+    let mut grid: CellMap<Vec<DVec3>> = CellMap::default();
+    for p in thinned(b) {
+        grid.entry(cell(*p, CONTACT)).or_default().push(*p);
     }
-    a.iter()
+    thinned(a)
         .filter(|p| {
-            let c = cell(p);
-            (0..27).any(|d| {
-                let n = [c[0] + d % 3 - 1, c[1] + (d / 3) % 3 - 1, c[2] + d / 9 - 1];
+            around(cell(**p, CONTACT)).any(|n| {
                 grid.get(&n).is_some_and(|v| {
                     v.iter()
                         .any(|q| q.distance_squared(**p) < CONTACT * CONTACT)

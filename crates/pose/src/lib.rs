@@ -12,6 +12,8 @@
 //! # Ok::<(), pose::Error>(())
 //! ```
 
+/// Per-frame latency of network, split, fits and joints on one real frame (`pose bench`).
+pub mod bench;
 /// Back-projection of a labelled depth image into per-part clouds (eqs 5.1–5.2, §5.1 trim).
 pub mod cloud;
 /// One error enum whose messages name the file and sample.
@@ -23,6 +25,8 @@ pub mod export;
 /// Centre and PCA axis per part (eq 5.3): plain, robust (reweighted MCD), or surface (robust,
 /// centres moved from the visible surface onto the axis).
 pub mod fit;
+/// A fast-hashed map by 3D grid cell (people split, joint contacts).
+mod grid;
 /// The fourteen Kinect-style joints from a person's labelled cloud.
 pub mod joints;
 /// Splits a frame's labelled pixels into people (instance map, or depth continuity).

@@ -8,11 +8,11 @@
 //! from its upper arm, a head above a collar); and each person is matched to the ground-truth
 //! person it overlaps most where the file has one.
 
-use std::collections::HashMap;
-
 use dataset::Intrinsics;
 use glam::DVec2;
 use serde::{Deserialize, Serialize};
+
+use crate::grid::{around, cell, CellMap};
 
 /// One person of a frame: its pixels, and the ground-truth person it is where known.
 #[derive(Debug, Clone, PartialEq)]
@@ -91,13 +91,31 @@ pub fn by_depth(
             crate::cloud::back_project(k, (i % width) as f64, (i / width) as f64, depth[i] as f64);
         DVec2::new(p.x, p.z)
     };
-    let regions = regions(label, depth, width, max_depth, params.max_step);
+    let pieces = regions(label, depth, width, max_depth, params.max_step);
     // One person per head: a region with several heads is split between them, a region with
     // none (legs below a table, a torso whose head is out of view) goes to the nearest head
     // across the floor when it is close enough, else stands alone.
+    let joined = join_close(pieces, depth, width, k, params.join_within);
+    // Head blobs over the whole frame at once, each handed to the region that holds it.
+    let mut owner = vec![u32::MAX; label.len()];
+    for (r, pixels) in joined.iter().enumerate() {
+        for &i in pixels {
+            owner[i] = r as u32;
+        }
+    }
+    let heads: Vec<u8> = label.iter().map(|&l| matches!(l, 1 | 2) as u8).collect();
+    let min_head = ((params.min_share as f64 / 10.0) * label.len() as f64).ceil() as usize;
+    let mut blobs: Vec<Vec<Vec<usize>>> = vec![Vec::new(); joined.len()];
+    for blob in regions(&heads, depth, width, max_depth, params.max_step) {
+        if let Some(&r) = blob.first().map(|&i| &owner[i]) {
+            if r != u32::MAX && blob.len() >= min_head.max(1) {
+                blobs[r as usize].push(blob);
+            }
+        }
+    }
     let (mut headed, mut orphans) = (Vec::new(), Vec::new());
-    for r in join_close(regions, depth, width, k, params.join_within) {
-        let seeds = head_seeds(&r, label, depth, width, max_depth, params, ground);
+    for (r, blobs) in joined.into_iter().zip(&blobs) {
+        let seeds = head_seeds(blobs, ground);
         match seeds.len() {
             0 => orphans.push(r),
             1 => headed.push((seeds[0], r)),
@@ -163,29 +181,11 @@ fn nearest(seeds: &[DVec2], g: DVec2) -> (usize, f64) {
         .unwrap_or((0, f64::INFINITY))
 }
 
-/// Where across the floor (camera x, z) the heads of a region stand: one seed per head blob,
+/// Where across the floor (camera x, z) the head blobs of a region stand: one seed per blob,
 /// or one per head width of a blob of heads side by side.
-fn head_seeds(
-    region: &[usize],
-    label: &[u8],
-    depth: &[f32],
-    width: usize,
-    max_depth: f32,
-    params: &SplitParams,
-    ground: impl Fn(usize) -> DVec2,
-) -> Vec<DVec2> {
-    let mut heads = vec![0u8; label.len()];
-    for &i in region {
-        if matches!(label[i], 1 | 2) {
-            heads[i] = 1;
-        }
-    }
-    let min_head = ((params.min_share as f64 / 10.0) * label.len() as f64).ceil() as usize;
+fn head_seeds(blobs: &[Vec<usize>], ground: impl Fn(usize) -> DVec2) -> Vec<DVec2> {
     let mut seeds = Vec::new();
-    for blob in regions(&heads, depth, width, max_depth, params.max_step) {
-        if blob.len() < min_head.max(1) {
-            continue;
-        }
+    for blob in blobs {
         let ground: Vec<DVec2> = blob.iter().map(|&i| ground(i)).collect();
         let mean = ground.iter().copied().sum::<DVec2>() / ground.len() as f64;
         // The blob's long direction across the floor (2×2 PCA).
@@ -236,12 +236,13 @@ fn join_close(
         }
         a
     }
-    let mut grid: HashMap<[i32; 3], usize> = HashMap::new();
+    let mut grid: CellMap<usize> = CellMap::default();
     for (r, pixels) in regions.iter().enumerate() {
-        for &i in pixels {
+        // Every 4th pixel: still ~1 cm apart at 2 m, far finer than the cubes.
+        for &i in pixels.iter().step_by(4) {
             let z = depth[i] as f64;
             let p = crate::cloud::back_project(k, (i % width) as f64, (i / width) as f64, z);
-            let c = (p / cube as f64).floor().as_ivec3().to_array();
+            let c = cell(p, cube as f64);
             let owner = *grid.entry(c).or_insert(r);
             if owner != r {
                 let (a, b) = (root(&mut parent, owner), root(&mut parent, r));
@@ -252,8 +253,7 @@ fn join_close(
     // Neighbouring cubes of different regions join them too.
     let cells: Vec<([i32; 3], usize)> = grid.iter().map(|(&c, &r)| (c, r)).collect();
     for (c, r) in cells {
-        for d in 0..27 {
-            let n = [c[0] + d % 3 - 1, c[1] + (d / 3) % 3 - 1, c[2] + d / 9 - 1];
+        for n in around(c) {
             if let Some(&o) = grid.get(&n) {
                 let (a, b) = (root(&mut parent, o), root(&mut parent, r));
                 if a != b {

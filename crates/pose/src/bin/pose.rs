@@ -128,6 +128,18 @@ enum Cmd {
         #[arg(long)]
         json: bool,
     },
+    /// Release-mode latency of one frame through the network and the pose stage (per-stage
+    /// medians; a camera delivers a frame every 33 ms).
+    Bench {
+        /// A real frame (PCD or HDF5 with intrinsics).
+        #[arg(long, default_value = "../shared/real/five_people.pcd")]
+        input: PathBuf,
+        /// Model directory (default: the shipped model).
+        #[arg(long)]
+        model: Option<PathBuf>,
+        #[arg(long, default_value_t = 20)]
+        repeat: usize,
+    },
     /// Write one sample's cloud (PLY, PCD), skeleton (PLY, JSON) and overlay (PNG).
     Export {
         #[command(flatten)]
@@ -175,6 +187,16 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             } else {
                 print!("{report}");
             }
+        }
+        Cmd::Bench {
+            input,
+            model,
+            repeat,
+        } => {
+            print!(
+                "{}",
+                pose::bench::frame_latency(&input, model.as_deref(), None, repeat)?
+            );
         }
         Cmd::Export {
             common,
