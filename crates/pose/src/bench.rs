@@ -6,7 +6,7 @@
 use std::path::Path;
 use std::time::Instant;
 
-use crate::cloud::{part_clouds, CloudParams, Frame};
+use crate::cloud::{part_clouds_of, CloudParams, Frame};
 use crate::error::{Error, Result};
 use crate::fit::{fit_parts, FitParams};
 use crate::joints::estimate_joints;
@@ -94,18 +94,18 @@ pub fn frame_latency(
         );
         let t2 = Instant::now();
         for person in &found {
-            let label = persons::masked(&p.labels, person);
-            let clouds = part_clouds(
+            let clouds = part_clouds_of(
                 &Frame {
                     width: w,
                     height: h,
                     depth: &frame.depth,
-                    label: &label,
+                    label: &p.labels,
                 },
                 &k,
                 max_depth,
                 &CloudParams::default(),
                 "bench",
+                person.pixels.iter().copied(),
             )?;
             let skel = fit_parts(&clouds, &FitParams::default());
             std::hint::black_box(estimate_joints(&clouds, &skel));

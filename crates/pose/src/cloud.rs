@@ -99,6 +99,18 @@ pub fn part_clouds(
     params: &CloudParams,
     context: &str,
 ) -> Result<PartClouds> {
+    part_clouds_of(frame, k, max_depth, params, context, 0..frame.label.len())
+}
+
+/// [`part_clouds`] of the pixels `pixels` alone (one person of a frame), in their order.
+pub fn part_clouds_of(
+    frame: &Frame,
+    k: &Intrinsics,
+    max_depth: f32,
+    params: &CloudParams,
+    context: &str,
+    pixels: impl IntoIterator<Item = usize>,
+) -> Result<PartClouds> {
     let n = frame.width * frame.height;
     if frame.depth.len() != n || frame.label.len() != n {
         return Err(Error::input(
@@ -117,7 +129,8 @@ pub fn part_clouds(
         parts: vec![Vec::new(); NUM_PARTS],
         trimmed: [0; NUM_PARTS],
     };
-    for (i, (&z, &c)) in frame.depth.iter().zip(frame.label).enumerate() {
+    for i in pixels {
+        let (z, c) = (frame.depth[i], frame.label[i]);
         if c == 0 {
             continue;
         }

@@ -117,7 +117,7 @@ impl Joint {
 
 /// Most points of a part the contact search looks at: an even subsample of larger parts (the
 /// contact's mean hardly moves, and a torso at 1 m has 30,000 points).
-const CONTACT_SAMPLE: usize = 1500;
+const CONTACT_SAMPLE: usize = 600;
 
 /// Every `k`-th point, so that at most [`CONTACT_SAMPLE`] remain.
 fn thinned(p: &[DVec3]) -> impl Iterator<Item = &DVec3> {

@@ -357,15 +357,6 @@ pub fn match_truth(people: &mut [Person], instance: &[u8]) {
     }
 }
 
-/// `label` with every pixel outside `person` set to 0 (background).
-pub fn masked(label: &[u8], person: &Person) -> Vec<u8> {
-    let mut out = vec![0u8; label.len()];
-    for &i in &person.pixels {
-        out[i] = label[i];
-    }
-    out
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -411,8 +402,6 @@ mod tests {
         let by_id = by_instance(&label, &inst, 1);
         assert_eq!(by_id.len(), 2);
         assert_eq!(by_id[0].pixels, people[1].pixels);
-        let m = masked(&label, &people[1]);
-        assert_eq!(m.iter().filter(|&&l| l > 0).count(), 200);
     }
 
     #[test]

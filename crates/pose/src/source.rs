@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 use dataset::frames::{open_frames, FrameFile};
 use dataset::{GroundTruth, Kind, Meta, Reader};
 
-use crate::cloud::{part_clouds, CloudParams, Frame, PartClouds};
+use crate::cloud::{part_clouds, part_clouds_of, CloudParams, Frame, PartClouds};
 use crate::error::{Error, Result};
 use crate::persons::{self, Person, SplitParams};
 
@@ -371,18 +371,13 @@ impl Loaded {
         person: &Person,
         params: &CloudParams,
     ) -> Result<PartClouds> {
-        let label = persons::masked(&self.label, person);
-        part_clouds(
-            &Frame {
-                width: meta.width,
-                height: meta.height,
-                depth: &self.depth,
-                label: &label,
-            },
+        part_clouds_of(
+            &self.frame(meta),
             &meta.intrinsics,
             meta.max_depth,
             params,
             &self.context,
+            person.pixels.iter().copied(),
         )
     }
 }
