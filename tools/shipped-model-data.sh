@@ -9,8 +9,10 @@
 #            a group member who finds no room beside its neighbour stands elsewhere).
 #   stage 5 E: fresh data for epoch E alone (E = 15, 16, ...): every epoch of stage 5 trains on
 #            samples it has never seen, of all seven presets, as of commit e26fb3d.
+#   stage 6 E: the same for the 320×240 fine-tuning epochs (E = 21, 22, ...), half as many
+#            samples per epoch (an epoch at twice the resolution costs four times as much).
 set -euo pipefail
-out=${1:?usage: tools/shipped-model-data.sh OUT_DIR [1|2|3|5 EPOCH]}
+out=${1:?usage: tools/shipped-model-data.sh OUT_DIR [1|2|3|5 EPOCH|6 EPOCH]}
 stage=${2:-3}
 gen=${RAYCAST_GEN:-target/release/raycast-gen}
 mkdir -p "$out"
@@ -32,6 +34,11 @@ elif [ "$stage" = 5 ]; then
   b=$((e * 1000))
   run "train5-e$e" room-people:4000:$((b + 100)) room:3000:$((b + 200)) room-tof:1000:$((b + 300)) \
     1:800:$((b + 400)) 2:800:$((b + 500)) 3:400:$((b + 600)) 4:400:$((b + 700))
+elif [ "$stage" = 6 ]; then
+  e=${3:?stage 6 needs the epoch}
+  b=$((e * 1000))
+  run "train6-e$e" room-people:2000:$((b + 100)) room:1500:$((b + 200)) room-tof:500:$((b + 300)) \
+    1:400:$((b + 400)) 2:400:$((b + 500)) 3:200:$((b + 600)) 4:200:$((b + 700))
 else
   run train3 room-people:4000:22000 room:3000:21000 room-tof:1000:23000
   run val3 room-people:200:92200 room:200:91200 room-tof:100:93200

@@ -34,6 +34,15 @@ pub enum Error {
     /// A setting that names no known thing (e.g. an unknown camera preset).
     #[error("{0}")]
     Unknown(String),
+    /// The file's disk is (nearly) full: writing stopped before HDF5 ran out of space, so what
+    /// was committed stays readable and a resume goes on from there.
+    #[error("{path}: its disk is full ({free} bytes free, {need} needed to write sample {slot} safely); every committed sample is safe")]
+    DiskFull {
+        path: PathBuf,
+        slot: usize,
+        free: u64,
+        need: u64,
+    },
     #[error("{path}: sample {index} out of range (file holds {len})")]
     OutOfRange {
         path: PathBuf,

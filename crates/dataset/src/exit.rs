@@ -16,9 +16,13 @@ pub trait Coded {
 }
 
 impl Coded for crate::Error {
-    /// Every error of the data contract is refused input.
+    /// Every error of the data contract is refused input, but for a full disk (the work
+    /// stopped; nothing was wrong with what it was given).
     fn exit_code(&self) -> u8 {
-        USAGE
+        match self {
+            crate::Error::DiskFull { .. } => FAILURE,
+            _ => USAGE,
+        }
     }
 }
 

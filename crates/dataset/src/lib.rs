@@ -58,7 +58,7 @@ pub use camera::{Camera, GroundPlane, Intrinsics, Pinhole32};
 pub use classes::{label_image, ClassInfo, BACKGROUND, CLASSES, NUM_CLASSES, NUM_PARTS};
 pub use digest::digest;
 pub use error::{Error, Result};
-pub use merge::merge;
+pub use merge::{merge, merge_virtual};
 pub use meta::{Compression, Kind, Meta, FORMAT, OLDER_FORMATS};
 pub use pack::{pack, Packed};
 pub use reader::Reader;
@@ -344,5 +344,55 @@ mod tests {
         assert_eq!(r.indices().unwrap(), vec![0, 1, 2, 3]);
         let m4 = test_util::meta(4, 8, 6);
         assert_eq!(r.label(2).unwrap(), test_util::sample(&m4, 2).label);
+    }
+
+    #[test]
+    fn virtual_merge_reads_like_a_copy_moves_with_its_folder_and_refuses_a_lost_shard() {
+        let dir = tempfile::tempdir().unwrap();
+        let shards = dir.path().join("shards");
+        std::fs::create_dir(&shards).unwrap();
+        let m = test_util::meta(2, 8, 6);
+        let paths: Vec<_> = [4usize, 0, 2]
+            .iter()
+            .map(|&start| {
+                let p = shards.join(format!("s{start}.h5"));
+                let mut w = Writer::create(&p, &m, Compression::Gzip1, false).unwrap();
+                for k in 0..2 {
+                    w.write_sample(k, &test_util::sample(&m, start + k))
+                        .unwrap();
+                }
+                w.finish().unwrap();
+                p
+            })
+            .collect();
+        let inputs: Vec<&std::path::Path> = paths.iter().map(|p| p.as_path()).collect();
+        let copy = dir.path().join("copy.h5");
+        merge(&inputs, &copy, Compression::Gzip1, false, |_, _| {}).unwrap();
+        let virt = dir.path().join("virtual.h5");
+        merge_virtual(&inputs, &virt, false).unwrap();
+        test_util::assert_same_samples(&copy, &virt);
+        assert_eq!(
+            Reader::open(&virt).unwrap().indices().unwrap(),
+            vec![0, 1, 2, 3, 4, 5]
+        );
+        assert!(verify(&virt).unwrap().bad.is_empty());
+        assert!(matches!(
+            merge_virtual(&inputs, &virt, false),
+            Err(Error::Exists { .. })
+        ));
+
+        // Shards are named relative to the file: the folder moves as a whole.
+        let moved = dir.path().join("moved");
+        std::fs::create_dir(&moved).unwrap();
+        std::fs::rename(&shards, moved.join("shards")).unwrap();
+        std::fs::rename(&virt, moved.join("virtual.h5")).unwrap();
+        test_util::assert_same_samples(&copy, &moved.join("virtual.h5"));
+
+        std::fs::remove_file(moved.join("shards/s2.h5")).unwrap();
+        let e = Reader::open(moved.join("virtual.h5"))
+            .err()
+            .unwrap()
+            .to_string();
+        assert!(e.contains("shards/s2.h5") && e.contains("missing"), "{e}");
     }
 }

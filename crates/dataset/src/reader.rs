@@ -14,7 +14,7 @@ use crate::{NUM_CLASSES, NUM_PARTS};
 
 /// The element type a dataset must hold.
 #[derive(Clone, Copy)]
-enum Elem {
+pub(crate) enum Elem {
     F32,
     U8,
     U64,
@@ -39,13 +39,21 @@ impl Elem {
     }
 }
 
-/// Checks that every dataset the contract names for this kind of file is there, with its dtype
-/// and its exact shape, so no later read can index past what is stored.
-pub(crate) fn check_layout(file: &hdf5::File, path: &Path, m: &Meta) -> Result<()> {
+/// One dataset of the contract: its name, element type, exact shape and whether every file of
+/// its kind must hold it.
+pub(crate) struct Layout {
+    pub name: &'static str,
+    pub elem: Elem,
+    pub shape: Vec<usize>,
+    pub required: bool,
+}
+
+/// Every dataset the contract names for the kind of file `m` describes, with its exact shape.
+pub(crate) fn layout(m: &Meta) -> Vec<Layout> {
     let (n, h, w) = (m.len, m.height, m.width);
     let (pp, j) = (m.max_people.max(1), m.joint_names.len().max(1));
     let sdim = m.shape_names.len().max(1);
-    let mut want: Vec<(&str, Elem, Vec<usize>, bool)> = vec![
+    let mut want: Vec<(&'static str, Elem, Vec<usize>, bool)> = vec![
         (INDEX, Elem::U64, vec![n], true),
         (DONE, Elem::U8, vec![n], true),
         (DIGEST, Elem::U64, vec![n], false),
@@ -71,7 +79,26 @@ pub(crate) fn check_layout(file: &hdf5::File, path: &Path, m: &Meta) -> Result<(
         Kind::Predictions => want.push((PROB, Elem::U8, vec![n, NUM_CLASSES, h, w], false)),
         Kind::Frames => {}
     }
-    for (name, elem, shape, required) in want {
+    want.into_iter()
+        .map(|(name, elem, shape, required)| Layout {
+            name,
+            elem,
+            shape,
+            required,
+        })
+        .collect()
+}
+
+/// Checks that every dataset the contract names for this kind of file is there, with its dtype
+/// and its exact shape, so no later read can index past what is stored.
+pub(crate) fn check_layout(file: &hdf5::File, path: &Path, m: &Meta) -> Result<()> {
+    for Layout {
+        name,
+        elem,
+        shape,
+        required,
+    } in layout(m)
+    {
         let bad = |why: String| Error::Dataset {
             path: path.into(),
             dataset: name.into(),
@@ -102,6 +129,71 @@ pub(crate) fn check_layout(file: &hdf5::File, path: &Path, m: &Meta) -> Result<(
     Ok(())
 }
 
+/// A file of virtual datasets (`merge --virtual`) reads zeros where a shard it maps is gone;
+/// refuse it instead, naming the shard. HDF5 looks for a relative shard name next to the file.
+pub(crate) fn check_virtual_sources(file: &hdf5::File, path: &Path, m: &Meta) -> Result<()> {
+    let Some(first) = layout(m).into_iter().find(|l| l.required) else {
+        return Ok(());
+    };
+    let ds = file.dataset(first.name).at(path)?;
+    if ds.layout() != hdf5::plist::dataset_create::Layout::Virtual {
+        return Ok(());
+    }
+    let dir = path.parent().unwrap_or(Path::new(""));
+    for name in virtual_sources(&ds).at(path)? {
+        let src = Path::new(&name);
+        let found = if src.is_absolute() {
+            src.to_path_buf()
+        } else {
+            dir.join(src)
+        };
+        if !found.is_file() {
+            return Err(Error::Format {
+                path: path.into(),
+                why: format!(
+                    "a virtual merge whose shard {} is missing (looked for {}); put the shards back beside it or merge again",
+                    name,
+                    found.display()
+                ),
+            });
+        }
+    }
+    Ok(())
+}
+
+/// The source file names of virtual dataset `ds`, in mapping order. (hdf5-metno's
+/// `virtual_map()` reads the selections too and gives nothing when one fails to convert.)
+fn virtual_sources(ds: &hdf5::Dataset) -> hdf5::Result<Vec<String>> {
+    use hdf5_sys::h5p::{H5Pget_virtual_count, H5Pget_virtual_filename};
+    let dcpl = ds.dcpl()?;
+    let failed = || hdf5::Error::from("cannot read the virtual dataset's mappings");
+    hdf5::sync::sync(|| {
+        let mut n = 0;
+        // SAFETY: a valid dataset creation property list and out pointer.
+        if unsafe { H5Pget_virtual_count(dcpl.id(), &mut n) } < 0 {
+            return Err(failed());
+        }
+        (0..n)
+            .map(|i| {
+                // SAFETY: a null buffer asks for the length; then a buffer one longer (the NUL).
+                let len = unsafe { H5Pget_virtual_filename(dcpl.id(), i, std::ptr::null_mut(), 0) };
+                if len < 0 {
+                    return Err(failed());
+                }
+                let mut buf = vec![0u8; len as usize + 1];
+                let got = unsafe {
+                    H5Pget_virtual_filename(dcpl.id(), i, buf.as_mut_ptr().cast(), buf.len())
+                };
+                if got < 0 {
+                    return Err(failed());
+                }
+                buf.truncate(len as usize);
+                Ok(String::from_utf8_lossy(&buf).into_owned())
+            })
+            .collect()
+    })
+}
+
 /// Reads one complete file of the contract.
 pub struct Reader {
     file: hdf5::File,
@@ -128,6 +220,7 @@ impl Reader {
             });
         }
         check_layout(&file, path, &meta)?;
+        check_virtual_sources(&file, path, &meta)?;
         // Cheap check that a complete file holds every image: a file cut short or written by a
         // killed older version can say complete while chunks are missing (they read as zeros).
         let images: &[&str] = match meta.kind {
@@ -174,6 +267,11 @@ impl Reader {
             });
         }
         Ok(r)
+    }
+
+    /// Whether the file holds dataset `name` (an optional one of the contract, e.g. the digests).
+    pub fn has_dataset(&self, name: &str) -> bool {
+        self.file.dataset(name).is_ok()
     }
 
     pub fn meta(&self) -> &Meta {

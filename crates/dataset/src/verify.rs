@@ -76,8 +76,11 @@ impl std::fmt::Display for VerifyReport {
     }
 }
 
+/// Whether image `slot` of `ds` is stored. A virtual dataset (`merge --virtual`) stores no
+/// chunks of its own: its shards are there (checked first), and the digests check what they hold.
 fn chunk_stored(ds: &hdf5::Dataset, slot: usize) -> bool {
-    crate::pack::chunk_info(ds, slot).is_some()
+    ds.layout() == hdf5::plist::dataset_create::Layout::Virtual
+        || crate::pack::chunk_info(ds, slot).is_some()
 }
 
 /// Checks every sample marked done in `path` (complete or not) without changing the file:
@@ -86,6 +89,7 @@ pub fn verify(path: &Path) -> Result<VerifyReport> {
     let file = crate::attrs::open_file(path)?;
     let meta = crate::attrs::meta_of(&file, path)?;
     crate::reader::check_layout(&file, path, &meta)?;
+    crate::reader::check_virtual_sources(&file, path, &meta)?;
     let complete: u8 = crate::attrs::get(&file, path, A_COMPLETE)?;
     let ds = |name: &str| {
         file.dataset(name).map_err(|_| Error::Dataset {

@@ -282,6 +282,27 @@ impl Writer {
         Ok(())
     }
 
+    /// Refuses to write `bytes` more for `slot` unless the disk keeps room to spare. libhdf5
+    /// does not survive running out of space: its failed writes and the flush at close leave
+    /// a superblock whose end-of-file address no longer covers the data, and the file cannot be
+    /// opened again. Stopping first keeps the last commit intact (see [`Error::DiskFull`]).
+    fn check_space(&self, slot: usize, bytes: usize) -> Result<()> {
+        let Some(free) = free_bytes(&self.path) else {
+            return Ok(());
+        };
+        // Twice the sample (HDF5 may place a chunk anew) and room for the commit's metadata.
+        let need = 2 * bytes as u64 + SPACE_RESERVE;
+        if free < need {
+            return Err(Error::DiskFull {
+                path: self.path.clone(),
+                slot,
+                free,
+                need,
+            });
+        }
+        Ok(())
+    }
+
     /// Writes one whole, already filtered chunk of image dataset `name` for `slot`.
     fn write_chunk(&self, name: &str, slot: usize, bytes: &[u8]) -> Result<()> {
         let ds = self.file.dataset(name).at(&self.path)?;
@@ -335,6 +356,7 @@ impl Writer {
             });
         }
         self.check_sample(slot, p.pixels, &p.truth)?;
+        self.check_space(slot, p.depth.len() + p.label.len() + p.instance.len())?;
         for (name, bytes) in [
             (DEPTH, &p.depth),
             (LABEL, &p.label),
@@ -353,6 +375,7 @@ impl Writer {
             Some(packed) => self.write_packed(slot, &packed),
             None => {
                 self.check_sample(slot, sample.depth.len(), &sample.truth)?;
+                self.check_space(slot, 6 * sample.depth.len())?;
                 self.write_image(DEPTH, slot, &sample.depth)?;
                 self.write_image(LABEL, slot, &sample.label)?;
                 self.write_image(INSTANCE, slot, &sample.instance)?;
@@ -371,6 +394,7 @@ impl Writer {
             });
         }
         self.check_slot(slot, depth.len(), DEPTH)?;
+        self.check_space(slot, 4 * depth.len())?;
         self.write_image(DEPTH, slot, depth)?;
         self.mark_done(slot, index, crate::digest::digest(Some(depth), &[]))
     }
@@ -504,6 +528,7 @@ impl Writer {
             });
         }
         self.check_slot(slot, label.len(), LABEL)?;
+        self.check_space(slot, label.len() + prob.map_or(0, |p| p.len()))?;
         let (h, w) = (self.meta.height, self.meta.width);
         self.write_image(LABEL, slot, label)?;
         if let Some(prob) = prob {
@@ -622,6 +647,19 @@ impl Drop for Writer {
     fn drop(&mut self) {
         let _ = self.commit();
     }
+}
+
+/// Free space every write leaves on the disk beyond twice the sample itself (commit metadata).
+const SPACE_RESERVE: u64 = 1 << 20;
+
+/// Bytes available to this user on the file system holding `path` (`None` where unknown).
+fn free_bytes(path: &Path) -> Option<u64> {
+    use std::os::unix::ffi::OsStrExt;
+    let c = std::ffi::CString::new(path.as_os_str().as_bytes()).ok()?;
+    // SAFETY: a NUL-terminated path and a zeroed out struct for statvfs to fill.
+    let mut st: libc::statvfs = unsafe { std::mem::zeroed() };
+    (unsafe { libc::statvfs(c.as_ptr(), &mut st) } == 0)
+        .then(|| st.f_bavail as u64 * st.f_frsize as u64)
 }
 
 /// fsync: what HDF5 handed to the kernel reaches the device (a node crash, not only a killed

@@ -101,4 +101,7 @@ pub struct EpochReport {
     /// The training files of this epoch (when they differ from the run's first `data`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub data: Option<Vec<std::path::PathBuf>>,
+    /// The input scale of this epoch (when a resume changed it).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub scale: Option<f32>,
 }

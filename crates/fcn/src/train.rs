@@ -40,6 +40,9 @@ pub struct TrainConfig {
     /// A learning rate for a resumed run (fine-tuning on new data, lower rate); a fresh run
     /// takes its rate from `optimiser`.
     pub resume_lr: Option<f64>,
+    /// A new input scale for a resumed run (fine-tuning a model at a finer resolution: the net is
+    /// fully convolutional, so the same weights run at any scale); a fresh run uses `scale`.
+    pub resume_scale: Option<f32>,
     /// Mirror half the training samples each epoch (see [`Settings::mirror`]); on a resumed run,
     /// `true` turns it on from now.
     pub mirror: bool,
@@ -69,6 +72,7 @@ impl TrainConfig {
             class_weights: data::ClassWeighting::None,
             resume: false,
             resume_lr: None,
+            resume_scale: None,
             mirror: false,
             keep_epochs: false,
             force: false,
@@ -196,6 +200,10 @@ pub fn train(cfg: &TrainConfig, device: &Device) -> Result<TrainReport> {
         config.training.mirror |= cfg.mirror;
         if let Some(lr) = cfg.resume_lr {
             config.training.optimiser = config.training.optimiser.clone().with_lr(lr);
+        }
+        if let Some(scale) = cfg.resume_scale {
+            config.factor = data::scale_factor(scale)?;
+            config.scale = scale;
         }
         let mut opt = State::new(
             config.training.optimiser.clone(),
@@ -335,6 +343,7 @@ pub fn train(cfg: &TrainConfig, device: &Device) -> Result<TrainReport> {
             val_person_iou: val.as_ref().map(|m| m.person_iou),
             lr: Some(opt.current_lr()),
             data: (cfg.data != config.data).then(|| cfg.data.clone()),
+            scale: cfg.resume_scale.map(|_| config.scale),
         };
         if cfg.progress {
             let v = match &val {

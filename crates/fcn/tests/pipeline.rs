@@ -173,6 +173,24 @@ fn training_is_reproducible_and_checkpoints_round_trip() {
         ),
         (2, 4, 2)
     );
+    // Fine-tuning at a coarser (or finer) input scale from now on: recorded in the checkpoint
+    // and the epoch's history entry, and predictions still come back at the files' size.
+    let c = TrainConfig {
+        epochs: 3,
+        resume: true,
+        resume_scale: Some(0.5),
+        ..a.clone()
+    };
+    train(&c, &Device::Cpu).unwrap();
+    let ck = Checkpoint::load(&a.out, &Device::Cpu).unwrap();
+    assert_eq!((ck.config.scale, ck.config.factor), (0.5, 2));
+    let scales: Vec<_> = ck.config.history.iter().map(|e| e.scale).collect();
+    assert_eq!(scales, [None, None, Some(0.5)]);
+    let p = Predictor::load(&a.out, &Device::Cpu)
+        .unwrap()
+        .predict(&depth, 3, 40, 30, false)
+        .unwrap();
+    assert_eq!(p.labels.len(), 3 * 40 * 30);
 }
 
 #[test]
@@ -286,6 +304,15 @@ fn cli_trains_evaluates_and_predicts_into_a_contract_file() {
         "{out}"
     );
     assert!(d.join("model/confusion.csv").exists() && d.join("model/confusion.json").exists());
+    // The shipped model (no --model) has no folder of its own: no confusion matrix, no panic.
+    let o = fcn_cli(&["eval", "--data", &s(&data)]);
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        o.status.success() && out.contains("mean IoU"),
+        "{out}{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert!(!out.contains("confusion matrix"), "{out}");
     let o = fcn_cli(&[
         "predict",
         "--model",

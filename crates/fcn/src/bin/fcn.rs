@@ -40,7 +40,8 @@ enum Cmd {
         #[arg(long, default_value_t = 8)]
         batch: usize,
         /// Input scale, 1/k (0.25 trains 640×480 files at 160×120). Default: follows the
-        /// files, the 1/k that brings their width nearest to 160 network pixels.
+        /// files, the 1/k that brings their width nearest to 160 network pixels. With --resume:
+        /// the checkpoint's scale, or this one from now on (fine-tuning at a finer resolution).
         #[arg(long)]
         scale: Option<f32>,
         #[arg(long, default_value_t = 0)]
@@ -185,6 +186,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             device,
         } => {
             let dev = fcn::device(device.device)?;
+            let scale_arg = scale;
             let scale = match scale {
                 Some(s) => s,
                 None if resume => 0.25, // the checkpoint's own scale is kept
@@ -227,6 +229,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 class_weights,
                 resume,
                 resume_lr: lr.filter(|_| resume),
+                resume_scale: scale_arg.filter(|_| resume),
                 mirror,
                 keep_epochs,
                 force,
@@ -272,10 +275,10 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             } else {
                 println!("{} images, {} pixels", r.images, r.metrics.pixels);
                 print!("{}", fcn::metrics::table(&r.metrics));
-                println!(
-                    "confusion matrix: {}",
-                    cfg.confusion_out.unwrap().join("confusion.csv").display()
-                );
+                // The shipped model has no folder to write into unless --confusion names one.
+                if let Some(dir) = &cfg.confusion_out {
+                    println!("confusion matrix: {}", dir.join("confusion.csv").display());
+                }
             }
         }
         Cmd::Predict {

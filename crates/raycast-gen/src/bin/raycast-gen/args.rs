@@ -13,6 +13,7 @@ use dataset::Compression;
 ///   raycast-gen --set 1 --n 1000 --width 160 --height 120 --out small.h5
 ///   raycast-gen preview set2.h5 --index 0..8 --out previews/
 ///   raycast-gen merge shard-*.h5 --out set2.h5
+///   raycast-gen merge --virtual shard-*.h5 --out set2.h5   (maps the shards, copies nothing)
 ///
 /// On Slurm job arrays --shard defaults to SLURM_ARRAY_TASK_ID/SLURM_ARRAY_TASK_COUNT.
 #[derive(Parser)]
@@ -36,7 +37,7 @@ pub enum Command {
         #[arg(long, default_value = "previews")]
         out: PathBuf,
     },
-    /// Join shard files of one set into a single file (a copy, ordered by sample index).
+    /// Join shard files of one set into a single file (a copy, ordered by sample index; --virtual maps them in place).
     Merge {
         /// Shard files (complete, same set, seed and camera).
         #[arg(required = true)]
@@ -47,6 +48,11 @@ pub enum Command {
         force: bool,
         #[arg(long, default_value = "gzip1")]
         compression: Compression,
+        /// Write HDF5 virtual datasets over the shards instead of copying them: instant at any
+        /// size, read by every stage and by h5py, but the shards must stay beside it (they are
+        /// named relative to --out's folder; readers refuse the file if one is missing).
+        #[arg(long = "virtual", conflicts_with = "compression")]
+        virtual_: bool,
     },
     /// Pose and shape random bodies and write pictures of them: labels rendered from the front
     /// (PNG) and the posed meshes coloured by part (PLY). Also prints the pose rejection rate.

@@ -146,16 +146,29 @@ fn main() -> ExitCode {
             out,
             force,
             compression,
+            virtual_,
         }) => {
             let paths: Vec<&Path> = shards.iter().map(|p| p.as_path()).collect();
-            let pb = bar(0, "merging");
-            let r = dataset::merge(&paths, &out, compression, force, |d, t| {
-                pb.set_length(t as u64);
-                pb.set_position(d as u64)
-            });
-            pb.finish_and_clear();
-            r.map(|_| println!("merged {} shards -> {}", shards.len(), out.display()))
-                .map_err(Into::into)
+            if virtual_ {
+                dataset::merge_virtual(&paths, &out, force)
+                    .map(|_| {
+                        println!(
+                            "mapped {} shards -> {} (virtual: keep the shards beside it)",
+                            shards.len(),
+                            out.display()
+                        )
+                    })
+                    .map_err(Into::into)
+            } else {
+                let pb = bar(0, "merging");
+                let r = dataset::merge(&paths, &out, compression, force, |d, t| {
+                    pb.set_length(t as u64);
+                    pb.set_position(d as u64)
+                });
+                pb.finish_and_clear();
+                r.map(|_| println!("merged {} shards -> {}", shards.len(), out.display()))
+                    .map_err(Into::into)
+            }
         }
         Some(Command::Body {
             n,
@@ -206,6 +219,9 @@ fn hint(e: &anyhow::Error) -> Option<&'static str> {
         dataset::Error::Incomplete { .. } => {
             Some("run the command that began it again with --resume to finish it")
         }
+        dataset::Error::DiskFull { .. } => Some(
+            "free some space (or choose another --out), then run the same command with --resume",
+        ),
         _ => None,
     }
 }
