@@ -119,3 +119,65 @@ pub fn infer_speed(
         runs: out,
     })
 }
+
+/// Training images/s over one epoch of `set.epoch_size` samples drawn on the fly
+/// (`gen_threads` generator threads) and over the same samples read from a file written
+/// first, alternating `runs` times (same network, seeds and batches: only the source differs).
+/// Returns (online, file).
+pub fn online_vs_file(
+    arch: Arch,
+    set: &crate::online::OnlineSettings,
+    batch: usize,
+    gen_threads: usize,
+    runs: usize,
+    device: &Device,
+) -> Result<(Measurement, Measurement)> {
+    let dir = std::env::temp_dir().join(format!("fcn-bench-online-{}", std::process::id()));
+    let human = crate::online::human()?;
+    let file = dir.join("samples.h5");
+    crate::online::write_samples(
+        set,
+        human,
+        set.seed,
+        set.epoch_size,
+        &file,
+        gen_threads.max(1),
+    )?;
+    let (w, h) = (set.camera_size().0, set.camera_size().1);
+    let cfg = |name: &str, online: bool| train::TrainConfig {
+        arch,
+        epochs: 1,
+        batch,
+        scale: 1.0,
+        optimiser: Optimiser::adamw(),
+        online: online.then(|| set.clone()),
+        gen_threads,
+        force: true,
+        progress: false,
+        ..train::TrainConfig::thesis(
+            if online {
+                Vec::new()
+            } else {
+                vec![file.clone()]
+            },
+            dir.join(name),
+        )
+    };
+    let (mut on, mut off) = (Vec::new(), Vec::new());
+    for _ in 0..runs.max(1) {
+        for (online, out) in [(true, &mut on), (false, &mut off)] {
+            let r = train::train(&cfg(if online { "online" } else { "file" }, online), device)?;
+            out.push(r.epochs[0].images_per_s);
+        }
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+    let m = |what, runs| Measurement {
+        arch,
+        what,
+        batch,
+        width: w,
+        height: h,
+        runs,
+    };
+    Ok((m("train online", on), m("train file", off)))
+}

@@ -80,6 +80,9 @@ pub struct Settings {
     /// Mirror half the training samples left to right (labels swap sides), drawn per epoch.
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub mirror: bool,
+    /// Trained on samples drawn on the fly (`fcn train --online`), from these settings.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub online: Option<crate::online::OnlineSettings>,
 }
 
 /// One epoch's numbers.
@@ -104,4 +107,10 @@ pub struct EpochReport {
     /// The input scale of this epoch (when a resume changed it).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub scale: Option<f32>,
+    /// Online runs: seconds the generator spent drawing this epoch's samples (beside the
+    /// optimiser), and seconds the optimiser waited for a batch.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub generation_s: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub data_wait_s: Option<f64>,
 }

@@ -439,6 +439,16 @@ pub fn flipped(seed: u64, epoch: usize, item: usize) -> bool {
 }
 
 impl Batch {
+    /// Mirrors the images that [`flipped`] picks for `(seed, epoch)` (by their `items`).
+    pub fn mirror_flipped(&mut self, mirror: Option<(u64, usize)>) {
+        let Some((seed, epoch)) = mirror else { return };
+        for k in 0..self.n {
+            if flipped(seed, epoch, self.items[k]) {
+                self.mirror(k);
+            }
+        }
+    }
+
     /// Mirrors sample `b` left to right: its pixels and its part labels (a person's left arm
     /// seen in a mirror is a right arm). Pixels without a reading stay without one.
     pub fn mirror(&mut self, b: usize) {
@@ -477,26 +487,31 @@ impl Loader {
         ahead: usize,
         mirror: Option<(u64, usize)>,
     ) -> Self {
-        let (tx, rx) = mpsc::sync_channel(ahead.max(1));
         let set = set.clone();
-        let batches = order.len().div_ceil(batch.max(1));
+        let chunks: Vec<Vec<usize>> = order.chunks(batch.max(1)).map(|c| c.to_vec()).collect();
+        let mut readers = None;
+        Self::from_fn(chunks.len(), ahead, move |k| {
+            // Readers are opened on the loader's own thread, once.
+            if readers.is_none() {
+                readers = Some(set.readers()?);
+            }
+            let mut b = set.batch(readers.as_deref().unwrap_or_default(), &chunks[k], &prep)?;
+            b.mirror_flipped(mirror);
+            Ok(b)
+        })
+    }
+
+    /// `batches` batches made by `make(0)`, `make(1)`, ... on a background thread, up to
+    /// `ahead` of the consumer; the first error ends the sequence.
+    pub fn from_fn(
+        batches: usize,
+        ahead: usize,
+        mut make: impl FnMut(usize) -> Result<Batch> + Send + 'static,
+    ) -> Self {
+        let (tx, rx) = mpsc::sync_channel(ahead.max(1));
         let handle = thread::spawn(move || {
-            let readers = match set.readers() {
-                Ok(r) => r,
-                Err(e) => {
-                    let _ = tx.send(Err(e));
-                    return;
-                }
-            };
-            for items in order.chunks(batch.max(1)) {
-                let mut b = set.batch(&readers, items, &prep);
-                if let (Ok(b), Some((seed, epoch))) = (&mut b, mirror) {
-                    for (k, &item) in items.iter().enumerate() {
-                        if flipped(seed, epoch, item) {
-                            b.mirror(k);
-                        }
-                    }
-                }
+            for k in 0..batches {
+                let b = make(k);
                 let stop = b.is_err();
                 if tx.send(b).is_err() || stop {
                     return;

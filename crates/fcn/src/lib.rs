@@ -4,6 +4,7 @@
 //! * [`data`]: files of the HDF5 contract, splits, downscaling, normalisation, prefetching batches.
 //! * [`model`]: the `thesis` network (Figure 4.1) and a `skip` variant.
 //! * [`train`], [`optim`]: the training loop, Torch7 SGD and AdamW.
+//! * [`online`]: training batches drawn by the generator on the fly (`fcn train --online`).
 //! * [`eval`]: confusion matrix, per-class table (Tables 6.1–6.4), mean IoU.
 //! * [`infer`]: masks (and probabilities) into an HDF5 predictions file, PNG previews.
 //! * [`resample`]: frames of other cameras at the model's pixel size, labels mapped back.
@@ -21,6 +22,7 @@ pub mod eval;
 pub mod infer;
 pub mod metrics;
 pub mod model;
+pub mod online;
 pub mod ops;
 pub mod optim;
 pub mod resample;

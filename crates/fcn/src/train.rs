@@ -48,6 +48,10 @@ pub struct TrainConfig {
     pub mirror: bool,
     /// Also keep each epoch's weights in `out/epoch-N/` (a later epoch is not always better).
     pub keep_epochs: bool,
+    /// Train on samples the generator draws on the fly instead of `data` (which stays empty).
+    pub online: Option<crate::online::OnlineSettings>,
+    /// Generator threads of an online run (they share the cores with the optimiser).
+    pub gen_threads: usize,
     /// Overwrite an existing checkpoint in `out`.
     pub force: bool,
     pub progress: bool,
@@ -75,6 +79,8 @@ impl TrainConfig {
             resume_scale: None,
             mirror: false,
             keep_epochs: false,
+            online: None,
+            gen_threads: 1,
             force: false,
             progress: true,
         }
@@ -150,14 +156,44 @@ pub fn train(cfg: &TrainConfig, device: &Device) -> Result<TrainReport> {
             "the batch size and the number of epochs must be at least 1".into(),
         ));
     }
-    let set = DataSet::open(&cfg.data)?;
+    // An online run resumes with the settings it began with; its validation samples are a file.
+    let online = match (cfg.resume, &cfg.online) {
+        (true, Some(_)) => match checkpoint::read_config(&cfg.out)?.training.online {
+            Some(o) => Some(o),
+            None => {
+                return Err(Error::Invalid(format!(
+                    "{} was trained on files, not online: resume it on files",
+                    cfg.out.display()
+                )))
+            }
+        },
+        (_, o) => o.clone(),
+    };
+    let (set, val_data) = match &online {
+        Some(o) => {
+            o.check()?;
+            let human = crate::online::human()?;
+            let val = crate::online::validation_file(o, human, &cfg.out, cfg.gen_threads)?;
+            let set = DataSet::open(std::slice::from_ref(&val))?;
+            let val_data = if cfg.val_data.is_empty() {
+                vec![val]
+            } else {
+                cfg.val_data.clone()
+            };
+            (set, val_data)
+        }
+        None => (DataSet::open(&cfg.data)?, cfg.val_data.clone()),
+    };
     let meta = set.meta().clone();
-    let mut train_items = range_items(&cfg.train_range, set.len(), "training range")?;
-    let (val_set, val_items) = if !cfg.val_data.is_empty() {
-        let v = DataSet::open(&cfg.val_data)?;
+    let mut train_items = match &online {
+        Some(o) => (0..o.epoch_size.min(set.len())).collect(),
+        None => range_items(&cfg.train_range, set.len(), "training range")?,
+    };
+    let (val_set, val_items) = if !val_data.is_empty() {
+        let v = DataSet::open(&val_data)?;
         if (v.meta().width, v.meta().height) != (meta.width, meta.height) {
             return Err(Error::SizeMismatch {
-                path: cfg.val_data[0].clone(),
+                path: val_data[0].clone(),
                 width: v.meta().width,
                 height: v.meta().height,
                 first: cfg.data[0].clone(),
@@ -167,7 +203,7 @@ pub fn train(cfg: &TrainConfig, device: &Device) -> Result<TrainReport> {
         }
         let items = range_items(&cfg.val_range, v.len(), "validation range")?;
         (Some(v), items)
-    } else if cfg.val_range.is_some() {
+    } else if cfg.val_range.is_some() && online.is_none() {
         let items = range_items(&cfg.val_range, set.len(), "validation range")?;
         train_items.retain(|i| !items.contains(i));
         (Some(set.clone()), items)
@@ -216,7 +252,9 @@ pub fn train(cfg: &TrainConfig, device: &Device) -> Result<TrainReport> {
         if config_path.exists() && !cfg.force {
             return Err(Error::CheckpointExists { path: config_path });
         }
-        let factor = data::scale_factor(cfg.scale)?;
+        // Online samples are drawn at the training size already.
+        let scale = if online.is_some() { 1.0 } else { cfg.scale };
+        let factor = data::scale_factor(scale)?;
         let prep = Prep {
             factor,
             norm: Normalisation::from_max_depth(meta.max_depth),
@@ -238,7 +276,7 @@ pub fn train(cfg: &TrainConfig, device: &Device) -> Result<TrainReport> {
             width: meta.width,
             height: meta.height,
             camera: Some(meta.camera()),
-            scale: cfg.scale,
+            scale,
             factor,
             normalisation: prep.norm,
             parameters: model.parameters(),
@@ -250,6 +288,7 @@ pub fn train(cfg: &TrainConfig, device: &Device) -> Result<TrainReport> {
                 seed: cfg.seed,
                 class_weights: weights,
                 mirror: cfg.mirror,
+                online: online.clone(),
             },
             epochs_done: 0,
             steps_done: 0,
@@ -291,7 +330,20 @@ pub fn train(cfg: &TrainConfig, device: &Device) -> Result<TrainReport> {
             .training
             .mirror
             .then_some((config.training.seed, epoch));
-        let loader = Loader::spawn_mirrored(&set, order, batch, prep, 3, mirror);
+        let gen_time = crate::online::GenTime::default();
+        let loader = match &online {
+            Some(o) => crate::online::loader(
+                o,
+                crate::online::human()?,
+                epoch,
+                batch,
+                prep,
+                mirror,
+                cfg.gen_threads,
+                gen_time.clone(),
+            )?,
+            None => Loader::spawn_mirrored(&set, order, batch, prep, 3, mirror),
+        };
         let bar = if cfg.progress {
             ProgressBar::new(loader.len() as u64)
         } else {
@@ -306,7 +358,12 @@ pub fn train(cfg: &TrainConfig, device: &Device) -> Result<TrainReport> {
         let start = Instant::now();
         let (mut loss_sum, mut images) = (0f64, 0usize);
         let mut recent = 0f64;
-        for (k, b) in loader.enumerate() {
+        let mut waited = 0f64;
+        let mut loader = loader.enumerate();
+        loop {
+            let t = Instant::now();
+            let Some((k, b)) = loader.next() else { break };
+            waited += t.elapsed().as_secs_f64();
             let b = b?;
             let loss = step(&model, &mut opt, &b, &weights)?;
             if !loss.is_finite() {
@@ -344,6 +401,8 @@ pub fn train(cfg: &TrainConfig, device: &Device) -> Result<TrainReport> {
             lr: Some(opt.current_lr()),
             data: (cfg.data != config.data).then(|| cfg.data.clone()),
             scale: cfg.resume_scale.map(|_| config.scale),
+            generation_s: online.as_ref().map(|_| gen_time.seconds()),
+            data_wait_s: online.as_ref().map(|_| waited),
         };
         if cfg.progress {
             let v = match &val {
@@ -356,8 +415,14 @@ pub fn train(cfg: &TrainConfig, device: &Device) -> Result<TrainReport> {
                 ),
                 None => String::new(),
             };
+            let g = match (e.generation_s, e.data_wait_s) {
+                (Some(g), Some(w)) => format!(
+                    " (online: the generator drew for {g:.1} s beside the optimiser, which waited {w:.1} s of {secs:.1} s for batches)"
+                ),
+                _ => String::new(),
+            };
             eprintln!(
-                "epoch {}: loss {:.4}, {:.1} img/s{v}",
+                "epoch {}: loss {:.4}, {:.1} img/s{g}{v}",
                 e.epoch, e.train_loss, e.images_per_s
             );
         }

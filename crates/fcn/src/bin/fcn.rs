@@ -29,8 +29,29 @@ enum Cmd {
     /// Train a network; writes model.safetensors + config.json into --out after every epoch.
     Train {
         /// Samples files (HDF5); several are read as one sequence.
-        #[arg(long, required = true, num_args = 1..)]
+        #[arg(long, required_unless_present = "online", conflicts_with = "online", num_args = 1..)]
         data: Vec<PathBuf>,
+        /// Train on samples the generator draws on the fly (a preset or TOML set: --set),
+        /// at the training resolution, never the same sample twice; held-out validation
+        /// samples from another seed are written once to OUT/online-validation.h5.
+        #[arg(long, requires = "set")]
+        online: bool,
+        /// With --online: the set to draw from (a preset such as 2 or room, or a TOML file).
+        #[arg(long)]
+        set: Option<String>,
+        /// With --online: samples per epoch.
+        #[arg(long, default_value_t = 10_000)]
+        epoch_size: usize,
+        /// With --online: held-out validation samples.
+        #[arg(long, default_value_t = 200)]
+        val_size: usize,
+        /// With --online: the training image size, WxH (default: the set's camera at the
+        /// 1/k nearest to 160 pixels wide, e.g. 160x120 for 640×480 sets).
+        #[arg(long)]
+        size: Option<String>,
+        /// With --online: generator threads beside the optimiser.
+        #[arg(long, default_value_t = 1)]
+        gen_threads: usize,
         #[arg(long)]
         out: PathBuf,
         #[arg(long, default_value = "thesis")]
@@ -157,6 +178,15 @@ enum Cmd {
         /// Use candle's own CPU kernels instead of fcn::ops (for comparison).
         #[arg(long)]
         candle_ops: bool,
+        /// Instead: training from the generator on the fly against training from a file of
+        /// the same samples (one epoch of --online-n samples of this set each, alternating).
+        #[arg(long)]
+        online: Option<String>,
+        #[arg(long, default_value_t = 96)]
+        online_n: usize,
+        /// Generator threads of the online case.
+        #[arg(long, default_value_t = 1)]
+        gen_threads: usize,
         #[command(flatten)]
         device: DeviceArg,
     },
@@ -166,6 +196,12 @@ fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.cmd {
         Cmd::Train {
             data,
+            online,
+            set,
+            epoch_size,
+            val_size,
+            size,
+            gen_threads,
             out,
             arch,
             epochs,
@@ -187,9 +223,19 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         } => {
             let dev = fcn::device(device.device)?;
             let scale_arg = scale;
+            let online = match (online, set) {
+                (true, Some(name)) => Some(online_settings(
+                    &name,
+                    size.as_deref(),
+                    seed,
+                    epoch_size,
+                    val_size,
+                )?),
+                _ => None,
+            };
             let scale = match scale {
                 Some(s) => s,
-                None if resume => 0.25, // the checkpoint's own scale is kept
+                None if resume || online.is_some() => 0.25, // the checkpoint's, or drawn at size
                 None => {
                     let first = data.first().cloned().unwrap_or_default();
                     let m = dataset::Reader::open_samples(&first)?.meta().clone();
@@ -230,6 +276,8 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 resume,
                 resume_lr: lr.filter(|_| resume),
                 resume_scale: scale_arg.filter(|_| resume),
+                online,
+                gen_threads,
                 mirror,
                 keep_epochs,
                 force,
@@ -343,12 +391,43 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             runs,
             quick,
             candle_ops,
+            online,
+            online_n,
+            gen_threads,
             device,
         } => {
             let dev = fcn::device(device.device)?;
             fcn::ops::set_fast_cpu_ops(!candle_ops);
             if cfg!(debug_assertions) {
                 eprintln!("warning: a debug build; run `cargo run -p fcn --release -- bench` for real numbers");
+            }
+            if let Some(name) = online {
+                let set = online_settings(&name, None, 0, online_n, 8)?;
+                println!(
+                    "training images/s, {name}, one epoch of {online_n} samples each, {} runs",
+                    runs
+                );
+                for a in arch {
+                    let (on, file) = bench::online_vs_file(a, &set, 8, gen_threads, runs, &dev)?;
+                    for m in [&on, &file] {
+                        let r: Vec<String> = m.runs.iter().map(|v| format!("{v:.2}")).collect();
+                        println!(
+                            "{:<7} {:<13} {:>5} {:>9} {:>10.2}  [{}]",
+                            m.arch.as_str(),
+                            m.what,
+                            m.batch,
+                            format!("{}x{}", m.width, m.height),
+                            m.median(),
+                            r.join(", ")
+                        );
+                    }
+                    println!(
+                        "{:<7} online / file: {:.2}",
+                        a.as_str(),
+                        on.median() / file.median()
+                    );
+                }
+                return Ok(());
             }
             println!(
                 "{:<7} {:<13} {:>5} {:>9} {:>10}  runs",
@@ -401,4 +480,39 @@ fn hint(e: &anyhow::Error) -> Option<&'static str> {
         }
         _ => None,
     }
+}
+
+/// The online settings of `fcn train --online --set NAME [--size WxH]`.
+fn online_settings(
+    name: &str,
+    size: Option<&str>,
+    seed: u64,
+    epoch_size: usize,
+    validation_size: usize,
+) -> anyhow::Result<fcn::online::OnlineSettings> {
+    use raycast_gen::scene::sets::SetDef;
+    let toml = name.ends_with(".toml").then(|| std::path::Path::new(name));
+    let mut set = SetDef::resolve(name, toml, None, None, None)
+        .map_err(|e| fcn::Error::Invalid(e.to_string()))?;
+    let (w, h) = match size {
+        Some(s) => s
+            .split_once(['x', '×'])
+            .and_then(|(w, h)| Some((w.trim().parse().ok()?, h.trim().parse().ok()?)))
+            .filter(|&(w, h): &(usize, usize)| w > 0 && h > 0)
+            .ok_or_else(|| {
+                fcn::Error::Invalid(format!("--size {s}: expected WxH, e.g. 160x120"))
+            })?,
+        None => {
+            let k = (1.0 / train::default_scale(set.camera.width)).round() as usize;
+            (set.camera.width / k, set.camera.height / k)
+        }
+    };
+    set.camera = set.camera.resized(w, h);
+    Ok(fcn::online::OnlineSettings {
+        set_name: name.to_string(),
+        set,
+        seed,
+        epoch_size,
+        validation_size,
+    })
 }
