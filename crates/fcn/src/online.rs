@@ -133,7 +133,6 @@ impl GenTime {
 /// picks. `time` accumulates the drawing time.
 pub fn loader(
     s: &OnlineSettings,
-    human: &'static HumanModel,
     epoch: usize,
     batch: usize,
     prep: Prep,
@@ -147,7 +146,7 @@ pub fn loader(
         .map_err(|e| Error::Invalid(e.to_string()))?;
     let n = s.epoch_size;
     let (w, h) = (s.set.camera.width, s.set.camera.height);
-    let g = Generator::new(human, s.set.clone(), s.seed).map_err(gen_error)?;
+    let g = Generator::new(human()?, s.set.clone(), s.seed).map_err(gen_error)?;
     let first = epoch as u64 * n as u64;
     let batch = batch.max(1);
     Ok(Loader::from_fn(n.div_ceil(batch), 2, move |k| {

@@ -334,7 +334,6 @@ pub fn train(cfg: &TrainConfig, device: &Device) -> Result<TrainReport> {
         let loader = match &online {
             Some(o) => crate::online::loader(
                 o,
-                crate::online::human()?,
                 epoch,
                 batch,
                 prep,
