@@ -58,6 +58,23 @@ impl Measurement {
     }
 }
 
+impl std::fmt::Display for Measurement {
+    /// One row of `fcn bench`: arch, measure, batch, size, median, then every run.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let runs: Vec<String> = self.runs.iter().map(|v| format!("{v:.2}")).collect();
+        write!(
+            f,
+            "{:<7} {:<13} {:>5} {:>9} {:>10.2}  [{}]",
+            self.arch.as_str(),
+            self.what,
+            self.batch,
+            format!("{}x{}", self.width, self.height),
+            self.median(),
+            runs.join(", ")
+        )
+    }
+}
+
 /// Training images/s: `runs` timings of `steps` SGD steps each, after one untimed warm-up step.
 pub fn train_speed(
     arch: Arch,

@@ -409,18 +409,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 );
                 for a in arch {
                     let (on, file) = bench::online_vs_file(a, &set, 8, gen_threads, runs, &dev)?;
-                    for m in [&on, &file] {
-                        let r: Vec<String> = m.runs.iter().map(|v| format!("{v:.2}")).collect();
-                        println!(
-                            "{:<7} {:<13} {:>5} {:>9} {:>10.2}  [{}]",
-                            m.arch.as_str(),
-                            m.what,
-                            m.batch,
-                            format!("{}x{}", m.width, m.height),
-                            m.median(),
-                            r.join(", ")
-                        );
-                    }
+                    println!("{on}\n{file}");
                     println!(
                         "{:<7} online / file: {:.2}",
                         a.as_str(),
@@ -441,16 +430,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 cases.push(bench::infer_speed(a, 160, 120, runs.max(5), &dev)?);
                 cases.push(bench::infer_speed(a, 640, 480, runs, &dev)?);
                 for m in cases {
-                    let runs: Vec<String> = m.runs.iter().map(|v| format!("{v:.2}")).collect();
-                    println!(
-                        "{:<7} {:<13} {:>5} {:>9} {:>10.2}  [{}]",
-                        m.arch.as_str(),
-                        m.what,
-                        m.batch,
-                        format!("{}x{}", m.width, m.height),
-                        m.median(),
-                        runs.join(", ")
-                    );
+                    println!("{m}");
                 }
             }
         }
