@@ -472,8 +472,10 @@ fn online_settings(
 ) -> anyhow::Result<fcn::online::OnlineSettings> {
     use raycast_gen::scene::sets::SetDef;
     let toml = name.ends_with(".toml").then(|| std::path::Path::new(name));
-    let mut set = SetDef::resolve(name, toml, None, None, None)
-        .map_err(|e| fcn::Error::Invalid(e.to_string()))?;
+    let mut set = SetDef::resolve(name, toml, None, None, None).map_err(|e| match e {
+        raycast_gen::Error::Invalid(why) => fcn::Error::Invalid(why),
+        e => fcn::Error::Invalid(e.to_string()),
+    })?;
     let (w, h) = match size {
         Some(s) => s
             .split_once(['x', '×'])
