@@ -147,8 +147,14 @@ if "$gen" verify shards/set2-002.h5 | grep -q "incomplete"; then
 else
   echo "slurm: task 2 was not cut short by the kill"; "$gen" verify shards/set2-002.h5; exit 1
 fi
+# Wait for the resumed run's last line: a re-queued job can be briefly invisible to squeue.
+rm -f log/task-2.out
 requeue
-sleep 1
+for i in $(seq 3000); do
+  grep -q "already present" log/task-2.out 2>/dev/null && break
+  [ "$i" = 3000 ] && { echo "slurm: the re-queued task 2 never finished"; cat log/task-2.out; exit 1; }
+  sleep 0.1
+done
 wait_gone
 echo "slurm: re-queued task 2: $(tail -1 log/task-2.out)"
 "$gen" merge --force shards/set2-*.h5 --out merged.h5 >/dev/null
