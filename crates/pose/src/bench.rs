@@ -6,6 +6,8 @@
 use std::path::Path;
 use std::time::Instant;
 
+use rayon::prelude::*;
+
 use crate::cloud::{part_clouds_of, CloudParams, Frame};
 use crate::error::{Error, Result};
 use crate::fit::{fit_parts, FitParams};
@@ -21,7 +23,11 @@ pub struct Latency {
     pub repeat: usize,
     pub network_ms: f64,
     pub split_ms: f64,
+    /// Back-projection of each person's pixels.
+    pub clouds_ms: f64,
+    /// Part fits (centre and axes).
     pub fits_ms: f64,
+    pub joints_ms: f64,
     pub total_ms: f64,
 }
 
@@ -42,11 +48,13 @@ impl std::fmt::Display for Latency {
             "  people (split of the mask)             {:7.2} ms",
             self.split_ms
         )?;
-        writeln!(
-            f,
-            "  clouds, part fits and joints           {:7.2} ms",
-            self.fits_ms
-        )?;
+        for (what, ms) in [
+            ("clouds (back-projection)", self.clouds_ms),
+            ("part fits", self.fits_ms),
+            ("joints", self.joints_ms),
+        ] {
+            writeln!(f, "  {what:<38} {ms:7.2} ms")?;
+        }
         writeln!(
             f,
             "  total                                  {:7.2} ms ({:.1} frames/s; camera rate is 30)",
@@ -76,7 +84,8 @@ pub fn frame_latency(
     let cpu = fcn::device(fcn::DeviceKind::Cpu).map_err(fcn_err)?;
     let predictor = fcn::infer::Predictor::load_or_shipped(model, &cpu).map_err(fcn_err)?;
     let max_depth = 20.0;
-    let (mut net, mut split, mut fits, mut total) = (vec![], vec![], vec![], vec![]);
+    let (mut net, mut split, mut total) = (vec![], vec![], vec![]);
+    let (mut clouds_t, mut fits_t, mut joints_t) = (vec![], vec![], vec![]);
     let mut people = 0;
     for _ in 0..repeat.max(1) {
         let t0 = Instant::now();
@@ -93,30 +102,48 @@ pub fn frame_latency(
             &SplitParams::default(),
         );
         let t2 = Instant::now();
-        for person in &found {
-            let clouds = part_clouds_of(
-                &Frame {
-                    width: w,
-                    height: h,
-                    depth: &frame.depth,
-                    label: &p.labels,
-                },
-                &k,
-                max_depth,
-                &CloudParams::default(),
-                "bench",
-                person.pixels.iter().copied(),
-            )?;
-            let skel = fit_parts(&clouds, &FitParams::default());
-            std::hint::black_box(estimate_joints(&clouds, &skel));
-        }
+        let labelled = Frame {
+            width: w,
+            height: h,
+            depth: &frame.depth,
+            label: &p.labels,
+        };
+        // Each stage over the people in parallel, as `estimate` does.
+        let clouds: Vec<_> = found
+            .par_iter()
+            .map(|person| {
+                let pixels = person.pixels.iter().copied();
+                part_clouds_of(
+                    &labelled,
+                    &k,
+                    max_depth,
+                    &CloudParams::default(),
+                    "bench",
+                    pixels,
+                )
+            })
+            .collect::<Result<_>>()?;
         let t3 = Instant::now();
+        let fitted: Vec<_> = clouds
+            .par_iter()
+            .map(|c| fit_parts(c, &FitParams::default()))
+            .collect();
+        let t4 = Instant::now();
+        let joints: Vec<_> = clouds
+            .par_iter()
+            .zip(&fitted)
+            .map(|(c, skel)| estimate_joints(c, skel))
+            .collect();
+        std::hint::black_box(joints);
+        let t5 = Instant::now();
         people = found.len();
         let ms = |a: Instant, b: Instant| (b - a).as_secs_f64() * 1e3;
         net.push(ms(t0, t1));
         split.push(ms(t1, t2));
-        fits.push(ms(t2, t3));
-        total.push(ms(t0, t3));
+        clouds_t.push(ms(t2, t3));
+        fits_t.push(ms(t3, t4));
+        joints_t.push(ms(t4, t5));
+        total.push(ms(t0, t5));
     }
     let med = |v: &mut Vec<f64>| dataset::stats::median(v).unwrap_or(f64::NAN);
     Ok(Latency {
@@ -126,7 +153,9 @@ pub fn frame_latency(
         repeat: repeat.max(1),
         network_ms: med(&mut net),
         split_ms: med(&mut split),
-        fits_ms: med(&mut fits),
+        clouds_ms: med(&mut clouds_t),
+        fits_ms: med(&mut fits_t),
+        joints_ms: med(&mut joints_t),
         total_ms: med(&mut total),
     })
 }

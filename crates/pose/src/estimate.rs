@@ -2,6 +2,7 @@
 
 use std::path::{Path, PathBuf};
 
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::cloud::CloudParams;
@@ -74,7 +75,7 @@ pub fn people_of(src: &Source, fr: &Loaded, opts: &Options) -> Result<Vec<Found>
         src.pred_path().is_none() && !src.is_frames(),
         &opts.split,
     )
-    .into_iter()
+    .into_par_iter()
     .map(|person| {
         let clouds = fr.person_clouds(meta, &person, &opts.cloud)?;
         let skeleton = fit_parts(&clouds, &opts.fit);

@@ -14,6 +14,7 @@ use std::str::FromStr;
 
 use dataset::{CLASSES, NUM_PARTS};
 use glam::{DMat3, DVec3};
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::cloud::PartClouds;
@@ -292,49 +293,75 @@ fn mahalanobis2(points: &[DVec3], centre: DVec3, cov: DMat3) -> Vec<f64> {
         .collect()
 }
 
+/// Most points the C-steps and reweighting iterate over; a bigger part is fitted on an even
+/// subsample of this many, then every point is classified once against that estimate and the
+/// kept ones fitted (FAST-MCD's remedy for big samples too). A near person's torso half has
+/// ~10,000 points at 640×480, and iterating over all of them was most of the pose stage's time.
+pub const MCD_POINTS: usize = 1500;
+
 fn robust(points: &[DVec3], params: &FitParams) -> Fit {
-    let n = points.len();
+    let step = points.len().div_ceil(MCD_POINTS).max(1);
+    let sample: Vec<DVec3>;
+    let sub = if step > 1 {
+        sample = points.iter().step_by(step).copied().collect();
+        &sample[..]
+    } else {
+        points
+    };
+    let n = sub.len();
     let h = ((params.keep * n as f64).ceil() as usize).clamp(4.min(n), n);
     let mut scratch = Vec::with_capacity(n);
     // Start from the coordinate-wise median: unlike the mean, a minority of strays cannot drag it.
     let mut col = |f: fn(&DVec3) -> f64| {
         scratch.clear();
-        scratch.extend(points.iter().map(f));
+        scratch.extend(sub.iter().map(f));
         median(&mut scratch)
     };
     let start = DVec3::new(col(|p| p.x), col(|p| p.y), col(|p| p.z));
-    let d: Vec<f64> = points.iter().map(|p| p.distance_squared(start)).collect();
+    let d: Vec<f64> = sub.iter().map(|p| p.distance_squared(start)).collect();
     let mut subset = smallest(&d, h, &mut scratch);
-    let (mut centre, mut cov, _) = moments(points, Some(&subset));
+    let (mut centre, mut cov, _) = moments(sub, Some(&subset));
     for _ in 0..params.max_iter {
-        let d = mahalanobis2(points, centre, cov);
+        let d = mahalanobis2(sub, centre, cov);
         let next = smallest(&d, h, &mut scratch);
         if next == subset {
             break;
         }
         subset = next;
-        (centre, cov, _) = moments(points, Some(&subset));
+        (centre, cov, _) = moments(sub, Some(&subset));
     }
     // Reweighting: rescale so the median distance matches a Gaussian's, keep everything inside
     // the cutoff, then refit on the kept points with their own (untrimmed) covariance until the
     // set settles. This gives back the clean points the h-subset trimmed.
-    let mut d = mahalanobis2(points, centre, cov);
+    let mut d = mahalanobis2(sub, centre, cov);
     scratch.clear();
     scratch.extend_from_slice(&d);
     let s = (median(&mut scratch) / CHI2_3_MEDIAN).max(1e-12);
     d.iter_mut().for_each(|x| *x /= s);
     let mut keep: Vec<bool> = d.iter().map(|&x| x <= params.cutoff).collect();
     for _ in 0..params.max_iter {
-        let (c, cov, n) = moments(points, Some(&keep));
+        let (c, cov, n) = moments(sub, Some(&keep));
         if n < 4 {
             break;
         }
-        let d = mahalanobis2(points, c, cov);
+        let d = mahalanobis2(sub, c, cov);
         let next: Vec<bool> = d.iter().map(|&x| x <= params.cutoff).collect();
         if next == keep {
             break;
         }
         keep = next;
+    }
+    if step > 1 {
+        // Every point against the settled estimate of the subsample.
+        let (c, cov, n) = moments(sub, Some(&keep));
+        keep = if n < 4 {
+            vec![true; points.len()]
+        } else {
+            mahalanobis2(points, c, cov)
+                .iter()
+                .map(|&x| x <= params.cutoff)
+                .collect()
+        };
     }
     fit_from(points, Some(&keep))
 }
@@ -474,6 +501,7 @@ impl Skeleton {
 /// Fits every part of a frame.
 pub fn fit_parts(clouds: &PartClouds, params: &FitParams) -> Skeleton {
     let parts = (0..NUM_PARTS)
+        .into_par_iter()
         .map(|k| {
             let pts = &clouds.parts[k];
             let fit = match params.method {

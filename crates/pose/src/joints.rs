@@ -13,7 +13,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::cloud::PartClouds;
 use crate::fit::{fit_points, FitParams, Skeleton, PART_SURFACE_DEPTH_PER_RADIUS};
-use crate::grid::{around, cell, CellMap};
+use crate::grid::Near;
 
 /// Points of two parts closer than this (metres) are where the parts meet.
 pub const CONTACT: f64 = 0.04;
@@ -126,19 +126,9 @@ fn thinned(p: &[DVec3]) -> impl Iterator<Item = &DVec3> {
 
 /// Points of `a` within [`CONTACT`] of some point of `b` (a hash grid of `b`'s points).
 fn touching(a: &[DVec3], b: &[DVec3]) -> Vec<DVec3> {
-    let mut grid: CellMap<Vec<DVec3>> = CellMap::default();
-    for p in thinned(b) {
-        grid.entry(cell(*p, CONTACT)).or_default().push(*p);
-    }
+    let near = Near::new(thinned(b).copied(), CONTACT);
     thinned(a)
-        .filter(|p| {
-            around(cell(**p, CONTACT)).any(|n| {
-                grid.get(&n).is_some_and(|v| {
-                    v.iter()
-                        .any(|q| q.distance_squared(**p) < CONTACT * CONTACT)
-                })
-            })
-        })
+        .filter(|p| near.any_within(**p))
         .copied()
         .collect()
 }
@@ -204,9 +194,9 @@ pub fn estimate_joints(clouds: &PartClouds, skel: &Skeleton) -> Vec<Joint> {
                         let far = |axis: DVec3| {
                             let mut t: Vec<f64> =
                                 pts.iter().map(|p| (*p - base).dot(axis)).collect();
-                            t.sort_by(f64::total_cmp);
                             // The far end, robust to a few stray points.
-                            t[(t.len() - 1) * 98 / 100]
+                            let at = (t.len() - 1) * 98 / 100;
+                            *t.select_nth_unstable_by(at, f64::total_cmp).1
                         };
                         // The direction of the limb's near half alone: the hand or foot at
                         // the far end bends the whole part's axis away from the forearm or shin.

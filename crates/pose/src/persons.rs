@@ -12,7 +12,7 @@ use dataset::Intrinsics;
 use glam::DVec2;
 use serde::{Deserialize, Serialize};
 
-use crate::grid::{around, cell, CellMap};
+use crate::grid::{around, cell, CellOwners};
 
 /// One person of a frame: its pixels, and the ground-truth person it is where known.
 #[derive(Debug, Clone, PartialEq)]
@@ -91,22 +91,30 @@ pub fn by_depth(
             crate::cloud::back_project(k, (i % width) as f64, (i / width) as f64, depth[i] as f64);
         DVec2::new(p.x, p.z)
     };
-    let pieces = regions(label, depth, width, max_depth, params.max_step);
     // One person per head: a region with several heads is split between them, a region with
     // none (legs below a table, a torso whose head is out of view) goes to the nearest head
     // across the floor when it is close enough, else stands alone.
-    let joined = join_close(pieces, depth, width, k, params.join_within);
-    // Head blobs over the whole frame at once, each handed to the region that holds it.
+    // The head blobs (over the whole frame at once, each handed to the region that holds it
+    // below) do not depend on the regions: both are found at once, one per core.
+    let (joined, head_blobs) = rayon::join(
+        || {
+            let pieces = regions(label, depth, width, max_depth, params.max_step);
+            join_close(pieces, depth, width, k, params.join_within)
+        },
+        || {
+            let heads: Vec<u8> = label.iter().map(|&l| matches!(l, 1 | 2) as u8).collect();
+            regions(&heads, depth, width, max_depth, params.max_step)
+        },
+    );
     let mut owner = vec![u32::MAX; label.len()];
     for (r, pixels) in joined.iter().enumerate() {
         for &i in pixels {
             owner[i] = r as u32;
         }
     }
-    let heads: Vec<u8> = label.iter().map(|&l| matches!(l, 1 | 2) as u8).collect();
     let min_head = ((params.min_share as f64 / 10.0) * label.len() as f64).ceil() as usize;
     let mut blobs: Vec<Vec<Vec<usize>>> = vec![Vec::new(); joined.len()];
-    for blob in regions(&heads, depth, width, max_depth, params.max_step) {
+    for blob in head_blobs {
         if let Some(&r) = blob.first().map(|&i| &owner[i]) {
             if r != u32::MAX && blob.len() >= min_head.max(1) {
                 blobs[r as usize].push(blob);
@@ -137,7 +145,7 @@ pub fn by_depth(
             _ => alone.push(r),
         }
     }
-    let mut people: Vec<Person> = headed
+    let kept: Vec<Vec<usize>> = headed
         .into_iter()
         .map(|h| h.1)
         .chain(alone)
@@ -148,14 +156,27 @@ pub fn by_depth(
             let core = p.iter().filter(|&&i| (1..=4).contains(&label[i])).count();
             core as f64 >= CORE_SHARE * p.len() as f64
         })
-        .map(|mut pixels| {
-            pixels.sort_unstable();
-            Person {
-                pixels,
-                truth: None,
-            }
+        .collect();
+    // Each person's pixels in image order: one pass over a per-pixel owner map is cheaper
+    // than sorting every list.
+    owner.fill(u32::MAX);
+    for (r, pixels) in kept.iter().enumerate() {
+        for &i in pixels {
+            owner[i] = r as u32;
+        }
+    }
+    let mut people: Vec<Person> = kept
+        .iter()
+        .map(|p| Person {
+            pixels: Vec::with_capacity(p.len()),
+            truth: None,
         })
         .collect();
+    for (i, &r) in owner.iter().enumerate() {
+        if r != u32::MAX {
+            people[r as usize].pixels.push(i);
+        }
+    }
     people.sort_by_key(|p| std::cmp::Reverse(p.pixels.len()));
     people
 }
@@ -236,29 +257,35 @@ fn join_close(
         }
         a
     }
-    let mut grid: CellMap<usize> = CellMap::default();
-    for (r, pixels) in regions.iter().enumerate() {
-        // Every 4th pixel: still ~1 cm apart at 2 m, far finer than the cubes.
-        for &i in pixels.iter().step_by(4) {
-            let z = depth[i] as f64;
-            let p = crate::cloud::back_project(k, (i % width) as f64, (i / width) as f64, z);
-            let c = cell(p, cube as f64);
-            let owner = *grid.entry(c).or_insert(r);
-            if owner != r {
-                let (a, b) = (root(&mut parent, owner), root(&mut parent, r));
-                parent[a.max(b)] = a.min(b);
-            }
+    // Every 4th pixel: still ~1 cm apart at 2 m, far finer than the cubes.
+    let sampled: Vec<([i32; 3], u32)> = regions
+        .iter()
+        .enumerate()
+        .flat_map(|(r, pixels)| {
+            pixels.iter().step_by(4).map(move |&i| {
+                let z = depth[i] as f64;
+                let p = crate::cloud::back_project(k, (i % width) as f64, (i / width) as f64, z);
+                (cell(p, cube as f64), r as u32)
+            })
+        })
+        .collect();
+    let cells: Vec<[i32; 3]> = sampled.iter().map(|s| s.0).collect();
+    let mut grid = CellOwners::new(&cells);
+    let union = |parent: &mut [usize], o: u32, r: u32| {
+        let (a, b) = (root(parent, o as usize), root(parent, r as usize));
+        if a != b {
+            parent[a.max(b)] = a.min(b);
         }
+    };
+    for (c, r) in sampled {
+        let owner = grid.claim(c, r);
+        union(&mut parent, owner, r);
     }
     // Neighbouring cubes of different regions join them too.
-    let cells: Vec<([i32; 3], usize)> = grid.iter().map(|(&c, &r)| (c, r)).collect();
-    for (c, r) in cells {
+    for &(c, r) in &grid.occupied {
         for n in around(c) {
-            if let Some(&o) = grid.get(&n) {
-                let (a, b) = (root(&mut parent, o), root(&mut parent, r));
-                if a != b {
-                    parent[a.max(b)] = a.min(b);
-                }
+            if let Some(o) = grid.get(n) {
+                union(&mut parent, o, r);
             }
         }
     }
@@ -272,7 +299,11 @@ fn join_close(
 }
 
 /// 4-connected regions of labelled pixels whose neighbouring depths differ by at most
-/// `max_step`.
+/// `max_step`, in the order of their first pixel, each listing its pixels in image order.
+///
+/// Two-pass labelling (one raster pass joining each pixel to its left and upper neighbours
+/// with union-find, one pass gathering): half the neighbour checks of a flood fill and no
+/// stack, which made the split of a 640×480 frame faster.
 fn regions(
     label: &[u8],
     depth: &[f32],
@@ -280,41 +311,56 @@ fn regions(
     max_depth: f32,
     max_step: f32,
 ) -> Vec<Vec<usize>> {
-    let n = label.len();
+    const NONE: u32 = u32::MAX;
     let valid = |i: usize| label[i] > 0 && depth[i] > 0.0 && depth[i] < max_depth;
-    let mut seen = vec![false; n];
-    let mut out = Vec::new();
-    let mut stack = Vec::new();
-    for start in 0..n {
-        if seen[start] || !valid(start) {
+    let mut id = vec![NONE; label.len()];
+    let mut parent: Vec<u32> = Vec::new();
+    fn root(parent: &mut [u32], mut a: u32) -> u32 {
+        while parent[a as usize] != a {
+            parent[a as usize] = parent[parent[a as usize] as usize];
+            a = parent[a as usize];
+        }
+        a
+    }
+    for i in 0..label.len() {
+        if !valid(i) {
             continue;
         }
-        seen[start] = true;
-        stack.push(start);
-        let mut pixels = Vec::new();
-        while let Some(i) = stack.pop() {
-            pixels.push(i);
-            let (x, z) = (i % width, depth[i]);
-            let mut visit = |j: usize| {
-                if !seen[j] && valid(j) && (depth[j] - z).abs() <= max_step {
-                    seen[j] = true;
-                    stack.push(j);
-                }
-            };
-            if x > 0 {
-                visit(i - 1);
+        let z = depth[i];
+        let joins = |j: usize, id: &[u32]| id[j] != NONE && (depth[j] - z).abs() <= max_step;
+        let left = (i % width > 0 && joins(i - 1, &id)).then(|| id[i - 1]);
+        let up = (i >= width && joins(i - width, &id)).then(|| id[i - width]);
+        id[i] = match (left, up) {
+            (Some(l), Some(u)) => {
+                let (a, b) = (root(&mut parent, l), root(&mut parent, u));
+                // The older label is the root: regions keep the order of their first pixel.
+                parent[a.max(b) as usize] = a.min(b);
+                a.min(b)
             }
-            if x + 1 < width {
-                visit(i + 1);
+            (Some(l), None) | (None, Some(l)) => l,
+            (None, None) => {
+                parent.push(parent.len() as u32);
+                parent.len() as u32 - 1
             }
-            if i >= width {
-                visit(i - width);
-            }
-            if i + width < n {
-                visit(i + width);
-            }
+        };
+    }
+    // Roots to region numbers in the order of their first pixel (a root is its set's oldest
+    // label, and labels are handed out in image order).
+    let mut region = vec![NONE; parent.len()];
+    let mut count = 0u32;
+    for l in 0..parent.len() as u32 {
+        let r = root(&mut parent, l);
+        if region[r as usize] == NONE {
+            region[r as usize] = count;
+            count += 1;
         }
-        out.push(pixels);
+        region[l as usize] = region[r as usize];
+    }
+    let mut out: Vec<Vec<usize>> = vec![Vec::new(); count as usize];
+    for (i, &l) in id.iter().enumerate() {
+        if l != NONE {
+            out[region[l as usize] as usize].push(i);
+        }
     }
     out
 }
