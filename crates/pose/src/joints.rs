@@ -7,6 +7,12 @@
 //! measured share of the way to the part's far end (the hand and the foot carry the labels of
 //! the lower arm and leg). Both are moved from the visible surface into the body like the
 //! surface fit's centres. The head is the head halves' centre.
+//!
+//! On predicted masks the boundary between two limb parts is ragged (labels mix over a band),
+//! so the contact alone strays there: the elbow also uses the forearm's end along its fitted
+//! axis, and the knee is the thigh's end (measured on held-out predicted masks, README
+//! "Joints"). Every joint carries a confidence: how well the contact and the two parts' axis
+//! ends agree, which ranks joints for average precision far better than their point counts.
 
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
@@ -23,11 +29,24 @@ pub const CONTACT: f64 = 0.04;
 pub enum Rule {
     /// The centre of the head halves (classes 1 and 2).
     HeadCentre,
-    /// Where the parts of the first list meet those of the second.
-    Between(&'static [u8], &'static [u8]),
+    /// Where the parts of the first list meet those of the second, placed as `at` says.
+    Between(&'static [u8], &'static [u8], Place),
     /// On the axis of `part`, from joint `from` (an index into [`JOINTS`]) a share of the way to
     /// the part's far end.
     Beyond { part: u8, from: usize, share: f64 },
+}
+
+/// Where a joint between two parts is placed.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Place {
+    /// The contact of the two clouds.
+    Contact,
+    /// Halfway between the contact and the second part's end toward the first (its axis end
+    /// at half its length from its centre): the elbow.
+    ContactAndSecondEnd,
+    /// The first part's end toward the second: the knee (the thigh is long, straight and
+    /// well labelled; the knee's contact band is not).
+    FirstEnd,
 }
 
 /// One joint: its name, the generator's bone whose head is its ground truth (the head joint's
@@ -51,11 +70,31 @@ pub const ANKLE_SHARE: f64 = 0.82;
 /// The joints, in output order. Left is the person's left (odd classes).
 pub const JOINTS: [JointDef; 14] = [
     j("head", "", Rule::HeadCentre),
-    j("neck", "neck_01", Rule::Between(&[1, 2], &[3, 4])),
-    j("shoulder_left", "upperarm_l", Rule::Between(&[3], &[5])),
-    j("shoulder_right", "upperarm_r", Rule::Between(&[4], &[6])),
-    j("elbow_left", "lowerarm_l", Rule::Between(&[5], &[7])),
-    j("elbow_right", "lowerarm_r", Rule::Between(&[6], &[8])),
+    j(
+        "neck",
+        "neck_01",
+        Rule::Between(&[1, 2], &[3, 4], Place::Contact),
+    ),
+    j(
+        "shoulder_left",
+        "upperarm_l",
+        Rule::Between(&[3], &[5], Place::Contact),
+    ),
+    j(
+        "shoulder_right",
+        "upperarm_r",
+        Rule::Between(&[4], &[6], Place::Contact),
+    ),
+    j(
+        "elbow_left",
+        "lowerarm_l",
+        Rule::Between(&[5], &[7], Place::ContactAndSecondEnd),
+    ),
+    j(
+        "elbow_right",
+        "lowerarm_r",
+        Rule::Between(&[6], &[8], Place::ContactAndSecondEnd),
+    ),
     j(
         "wrist_left",
         "hand_l",
@@ -74,10 +113,26 @@ pub const JOINTS: [JointDef; 14] = [
             share: WRIST_SHARE,
         },
     ),
-    j("hip_left", "thigh_l", Rule::Between(&[3], &[9])),
-    j("hip_right", "thigh_r", Rule::Between(&[4], &[10])),
-    j("knee_left", "calf_l", Rule::Between(&[9], &[11])),
-    j("knee_right", "calf_r", Rule::Between(&[10], &[12])),
+    j(
+        "hip_left",
+        "thigh_l",
+        Rule::Between(&[3], &[9], Place::Contact),
+    ),
+    j(
+        "hip_right",
+        "thigh_r",
+        Rule::Between(&[4], &[10], Place::Contact),
+    ),
+    j(
+        "knee_left",
+        "calf_l",
+        Rule::Between(&[9], &[11], Place::FirstEnd),
+    ),
+    j(
+        "knee_right",
+        "calf_r",
+        Rule::Between(&[10], &[12], Place::FirstEnd),
+    ),
     j(
         "ankle_left",
         "foot_l",
@@ -104,9 +159,14 @@ pub struct Joint {
     pub name: String,
     /// Camera frame, metres; `None` where the parts it needs were not seen.
     pub position: Option<[f64; 3]>,
-    /// How many points support it (contact points, or the part's points); ranks joints for
-    /// average precision.
+    /// How many points support it (contact points, or the part's points).
     pub support: usize,
+    /// 0..1; ranks joints for average precision. Between two parts: 1 / (1 + d / 0.1 m), d
+    /// the disagreement of the contact with the parts' axis ends (see [`agreement`]); at a
+    /// free end: that of the joint it is measured from times its part's fit's; the head:
+    /// n / (n + 100) of its n points.
+    #[serde(default)]
+    pub confidence: f64,
 }
 
 impl Joint {
@@ -118,6 +178,28 @@ impl Joint {
 /// Most points of a part the contact search looks at: an even subsample of larger parts (the
 /// contact's mean hardly moves, and a torso at 1 m has 30,000 points).
 const CONTACT_SAMPLE: usize = 600;
+
+/// The ends of parts `a` and `b` that face each other: each fitted centre moved half the
+/// part's length along its axis toward the other's centre. `None` unless both were fitted.
+fn facing_ends(skel: &Skeleton, a: u8, b: u8) -> Option<(DVec3, DVec3)> {
+    let (pa, pb) = (skel.part(a), skel.part(b));
+    let (ca, xa, ha) = (pa.centre()?, pa.axis()?, pa.half_length?);
+    let (cb, xb, hb) = (pb.centre()?, pb.axis()?, pb.half_length?);
+    let toward = |x: DVec3, from: DVec3, to: DVec3| if (to - from).dot(x) < 0.0 { -x } else { x };
+    Some((ca + toward(xa, ca, cb) * ha, cb + toward(xb, cb, ca) * hb))
+}
+
+/// Disagreement (metres) of three estimates of one joint that fail in different ways: the
+/// contact of the clouds against the midpoint of the facing axis ends, plus the gap between
+/// those ends, as a confidence 1 / (1 + d / 0.1 m). Without both fits, d counts as 0.2 m.
+/// On predicted masks of held-out files this ranked elbows and knees for average precision
+/// 0.1–0.2 better than the contact's point count, and torso joints about as well.
+fn agreement(contact: DVec3, ends: Option<(DVec3, DVec3)>) -> f64 {
+    let d = ends.map_or(0.2, |(ea, eb)| {
+        contact.distance((ea + eb) / 2.0) + ea.distance(eb)
+    });
+    1.0 / (1.0 + d / 0.1)
+}
 
 /// Every `k`-th point, so that at most [`CONTACT_SAMPLE`] remain.
 fn thinned(p: &[DVec3]) -> impl Iterator<Item = &DVec3> {
@@ -153,32 +235,41 @@ fn inward(skel: &Skeleton, class: u8, at: DVec3) -> DVec3 {
 pub fn estimate_joints(clouds: &PartClouds, skel: &Skeleton) -> Vec<Joint> {
     let mut out: Vec<Joint> = Vec::with_capacity(JOINTS.len());
     for def in &JOINTS {
-        let (position, support) = match def.rule {
+        let (position, support, confidence) = match def.rule {
             Rule::HeadCentre => {
                 let c: Vec<DVec3> = [1u8, 2]
                     .iter()
                     .filter_map(|&c| skel.part(c).centre())
                     .collect();
                 let n = clouds.part(1).len() + clouds.part(2).len();
+                // By its points, which ranked heads better than their fits' confidence.
+                let conf = n as f64 / (n as f64 + 100.0);
                 match c.len() {
-                    0 => (None, 0),
-                    k => (Some(c.iter().sum::<DVec3>() / k as f64), n),
+                    0 => (None, 0, 0.0),
+                    k => (Some(c.iter().sum::<DVec3>() / k as f64), n, conf),
                 }
             }
-            Rule::Between(a, b) => {
+            Rule::Between(a, b, place) => {
                 let pa: Vec<DVec3> = a.iter().flat_map(|&c| clouds.part(c)).copied().collect();
                 let pb: Vec<DVec3> = b.iter().flat_map(|&c| clouds.part(c)).copied().collect();
                 let mut contact = touching(&pa, &pb);
                 contact.extend(touching(&pb, &pa));
                 if contact.is_empty() {
-                    (None, 0)
+                    (None, 0, 0.0)
                 } else {
                     let m = contact.iter().sum::<DVec3>() / contact.len() as f64;
                     // Into the thinner of the two parts (the joint sits inside both).
                     let (ca, cb) = (a[0], b[0]);
                     let (da, db) = (inward(skel, ca, m), inward(skel, cb, m));
                     let d = if da.length() < db.length() { da } else { db };
-                    (Some(m + d), contact.len())
+                    let contact_at = m + d;
+                    let ends = facing_ends(skel, ca, cb);
+                    let at = match (place, ends) {
+                        (Place::ContactAndSecondEnd, Some((_, eb))) => (contact_at + eb) / 2.0,
+                        (Place::FirstEnd, Some((ea, _))) => ea,
+                        _ => contact_at,
+                    };
+                    (Some(at), contact.len(), agreement(contact_at, ends))
                 }
             }
             Rule::Beyond { part, from, share } => {
@@ -212,9 +303,11 @@ pub fn estimate_joints(clouds: &PartClouds, skel: &Skeleton) -> Vec<Joint> {
                             .map(|f| f.axis())
                             .map(|a| if a.dot(axis) < 0.0 { -a } else { a })
                             .unwrap_or(axis);
-                        (Some(base + axis * far(axis) * share), pts.len())
+                        // As sure as the joint it starts from and the part's axis.
+                        let conf = out[from].confidence * skel.part(part).confidence;
+                        (Some(base + axis * far(axis) * share), pts.len(), conf)
                     }
-                    _ => (None, 0),
+                    _ => (None, 0, 0.0),
                 }
             }
         };
@@ -222,6 +315,7 @@ pub fn estimate_joints(clouds: &PartClouds, skel: &Skeleton) -> Vec<Joint> {
             name: def.name.into(),
             position: position.map(|p: DVec3| p.to_array()),
             support,
+            confidence,
         });
     }
     out

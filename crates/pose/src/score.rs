@@ -196,16 +196,16 @@ pub struct JointSummary {
     pub found: usize,
     pub precision: Option<f64>,
     pub recall: Option<f64>,
-    /// Average precision, estimates ranked by their support.
+    /// Average precision, estimates ranked by their confidence.
     pub average_precision: Option<f64>,
     pub error_mean_mm: Option<f64>,
     pub error_median_mm: Option<f64>,
 }
 
-/// Per joint: (support, error in metres) of every estimate, and the truths count.
+/// Per joint: (confidence, error in metres) of every estimate, and the truths count.
 #[derive(Debug, Clone, Default)]
 struct JointTally {
-    hits: Vec<(usize, f64)>,
+    hits: Vec<(f64, f64)>,
     truths: usize,
 }
 
@@ -213,7 +213,7 @@ impl JointTally {
     fn summary(&self, name: &str) -> JointSummary {
         let found = self.hits.iter().filter(|h| h.1 <= JOINT_HIT_M).count();
         let mut ranked = self.hits.clone();
-        ranked.sort_by(|a, b| b.0.cmp(&a.0));
+        ranked.sort_by(|a, b| b.0.total_cmp(&a.0));
         let (mut tp, mut ap) = (0usize, 0.0);
         for (i, h) in ranked.iter().enumerate() {
             if h.1 <= JOINT_HIT_M {
@@ -300,7 +300,9 @@ pub fn score_file(data: &Path, pred: Option<&Path>, opts: &Options) -> Result<Sc
                 tallies[j].truths += 1;
                 if let Some(f) = mine {
                     if let Some(e) = f.joints[j].position() {
-                        tallies[j].hits.push((f.joints[j].support, e.distance(t)));
+                        tallies[j]
+                            .hits
+                            .push((f.joints[j].confidence, e.distance(t)));
                     }
                 }
             }
