@@ -50,11 +50,87 @@ pub struct Measurement {
     pub height: usize,
     /// Per-run values (images/s for training, ms per image for inference).
     pub runs: Vec<f64>,
+    /// The process's peak resident memory during the case (MB), where Linux tells it.
+    pub peak_rss_mb: Option<f64>,
 }
 
 impl Measurement {
     pub fn median(&self) -> f64 {
         median(&self.runs)
+    }
+
+    /// How many times better than `base` (same case): images/s over images/s for training,
+    /// ms over ms for inference, so that above 1 is always fcn ahead.
+    pub fn ratio_to(&self, base: &BaselineCase) -> f64 {
+        if self.what.starts_with("infer") {
+            base.median / self.median()
+        } else {
+            self.median() / base.median
+        }
+    }
+}
+
+/// Peak RSS from here on: Linux resets the high-water mark when "5" is written to
+/// /proc/self/clear_refs, so each case reports its own peak, not the largest so far.
+pub fn reset_peak_rss() {
+    let _ = std::fs::write("/proc/self/clear_refs", "5");
+}
+
+/// The process's peak resident memory since [`reset_peak_rss`], MB (`VmHWM`).
+pub fn peak_rss_mb() -> Option<f64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
+    let kb: f64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb / 1024.0)
+}
+
+/// PyTorch's figures for the cases of `fcn bench`, measured by `tools/pytorch-bench.py` and
+/// kept, dated, in `crates/fcn/baselines/pytorch-cpu.toml` (the bench cannot call PyTorch).
+#[derive(Debug, Clone, serde::Deserialize)]
+pub struct Baseline {
+    pub measured: String,
+    pub torch: String,
+    pub threads: usize,
+    /// Where and how it was measured.
+    pub machine: String,
+    #[serde(rename = "case")]
+    pub cases: Vec<BaselineCase>,
+}
+
+/// One case of [`Baseline`].
+#[derive(Debug, Clone, serde::Deserialize)]
+pub struct BaselineCase {
+    pub arch: String,
+    /// "train" or "infer".
+    pub what: String,
+    pub batch: usize,
+    pub width: usize,
+    pub height: usize,
+    /// images/s for training, ms per image for inference.
+    pub median: f64,
+    pub runs: Vec<f64>,
+    pub peak_rss_mb: f64,
+}
+
+impl Baseline {
+    /// The stored PyTorch CPU figures.
+    pub fn pytorch_cpu() -> Self {
+        toml::from_str(include_str!("../baselines/pytorch-cpu.toml"))
+            .expect("crates/fcn/baselines/pytorch-cpu.toml parses (a unit test checks it)")
+    }
+
+    /// The stored figure for `m`'s case, if any.
+    pub fn case_of(&self, m: &Measurement) -> Option<&BaselineCase> {
+        let what = if m.what.starts_with("infer") {
+            "infer"
+        } else {
+            "train"
+        };
+        self.cases.iter().find(|c| {
+            c.arch == m.arch.as_str()
+                && c.what == what
+                && (c.batch, c.width, c.height) == (m.batch, m.width, m.height)
+        })
     }
 }
 
@@ -89,6 +165,7 @@ pub fn train_speed(
     let mut opt = State::new(Optimiser::thesis().with_lr(0.01), 0, &model.varmap);
     let b = synthetic_batch(batch, w, h);
     let weights = [1.0f32; NUM_CLASSES];
+    reset_peak_rss();
     train::step(&model, &mut opt, &b, &weights)?;
     let mut out = Vec::new();
     for _ in 0..runs {
@@ -106,6 +183,7 @@ pub fn train_speed(
         width: w,
         height: h,
         runs: out,
+        peak_rss_mb: peak_rss_mb(),
     })
 }
 
@@ -120,6 +198,7 @@ pub fn infer_speed(
     let model = Model::new(arch, device, 0)?;
     let b = synthetic_batch(1, w, h);
     let x = b.input_tensor(device)?;
+    reset_peak_rss();
     crate::infer::argmax(&model, &x)?;
     let mut out = Vec::new();
     for _ in 0..runs {
@@ -134,6 +213,7 @@ pub fn infer_speed(
         width: w,
         height: h,
         runs: out,
+        peak_rss_mb: peak_rss_mb(),
     })
 }
 
@@ -195,6 +275,40 @@ pub fn online_vs_file(
         width: w,
         height: h,
         runs,
+        peak_rss_mb: None,
     };
     Ok((m("train online", on), m("train file", off)))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The stored table parses and covers every case `fcn bench` runs.
+    #[test]
+    fn the_pytorch_table_covers_every_case() {
+        let b = Baseline::pytorch_cpu();
+        for arch in [Arch::Thesis, Arch::Skip] {
+            for (what, batch, w, h) in [
+                ("train img/s", 8, 160, 120),
+                ("train img/s", 2, 640, 480),
+                ("infer ms/img", 1, 160, 120),
+                ("infer ms/img", 1, 640, 480),
+            ] {
+                let m = Measurement {
+                    arch,
+                    what,
+                    batch,
+                    width: w,
+                    height: h,
+                    runs: vec![1.0],
+                    peak_rss_mb: None,
+                };
+                let c = b
+                    .case_of(&m)
+                    .unwrap_or_else(|| panic!("no {arch:?} {what} {w}x{h}"));
+                assert!(c.median > 0.0 && c.peak_rss_mb > 0.0);
+            }
+        }
+    }
 }

@@ -178,6 +178,9 @@ enum Cmd {
         /// Use candle's own CPU kernels instead of fcn::ops (for comparison).
         #[arg(long)]
         candle_ops: bool,
+        /// 3×3 convolutions by im2col + gemm instead of Winograd F(2×2, 3×3) (for comparison).
+        #[arg(long)]
+        im2col: bool,
         /// Instead: training from the generator on the fly against training from a file of
         /// the same samples (one epoch of --online-n samples of this set each, alternating).
         #[arg(long)]
@@ -391,6 +394,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             runs,
             quick,
             candle_ops,
+            im2col,
             online,
             online_n,
             gen_threads,
@@ -398,6 +402,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         } => {
             let dev = fcn::device(device.device)?;
             fcn::ops::set_fast_cpu_ops(!candle_ops);
+            fcn::ops::winograd::set_enabled(!im2col);
             if cfg!(debug_assertions) {
                 eprintln!("warning: a debug build; run `cargo run -p fcn --release -- bench` for real numbers");
             }
@@ -418,9 +423,22 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 }
                 return Ok(());
             }
+            let base = bench::Baseline::pytorch_cpu();
             println!(
-                "{:<7} {:<13} {:>5} {:>9} {:>10}  runs",
-                "arch", "measure", "batch", "size", "median"
+                "PyTorch figures: {} CPU, {} threads, measured {} ({}); from crates/fcn/baselines/pytorch-cpu.toml",
+                base.torch, base.threads, base.measured, base.machine
+            );
+            println!(
+                "{:<7} {:<13} {:>5} {:>9} {:>10} {:>9} {:>8} {:>9} {:>9}  runs",
+                "arch",
+                "measure",
+                "batch",
+                "size",
+                "median",
+                "pytorch",
+                "ratio",
+                "rss MB",
+                "torch MB"
             );
             for a in arch {
                 let mut cases = vec![bench::train_speed(a, 8, 160, 120, 3, runs, &dev)?];
@@ -430,9 +448,27 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 cases.push(bench::infer_speed(a, 160, 120, runs.max(5), &dev)?);
                 cases.push(bench::infer_speed(a, 640, 480, runs, &dev)?);
                 for m in cases {
-                    println!("{m}");
+                    let b = base.case_of(&m);
+                    let cell = |v: Option<f64>, digits: usize| {
+                        v.map_or("–".to_string(), |v| format!("{v:.digits$}"))
+                    };
+                    let runs: Vec<String> = m.runs.iter().map(|v| format!("{v:.2}")).collect();
+                    println!(
+                        "{:<7} {:<13} {:>5} {:>9} {:>10.2} {:>9} {:>8} {:>9} {:>9}  [{}]",
+                        m.arch.as_str(),
+                        m.what,
+                        m.batch,
+                        format!("{}x{}", m.width, m.height),
+                        m.median(),
+                        cell(b.map(|b| b.median), 2),
+                        cell(b.map(|b| m.ratio_to(b)), 2) + "×",
+                        cell(m.peak_rss_mb, 0),
+                        cell(b.map(|b| b.peak_rss_mb), 0),
+                        runs.join(", ")
+                    );
                 }
             }
+            println!("ratio: above 1 is fcn ahead (training images/s over PyTorch's; inference PyTorch's ms over fcn's)");
         }
     }
     Ok(())

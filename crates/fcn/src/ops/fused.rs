@@ -1,5 +1,5 @@
-//! Stride-1 convolution with fused bias and optional ReLU, tiled so the im2col buffer stays in
-//! cache, and a fused log-softmax + weighted NLL loss, as candle CustomOps.
+//! Stride-1 convolution with fused bias and optional ReLU (3×3 kernels with enough channels by
+//! Winograd, [`super::winograd`]; the rest tiled so the im2col buffer stays in cache), and a fused log-softmax + weighted NLL loss, as candle CustomOps.
 //!
 //! The convolution runs over (image, band of output rows) tasks on rayon, each with a
 //! thread-local column buffer of at most [`TILE_FLOATS`] and a single-threaded gemm whose
@@ -15,6 +15,7 @@ use rayon::prelude::*;
 use super::deconv::f32s;
 use super::gemm::{matmul_ptr, matmul_rs, Mat};
 use super::im2col::{im2col_rows, Geom};
+use super::winograd;
 
 /// Target size of one band's column buffer, in floats (640 KiB: well inside a 2 MiB L2).
 const TILE_FLOATS: usize = 160 * 1024;
@@ -61,6 +62,9 @@ pub fn conv_fwd(
     bias: Option<&[f32]>,
     relu: bool,
 ) -> (Vec<f32>, usize, usize) {
+    if winograd::eligible(n, (c, h, w), o, k, pad) {
+        return winograd::conv3x3_fwd(x, (n, c, h, w), wt, o, pad, bias, relu);
+    }
     let g = Geom::conv(c, h, w, k, 1, pad);
     let p = g.cols();
     let mut y = vec![0f32; n * o * p];
@@ -120,6 +124,9 @@ fn conv_bwd_weight(
     k: usize,
     pad: usize,
 ) -> Vec<f32> {
+    if winograd::eligible(n, (c, h, w), o, k, pad) {
+        return winograd::conv3x3_bwd_weight(x, (n, c, h, w), dy, o, pad);
+    }
     let g = Geom::conv(c, h, w, k, 1, pad);
     let (p, r) = (g.cols(), g.rows());
     let direct = k == 1 && pad == 0;

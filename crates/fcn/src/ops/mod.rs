@@ -8,6 +8,7 @@ pub mod fused;
 pub mod gemm;
 pub mod im2col;
 pub mod pool;
+pub mod winograd;
 
 use std::cell::Cell;
 
@@ -208,6 +209,9 @@ mod tests {
             (2, 3, 4, 9, 7, 3, 1),
             (1, 1, 8, 20, 12, 3, 1),
             (1, 64, 5, 30, 40, 3, 1),
+            // Winograd: enough channels on both sides, odd sizes, both paddings.
+            (2, 32, 40, 30, 34, 3, 1),
+            (1, 64, 32, 30, 44, 3, 0),
             (3, 6, 3, 5, 4, 1, 0),
             (1, 2, 3, 6, 5, 3, 0),
         ] {
