@@ -281,9 +281,11 @@ fn join_close(
         let owner = grid.claim(c, r);
         union(&mut parent, owner, r);
     }
-    // Neighbouring cubes of different regions join them too.
+    // Neighbouring cubes of different regions join them too. Joining is symmetric, so each
+    // cell looks at the half of its 26 neighbours that lie "after" it (the other half look
+    // at it).
     for &(c, r) in &grid.occupied {
-        for n in around(c) {
+        for n in around(c).skip(14) {
             if let Some(o) = grid.get(n) {
                 union(&mut parent, o, r);
             }
