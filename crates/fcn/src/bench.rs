@@ -134,20 +134,46 @@ impl Baseline {
     }
 }
 
-impl std::fmt::Display for Measurement {
-    /// One row of `fcn bench`: arch, measure, batch, size, median, then every run.
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        let runs: Vec<String> = self.runs.iter().map(|v| format!("{v:.2}")).collect();
-        write!(
-            f,
-            "{:<7} {:<13} {:>5} {:>9} {:>10.2}  [{}]",
+impl Measurement {
+    /// arch, measure, batch, size and median, in `fcn bench`'s columns.
+    fn head(&self) -> String {
+        format!(
+            "{:<7} {:<13} {:>5} {:>9} {:>10.2}",
             self.arch.as_str(),
             self.what,
             self.batch,
             format!("{}x{}", self.width, self.height),
-            self.median(),
-            runs.join(", ")
+            self.median()
         )
+    }
+
+    fn runs_list(&self) -> String {
+        let runs: Vec<String> = self.runs.iter().map(|v| format!("{v:.2}")).collect();
+        runs.join(", ")
+    }
+
+    /// One row of `fcn bench` with the stored figure of the same case (if any), the ratio and
+    /// both peak RSS, then every run.
+    pub fn compared(&self, base: Option<&BaselineCase>) -> String {
+        let cell = |v: Option<f64>, digits: usize| {
+            v.map_or("–".to_string(), |v| format!("{v:.digits$}"))
+        };
+        format!(
+            "{} {:>9} {:>8} {:>9} {:>9}  [{}]",
+            self.head(),
+            cell(base.map(|b| b.median), 2),
+            cell(base.map(|b| self.ratio_to(b)), 2) + "×",
+            cell(self.peak_rss_mb, 0),
+            cell(base.map(|b| b.peak_rss_mb), 0),
+            self.runs_list()
+        )
+    }
+}
+
+impl std::fmt::Display for Measurement {
+    /// One row of `fcn bench --online`: arch, measure, batch, size, median, then every run.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}  [{}]", self.head(), self.runs_list())
     }
 }
 

@@ -448,24 +448,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 cases.push(bench::infer_speed(a, 160, 120, runs.max(5), &dev)?);
                 cases.push(bench::infer_speed(a, 640, 480, runs, &dev)?);
                 for m in cases {
-                    let b = base.case_of(&m);
-                    let cell = |v: Option<f64>, digits: usize| {
-                        v.map_or("–".to_string(), |v| format!("{v:.digits$}"))
-                    };
-                    let runs: Vec<String> = m.runs.iter().map(|v| format!("{v:.2}")).collect();
-                    println!(
-                        "{:<7} {:<13} {:>5} {:>9} {:>10.2} {:>9} {:>8} {:>9} {:>9}  [{}]",
-                        m.arch.as_str(),
-                        m.what,
-                        m.batch,
-                        format!("{}x{}", m.width, m.height),
-                        m.median(),
-                        cell(b.map(|b| b.median), 2),
-                        cell(b.map(|b| m.ratio_to(b)), 2) + "×",
-                        cell(m.peak_rss_mb, 0),
-                        cell(b.map(|b| b.peak_rss_mb), 0),
-                        runs.join(", ")
-                    );
+                    println!("{}", m.compared(base.case_of(&m)));
                 }
             }
             println!("ratio: above 1 is fcn ahead (training images/s over PyTorch's; inference PyTorch's ms over fcn's)");
