@@ -320,3 +320,26 @@ pub fn estimate_joints(clouds: &PartClouds, skel: &Skeleton) -> Vec<Joint> {
     }
     out
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Estimates that agree rank first: a joint whose contact sits where both axis ends meet
+    /// outranks one whose ends gap apart or whose contact strays, and one without fits ranks
+    /// below both.
+    #[test]
+    fn agreement_ranks_consistent_joints_first() {
+        let at = DVec3::new(0.1, 0.2, 2.0);
+        let exact = agreement(at, Some((at, at)));
+        let gap = agreement(at, Some((at - DVec3::X * 0.03, at + DVec3::X * 0.03)));
+        let stray = agreement(at + DVec3::Y * 0.08, Some((at, at)));
+        let unfitted = agreement(at, None);
+        assert_eq!(exact, 1.0);
+        assert!(
+            exact > gap && gap > stray && stray > unfitted,
+            "{exact} {gap} {stray} {unfitted}"
+        );
+        assert!((stray - 1.0 / 1.8).abs() < 1e-12);
+    }
+}
