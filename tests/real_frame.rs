@@ -46,7 +46,7 @@ fn the_shipped_model_finds_the_five_people_of_a_raw_kinect_frame() {
     eprintln!(
         "five_people.pcd: person IoU {iou:.3} against the above-the-floor mask (precision {precision:.3}, recall {recall:.3})"
     );
-    // The shipped model gives 0.843 here (precision 0.883, recall 0.949); the first shipped model
+    // The shipped model gives 0.851 here (precision 0.887, recall 0.954); the first shipped model
     // (random poses, bare skin) gave 0.58. For scale: a set-2 model scored 0.03 person IoU on
     // other raw Kinect frames (../shared/notes), not measured here.
     assert!(iou > 0.75, "person IoU {iou:.3}");
