@@ -102,8 +102,28 @@ pub fn max_pool2(x: &Tensor) -> Result<Tensor> {
     if fast(x) {
         Ok(x.contiguous()?.apply_op1(pool::MaxPool2)?)
     } else {
-        Ok(x.max_pool2d(2)?)
+        max_pool2_generic(x)
     }
+}
+
+/// 2×2 max pool from tensor ops alone, for CUDA (and CPU with candle's kernels): candle 0.11's
+/// own max-pool backward is wrong on every device (¼ of the gradient, misrouted with odd sizes).
+/// The value is candle's max pool; the gradient flows through a selection mask of each window's
+/// maxima (split evenly between ties) pooled by an average pool, whose backward is right for
+/// even sizes. Odd last rows and columns are in no window and get no gradient, as on the CPU.
+fn max_pool2_generic(x: &Tensor) -> Result<Tensor> {
+    let (_, _, h, w) = x.dims4()?;
+    let y = x.max_pool2d(2)?.detach();
+    let (eh, ew) = (h / 2 * 2, w / 2 * 2);
+    let xe = x.narrow(2, 0, eh)?.narrow(3, 0, ew)?;
+    let at_max = xe
+        .detach()
+        .eq(&y.upsample_nearest2d(eh, ew)?)?
+        .to_dtype(x.dtype())?;
+    let ties = (at_max.avg_pool2d(2)? * 4.0)?.upsample_nearest2d(eh, ew)?;
+    let pooled = ((xe * (at_max / ties)?)?.avg_pool2d(2)? * 4.0)?;
+    // Exactly y's values (pooled - pooled is 0), pooled's gradient.
+    Ok((y + (&pooled - pooled.detach())?)?)
 }
 
 /// ReLU.
@@ -135,7 +155,7 @@ pub fn tune_allocator() {
 
 #[cfg(test)]
 mod tests {
-    use candle_core::{Device, Var};
+    use candle_core::{DType, Device, Var};
 
     use super::*;
 
@@ -296,13 +316,49 @@ mod tests {
     }
 
     #[test]
+    fn max_pool_of_odd_sizes_and_ties_routes_the_gradient_on_both_paths() {
+        // Odd sizes: the last row and column are in no window (candle's own backward misroutes
+        // them). Both paths agree on a tie-free input.
+        let x = var(&[1, 2, 7, 9], 0.9);
+        let [(ya, ga), (yb, gb)] = both(&[&x], || max_pool2(&x).unwrap());
+        close(&ya, &yb, 0.0);
+        close(&ga[0], &gb[0], 1e-6);
+        let g = gb[0].flatten_all().unwrap().to_vec1::<f32>().unwrap();
+        for p in 0..2 {
+            for i in 0..9 {
+                assert_eq!(g[p * 63 + 6 * 9 + i], 0.0, "last row");
+            }
+            for r in 0..7 {
+                assert_eq!(g[p * 63 + r * 9 + 8], 0.0, "last column");
+            }
+        }
+        // A window of four equal values: the generic path splits its gradient evenly (the CPU
+        // kernel gives it all to the first); each sums to the upstream gradient.
+        let t = Var::from_tensor(&Tensor::ones((1, 1, 2, 2), DType::F32, &Device::Cpu).unwrap())
+            .unwrap();
+        set_fast_cpu_ops(false);
+        let y = max_pool2(&t).unwrap();
+        let gs = y.sum_all().unwrap().backward().unwrap();
+        set_fast_cpu_ops(true);
+        assert_eq!(
+            y.flatten_all().unwrap().to_vec1::<f32>().unwrap(),
+            vec![1.0]
+        );
+        let split = gs.get(t.as_tensor()).unwrap().flatten_all().unwrap();
+        assert_eq!(split.to_vec1::<f32>().unwrap(), vec![0.25; 4]);
+    }
+
+    #[test]
     fn max_pool_matches_candle_forward_and_the_true_gradient() {
         let x = var(&[2, 3, 6, 8], 0.4);
         let [(ya, ga), (yb, gb)] = both(&[&x], || max_pool2(&x).unwrap());
         close(&ya, &yb, 0.0);
-        // candle 0.11's max-pool backward scales the gradient by avg_pool(mask) = 1/4 for a
-        // unique maximum (backprop.rs, Op::MaxPool2D); the true gradient is 4× that.
-        close(&ga[0], &(&gb[0] * 4.0).unwrap(), 1e-6);
+        // The generic path (CUDA's) gives the true gradient too, not candle 0.11's ¼ of it.
+        close(&ga[0], &gb[0], 1e-6);
+        assert!(
+            ga[0].sum_all().unwrap().to_scalar::<f32>().unwrap().abs() > 0.1,
+            "a gradient at all"
+        );
         // Direct check: each window's upstream gradient lands on its maximum only.
         let (xv, g) = (
             x.flatten_all().unwrap().to_vec1::<f32>().unwrap(),
