@@ -14,7 +14,7 @@ use rand_chacha::ChaCha8Rng;
 use crate::error::{Error, Result};
 use crate::generate::{run, sample_seed, Generator, RunConfig};
 use crate::human::HumanModel;
-use crate::render::{trace, Bvh, Pixels};
+use crate::render::{render, trace, Bvh, Pixels};
 use crate::scene::compose;
 use crate::scene::sets::SetDef;
 use dataset::{Compression, Durability};
@@ -141,7 +141,7 @@ fn poses(model: &HumanModel, repeat: usize, out: &mut dyn Write) -> Result<()> {
 fn stages(g: &Generator, compression: Compression, out: &mut dyn Write) -> Result<()> {
     let cam = *g.camera();
     let k = 60;
-    let mut t = vec![Vec::new(); 6];
+    let mut t = vec![Vec::new(); 7];
     let mut rays = Vec::new();
     let mut samples = Vec::new();
     for i in 0..k {
@@ -158,22 +158,30 @@ fn stages(g: &Generator, compression: Compression, out: &mut dyn Write) -> Resul
             &mut rng,
         );
         let t2 = Instant::now();
-        let bvh = Bvh::build(&scene);
+        let frame = render(&scene, &cam);
         let t3 = Instant::now();
-        let frame = trace(&scene, &cam, &bvh, Pixels::Covered);
+        let bvh = Bvh::build(&scene);
         let t4 = Instant::now();
-        let _full = trace(&scene, &cam, &bvh, Pixels::All);
+        let _bvh_covered = trace(&scene, &cam, &bvh, Pixels::Covered);
         let t5 = Instant::now();
+        let _full = trace(&scene, &cam, &bvh, Pixels::All);
+        let t6 = Instant::now();
         let _ = crate::truth::part_frames(
             &placement.people[0].vertices,
             &g.model.triangles,
             &g.model.triangle_part,
         );
-        let t6 = Instant::now();
-        for (v, (a, b)) in
-            t.iter_mut()
-                .zip([(t0, t1), (t1, t2), (t2, t3), (t3, t4), (t4, t5), (t5, t6)])
-        {
+        let t7 = Instant::now();
+        let spans = [
+            (t0, t1),
+            (t1, t2),
+            (t2, t3),
+            (t3, t4),
+            (t4, t5),
+            (t5, t6),
+            (t6, t7),
+        ];
+        for (v, (a, b)) in t.iter_mut().zip(spans) {
             v.push(1e3 * (b - a).as_secs_f64());
         }
         rays.push(frame.rays as f64);
@@ -196,22 +204,28 @@ fn stages(g: &Generator, compression: Compression, out: &mut dyn Write) -> Resul
         format!("per sample, 1 thread, median of {k}:"),
         format!("  body (shape, pose draws, self-intersection, skin) {:6.2} ms", m[0]),
         format!("  scene (placement, clutter, occluder)             {:6.2} ms", m[1]),
-        format!("  BVH build                                        {:6.2} ms", m[2]),
         format!(
-            "  trace covered pixels ({:.0} rays, {:.1} Mrays/s traced) {:6.2} ms",
+            "  primary rays, primitive by primitive ({:.0} rays, {:.1} Mrays/s) {:6.2} ms",
             median(&mut rays),
-            median(&mut rays) / m[3] / 1e3,
-            m[3]
+            median(&mut rays) / m[2] / 1e3,
+            m[2]
         ),
-        format!("  ground truth (part centres and axes)             {:6.2} ms", m[5]),
+        format!("  ground truth (part centres and axes)             {:6.2} ms", m[6]),
         format!(
             "  HDF5 write ({compression:?}: shuffle, deflate, store)      {:6.2} ms (compression runs on the workers in a run)",
             median(&mut wt)
         ),
+        "  baselines, same image:".to_string(),
+        format!("    BVH build (Kinect shadow rays only)            {:6.2} ms", m[3]),
         format!(
-            "  baseline: tracing every pixel ({px:.0} rays, same image) {:6.2} ms = {:.1}× the covered-pixel trace",
+            "    BVH traversal of the covered pixels            {:6.2} ms (+ build: {:.1}× the cast)",
             m[4],
-            m[4] / m[3]
+            (m[3] + m[4]) / m[2]
+        ),
+        format!(
+            "    BVH traversal of every pixel ({px:.0} rays)     {:6.2} ms (+ build: {:.1}× the cast)",
+            m[5],
+            (m[3] + m[5]) / m[2]
         ),
     ];
     for l in lines {

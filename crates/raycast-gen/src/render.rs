@@ -1,10 +1,15 @@
-//! Ray casting a scene into depth and labels: one binary BVH (obvhs Bvh2, built with
-//! PLOC: Meister & Bittner 2018, <https://meistdan.github.io/publications/ploc/paper.pdf>) over
-//! the body's triangles and the analytic clutter shapes, one ray per pixel centre.
+//! Ray casting a scene into depth and labels, one ray per pixel centre.
 //!
-//! Rays are only traced where some triangle's or shape's projected bounds cover the pixel
-//! centre; every other pixel is background without touching the BVH. Back-facing triangles are
-//! left out: on a closed surface seen from outside the first hit always faces the camera.
+//! Primary rays all leave the camera, so [`render`] casts them primitive by primitive: each
+//! camera-facing triangle and each analytic clutter shape is intersected with the rays of the
+//! pixels its projected bounds cover, nearest hit kept. No acceleration structure is built,
+//! and every pixel no primitive covers is background without a test. [`trace`] is the same
+//! image through one binary BVH (obvhs Bvh2, built with PLOC: Meister & Bittner 2018,
+//! <https://meistdan.github.io/publications/ploc/paper.pdf>), one traversal per ray: the
+//! reference that `render` is tested against bit for bit, the bench's baseline, and the
+//! structure the Kinect model's shadow rays ([`Bvh::occluded`]) need, as they share no origin.
+//! Back-facing triangles are left out: on a closed surface seen from outside the first hit
+//! always faces the camera.
 
 use glam::{Vec3, Vec3A};
 use obvhs::aabb::Aabb;
@@ -17,7 +22,7 @@ use obvhs::triangle::Triangle;
 use obvhs::{Boundable, BvhBuildParams};
 
 use crate::scene::shapes::Shape;
-use dataset::Camera;
+use dataset::{Camera, Pinhole32};
 
 /// Everything to render, in the camera frame (OpenCV axes, metres).
 #[derive(Debug, Clone, Default)]
@@ -85,9 +90,9 @@ pub struct Frame {
 }
 
 #[derive(Clone, Copy)]
-struct Prim(Aabb);
+struct PrimBox(Aabb);
 
-impl Boundable for Prim {
+impl Boundable for PrimBox {
     fn aabb(&self) -> Aabb {
         self.0
     }
@@ -95,7 +100,8 @@ impl Boundable for Prim {
 
 /// What a BVH leaf slot holds, in BVH order so traversal reads memory in sequence.
 enum Item {
-    Tri(Triangle, u8),
+    /// A copy of the triangle, and its index in `Scene::triangles`.
+    Tri(Triangle, u32),
     Shape(u32),
 }
 
@@ -117,11 +123,11 @@ impl Bvh {
         let tris: Vec<usize> = (0..scene.triangles.len())
             .filter(|&i| faces_camera(&scene.triangles[i]))
             .collect();
-        let mut aabbs: Vec<Prim> = tris
+        let mut aabbs: Vec<PrimBox> = tris
             .iter()
-            .map(|&i| Prim(scene.triangles[i].aabb()))
+            .map(|&i| PrimBox(scene.triangles[i].aabb()))
             .collect();
-        aabbs.extend(scene.shapes.iter().map(|s| Prim(s.aabb())));
+        aabbs.extend(scene.shapes.iter().map(|s| PrimBox(s.aabb())));
         // PLOC with the smallest search radius and no reinsertion pass: the scene lives for one
         // frame of ~10^4–10^5 rays, so build time matters more than the last bit of quality.
         let p = BvhBuildParams::very_fast_build();
@@ -139,7 +145,7 @@ impl Bvh {
             .primitive_indices
             .iter()
             .map(|&p| match tris.get(p as usize) {
-                Some(&t) => Item::Tri(scene.triangles[t], scene.triangle_label[t]),
+                Some(&t) => Item::Tri(scene.triangles[t], t as u32),
                 None => Item::Shape(p - tris.len() as u32),
             })
             .collect();
@@ -240,57 +246,75 @@ fn project_box(a: &Aabb, cam: &Camera) -> Option<(usize, usize, usize, usize)> {
     project_points(&corners, cam)
 }
 
+/// Pixel rectangle [x0, x1) × [y0, y1).
+type Rect = (usize, usize, usize, usize);
+
+/// Pixel rectangle whose pixel centres a camera-facing triangle can cover: its projected
+/// vertices' bounds, or its box's where it reaches the camera plane.
+fn triangle_rect(t: &Triangle, cam: &Camera, k: &Pinhole32) -> Option<Rect> {
+    let zs = [t.v0.z, t.v1.z, t.v2.z];
+    if zs.iter().any(|&z| z <= 1e-3) {
+        return project_box(&t.aabb(), cam);
+    }
+    let (mut u0, mut u1, mut v0, mut v1) = (
+        f32::INFINITY,
+        f32::NEG_INFINITY,
+        f32::INFINITY,
+        f32::NEG_INFINITY,
+    );
+    for p in [t.v0, t.v1, t.v2] {
+        let [u, v] = k.project([p.x, p.y, p.z]);
+        u0 = u0.min(u);
+        u1 = u1.max(u);
+        v0 = v0.min(v);
+        v1 = v1.max(v);
+    }
+    // Pixel centres sit at integer coordinates; a small margin covers rounding.
+    let e = 0.01;
+    let x0 = (u0 - e).ceil().max(0.0) as usize;
+    let x1 = ((u1 + e).floor() + 1.0).clamp(0.0, cam.width as f32) as usize;
+    let y0 = (v0 - e).ceil().max(0.0) as usize;
+    let y1 = ((v1 + e).floor() + 1.0).clamp(0.0, cam.height as f32) as usize;
+    (x0 < x1 && y0 < y1).then_some((x0, x1, y0, y1))
+}
+
+/// A primitive a primary ray can hit: a triangle of `Scene::triangles` or a shape of
+/// `Scene::shapes`, by index.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Prim {
+    Tri(u32),
+    Shape(u32),
+}
+
+/// Calls `f` with every primitive the primary rays can hit (the camera-facing triangles, in
+/// scene order, then the shapes) and the pixel rectangle it can cover.
+fn for_each_cover(scene: &Scene, cam: &Camera, mut f: impl FnMut(Prim, Rect)) {
+    let k = cam.pinhole32();
+    for (i, t) in scene.triangles.iter().enumerate() {
+        if faces_camera(t) {
+            if let Some(r) = triangle_rect(t, cam, &k) {
+                f(Prim::Tri(i as u32), r);
+            }
+        }
+    }
+    for (i, s) in scene.shapes.iter().enumerate() {
+        if let Some(r) = project_shape(s, cam) {
+            f(Prim::Shape(i as u32), r);
+        }
+    }
+}
+
 /// Marks the pixels a ray could hit: every pixel centre inside the projected bounding box of a
 /// camera-facing triangle or of a shape. Only these pixels get a ray; the rest are background
 /// without touching the BVH.
 pub fn coverage(scene: &Scene, cam: &Camera) -> Vec<bool> {
-    let (w, h) = (cam.width, cam.height);
-    let mut mask = vec![false; w * h];
-    let k = cam.pinhole32();
-    let mut fill = |x0: usize, x1: usize, y0: usize, y1: usize| {
+    let w = cam.width;
+    let mut mask = vec![false; w * cam.height];
+    for_each_cover(scene, cam, |_, (x0, x1, y0, y1)| {
         for y in y0..y1 {
             mask[y * w + x0..y * w + x1].fill(true);
         }
-    };
-    for t in &scene.triangles {
-        if !faces_camera(t) {
-            continue;
-        }
-        let zs = [t.v0.z, t.v1.z, t.v2.z];
-        if zs.iter().any(|&z| z <= 1e-3) {
-            if let Some(r) = project_box(&t.aabb(), cam) {
-                fill(r.0, r.1, r.2, r.3);
-            }
-            continue;
-        }
-        let (mut u0, mut u1, mut v0, mut v1) = (
-            f32::INFINITY,
-            f32::NEG_INFINITY,
-            f32::INFINITY,
-            f32::NEG_INFINITY,
-        );
-        for p in [t.v0, t.v1, t.v2] {
-            let [u, v] = k.project([p.x, p.y, p.z]);
-            u0 = u0.min(u);
-            u1 = u1.max(u);
-            v0 = v0.min(v);
-            v1 = v1.max(v);
-        }
-        // Pixel centres sit at integer coordinates; a small margin covers rounding.
-        let e = 0.01;
-        let x0 = (u0 - e).ceil().max(0.0) as usize;
-        let x1 = ((u1 + e).floor() + 1.0).clamp(0.0, w as f32) as usize;
-        let y0 = (v0 - e).ceil().max(0.0) as usize;
-        let y1 = ((v1 + e).floor() + 1.0).clamp(0.0, h as f32) as usize;
-        if x0 < x1 && y0 < y1 {
-            fill(x0, x1, y0, y1);
-        }
-    }
-    for s in &scene.shapes {
-        if let Some(r) = project_shape(s, cam) {
-            fill(r.0, r.1, r.2, r.3);
-        }
-    }
+    });
     mask
 }
 
@@ -303,24 +327,208 @@ pub enum Pixels {
     All,
 }
 
-/// Casts one ray per pixel centre through a BVH built for this scene. Depth is z (not ray
-/// length): rays have direction ((u - cx)/fx, (v - cy)/fy, 1), so the hit parameter t is the
-/// depth itself.
+/// Casts one ray per pixel centre of a scene. Depth is z (not ray length): rays have direction
+/// ((u - cx)/fx, (v - cy)/fy, 1), so the hit parameter t is the depth itself.
+///
+/// Primary rays all start at the camera, so they are cast primitive by primitive rather than
+/// through a BVH: each camera-facing triangle (and shape) is intersected with the rays of the
+/// pixels its projected bounds cover, with the same intersection test and nearest-hit rule as
+/// the BVH traversal of [`trace`]. The image is the same, bit for bit (tested); it saves
+/// building a BVH and descending it once per ray. Sensor models that cast secondary rays
+/// (the Kinect's shadow rays) still build a [`Bvh`].
 pub fn render(scene: &Scene, cam: &Camera) -> Frame {
-    trace(scene, cam, &Bvh::build(scene), Pixels::Covered)
+    trace_binned(scene, cam, None)
 }
 
-/// Traces `pixels` of a frame through an already built `bvh` of `scene`.
+/// As [`render`], also returning each pixel's unit surface normal (facing the camera; zero
+/// where nothing was hit), for sensor models that need the incidence angle.
+pub fn render_normals(scene: &Scene, cam: &Camera) -> (Frame, Vec<Vec3>) {
+    let mut n = vec![Vec3::ZERO; cam.width * cam.height];
+    let f = trace_binned(scene, cam, Some(&mut n));
+    (f, n)
+}
+
+/// Traces `pixels` of a frame through an already built `bvh` of `scene`, one traversal per
+/// ray (the reference for [`render`], and the every-pixel baseline of the bench).
 pub fn trace(scene: &Scene, cam: &Camera, bvh: &Bvh, pixels: Pixels) -> Frame {
     trace_with(scene, cam, bvh, pixels, None)
 }
 
-/// As `trace`, also writing each pixel's unit surface normal (facing the camera; zero where
-/// nothing was hit) into `normals`, for sensor models that need the incidence angle.
+/// As [`trace`] over the covered pixels, with normals as [`render_normals`].
 pub fn trace_normals(scene: &Scene, cam: &Camera, bvh: &Bvh) -> (Frame, Vec<Vec3>) {
     let mut n = vec![Vec3::ZERO; cam.width * cam.height];
     let f = trace_with(scene, cam, bvh, Pixels::Covered, Some(&mut n));
     (f, n)
+}
+
+/// No primitive hit.
+const NONE: u32 = u32::MAX;
+
+/// The nearest hit of every pixel's primary ray, before it becomes a [`Frame`].
+struct Hits {
+    /// Per pixel: the nearest hit's t, or the ray's far limit where nothing was hit.
+    t: Vec<f32>,
+    /// Per pixel: the primitive hit, as `Scene::triangles` index i → i and shape k →
+    /// triangles.len() + k; [`NONE`] for none.
+    prim: Vec<u32>,
+    /// Per pixel where the scene has a room: the ray's room exit and the plane it leaves by.
+    room: Vec<(f32, u32)>,
+    rays: usize,
+}
+
+impl Hits {
+    /// No hits yet: each ray reaches the room (where there is one) or the camera's range.
+    fn new(scene: &Scene, cam: &Camera) -> Self {
+        let (w, h) = (cam.width, cam.height);
+        let k = cam.pinhole32();
+        let mut room = Vec::new();
+        if !scene.planes.is_empty() {
+            room.reserve(w * h);
+            for y in 0..h {
+                for x in 0..w {
+                    let dir = Vec3A::from(k.ray(x as f32, y as f32));
+                    let (t, plane) = room_exit(&scene.planes, dir);
+                    room.push((t, plane as u32));
+                }
+            }
+        }
+        let t = if room.is_empty() {
+            vec![cam.max_depth; w * h]
+        } else {
+            room.iter().map(|&(t, _)| t.min(cam.max_depth)).collect()
+        };
+        Self {
+            t,
+            prim: vec![NONE; w * h],
+            room,
+            rays: 0,
+        }
+    }
+
+    /// Depth, class and person per pixel (and normals), with the room behind every miss.
+    fn into_frame(self, scene: &Scene, cam: &Camera, mut normals: Option<&mut [Vec3]>) -> Frame {
+        let (w, h) = (cam.width, cam.height);
+        let k = cam.pinhole32();
+        let n_tris = scene.triangles.len() as u32;
+        let mut depth = vec![cam.max_depth; w * h];
+        let mut label = vec![0u8; w * h];
+        for i in 0..w * h {
+            let prim = self.prim[i];
+            if prim != NONE {
+                let t = self.t[i];
+                depth[i] = t.min(cam.max_depth);
+                label[i] = if prim < n_tris {
+                    scene.triangle_label[prim as usize]
+                } else {
+                    0
+                };
+                if let Some(n) = normals.as_deref_mut() {
+                    let (x, y) = (i % w, i / w);
+                    let dir = Vec3A::from(k.ray(x as f32, y as f32));
+                    let p = Vec3::from(dir * t);
+                    let nn = if prim < n_tris {
+                        let t = &scene.triangles[prim as usize];
+                        Vec3::from((t.v1 - t.v0).cross(t.v2 - t.v0))
+                    } else {
+                        scene.shapes[(prim - n_tris) as usize].normal_at(p)
+                    }
+                    .normalize_or_zero();
+                    n[i] = if nn.dot(p) > 0.0 { -nn } else { nn };
+                }
+            } else if let Some(&(room_t, plane)) = self.room.get(i) {
+                if room_t < cam.max_depth {
+                    depth[i] = room_t;
+                    if let Some(n) = normals.as_deref_mut() {
+                        n[i] = scene.planes[plane as usize].normal;
+                    }
+                }
+            }
+        }
+        // Split the traced byte into class and person.
+        let instance = label.iter().map(|&l| l >> 4).collect();
+        label.iter_mut().for_each(|l| *l &= 0x0f);
+        Frame {
+            width: w,
+            height: h,
+            depth,
+            label,
+            instance,
+            rays: self.rays,
+        }
+    }
+}
+
+fn trace_binned(scene: &Scene, cam: &Camera, normals: Option<&mut [Vec3]>) -> Frame {
+    let k = cam.pinhole32();
+    let mut hits = Hits::new(scene, cam);
+    let mut covered = vec![false; cam.width * cam.height];
+    // Ray directions are ((x - cx)/fx, (y - cy)/fy, 1): the same expressions as `k.ray`, once
+    // per column and row instead of per pixel and primitive.
+    let rays = RayGrid {
+        w: cam.width,
+        cols: (0..cam.width).map(|x| k.ray(x as f32, 0.0)[0]).collect(),
+        rows: (0..cam.height).map(|y| k.ray(0.0, y as f32)[1]).collect(),
+    };
+    let n_tris = scene.triangles.len() as u32;
+    for_each_cover(scene, cam, |prim, rect| match prim {
+        Prim::Tri(i) => {
+            let tri = &scene.triangles[i as usize];
+            rays.cast(&mut hits, &mut covered, rect, i, |r| tri.intersect(r));
+        }
+        Prim::Shape(s) => {
+            let shape = &scene.shapes[s as usize];
+            rays.cast(&mut hits, &mut covered, rect, n_tris + s, |r| {
+                shape.intersect(r)
+            });
+        }
+    });
+    hits.rays = covered.iter().filter(|&&c| c).count();
+    hits.into_frame(scene, cam, normals)
+}
+
+/// The primary rays of a frame, by pixel column and row.
+struct RayGrid {
+    w: usize,
+    cols: Vec<f32>,
+    rows: Vec<f32>,
+}
+
+impl RayGrid {
+    /// Casts the rays of the pixels in `rect` against one primitive (`hit`: its intersection
+    /// test), with the BVH traversal's rule: intersect within [0, nearest so far], keep if
+    /// nearer.
+    #[inline]
+    fn cast(
+        &self,
+        hits: &mut Hits,
+        covered: &mut [bool],
+        (x0, x1, y0, y1): Rect,
+        id: u32,
+        hit: impl Fn(&Ray) -> f32,
+    ) {
+        for y in y0..y1 {
+            let dy = self.rows[y];
+            for x in x0..x1 {
+                let i = y * self.w + x;
+                covered[i] = true;
+                let tmax = hits.t[i];
+                // Triangles and shapes read origin, direction and the range only, so the
+                // inverse direction (for box tests) is left out.
+                let ray = Ray {
+                    origin: Vec3A::ZERO,
+                    direction: Vec3A::new(self.cols[x], dy, 1.0),
+                    inv_direction: Vec3A::ZERO,
+                    tmin: 0.0,
+                    tmax,
+                };
+                let t = hit(&ray);
+                if t < tmax {
+                    hits.t[i] = t;
+                    hits.prim[i] = id;
+                }
+            }
+        }
+    }
 }
 
 fn trace_with(
@@ -328,89 +536,60 @@ fn trace_with(
     cam: &Camera,
     bvh: &Bvh,
     pixels: Pixels,
-    mut normals: Option<&mut [Vec3]>,
+    normals: Option<&mut [Vec3]>,
 ) -> Frame {
     let (w, h) = (cam.width, cam.height);
-    let mut depth = vec![cam.max_depth; w * h];
-    let mut label = vec![0u8; w * h];
     let mask = match pixels {
         Pixels::Covered => coverage(scene, cam),
         Pixels::All => vec![true; w * h],
     };
     let k = cam.pinhole32();
-    let mut rays = 0;
+    let n_tris = scene.triangles.len() as u32;
+    let mut hits = Hits::new(scene, cam);
     // One traversal stack for the whole frame (obvhs's `ray_traverse` zeroes a new one per
     // ray); the traversal and its closest-hit rule are `Bvh2::ray_traverse`'s.
     let mut stack: Vec<u32> = Vec::with_capacity(bvh.bvh.max_depth.max(64));
     for y in 0..h {
         for x in 0..w {
-            let dir = Vec3A::from(k.ray(x as f32, y as f32));
-            // Sets without a room have no planes: tmax stays max_depth, as it always was.
-            let (room_t, plane) = room_exit(&scene.planes, dir);
-            let tmax = room_t.min(cam.max_depth);
-            let mut found = false;
-            if mask[y * w + x] {
-                rays += 1;
-                let ray = Ray::new(Vec3A::ZERO, dir, 0.0, tmax);
-                let mut hit = RayHit::none();
-                stack.clear();
-                bvh.bvh.ray_traverse_dynamic(
-                    &mut stack,
-                    ray,
-                    &mut hit,
-                    |node: &Bvh2Node, r: &mut Ray, hit: &mut RayHit| {
-                        for slot in node.first_index..node.first_index + node.prim_count {
-                            let t = match &bvh.items[slot as usize] {
-                                Item::Tri(t, _) => t.intersect(r),
-                                Item::Shape(k) => scene.shapes[*k as usize].intersect(r),
-                            };
-                            if t < r.tmax {
-                                hit.primitive_id = slot;
-                                hit.t = t;
-                                r.tmax = t;
-                            }
-                        }
-                        true
-                    },
-                );
-                found = hit.t < tmax;
-                if found {
-                    depth[y * w + x] = hit.t.min(cam.max_depth);
-                    let item = &bvh.items[hit.primitive_id as usize];
-                    label[y * w + x] = match item {
-                        Item::Tri(_, l) => *l,
-                        Item::Shape(_) => 0,
-                    };
-                    if let Some(n) = normals.as_deref_mut() {
-                        let p = Vec3::from(dir * hit.t);
-                        let nn = match item {
-                            Item::Tri(t, _) => Vec3::from((t.v1 - t.v0).cross(t.v2 - t.v0)),
-                            Item::Shape(k) => scene.shapes[*k as usize].normal_at(p),
-                        }
-                        .normalize_or_zero();
-                        n[y * w + x] = if nn.dot(p) > 0.0 { -nn } else { nn };
-                    }
-                }
+            let i = y * w + x;
+            if !mask[i] {
+                continue;
             }
-            if !found && room_t < cam.max_depth {
-                depth[y * w + x] = room_t;
-                if let Some(n) = normals.as_deref_mut() {
-                    n[y * w + x] = scene.planes[plane].normal;
-                }
+            hits.rays += 1;
+            let dir = Vec3A::from(k.ray(x as f32, y as f32));
+            let tmax = hits.t[i];
+            let ray = Ray::new(Vec3A::ZERO, dir, 0.0, tmax);
+            let mut hit = RayHit::none();
+            stack.clear();
+            bvh.bvh.ray_traverse_dynamic(
+                &mut stack,
+                ray,
+                &mut hit,
+                |node: &Bvh2Node, r: &mut Ray, hit: &mut RayHit| {
+                    for slot in node.first_index..node.first_index + node.prim_count {
+                        let t = match &bvh.items[slot as usize] {
+                            Item::Tri(t, _) => t.intersect(r),
+                            Item::Shape(k) => scene.shapes[*k as usize].intersect(r),
+                        };
+                        if t < r.tmax {
+                            hit.primitive_id = slot;
+                            hit.t = t;
+                            r.tmax = t;
+                        }
+                    }
+                    true
+                },
+            );
+            if hit.t < tmax {
+                hits.t[i] = hit.t;
+                hits.prim[i] = match bvh.items[hit.primitive_id as usize] {
+                    Item::Tri(_, t) => t,
+                    Item::Shape(k) => n_tris + k,
+                };
             }
         }
     }
-    // Split the traced byte into class and person.
-    let instance = label.iter().map(|&l| l >> 4).collect();
-    label.iter_mut().for_each(|l| *l &= 0x0f);
-    Frame {
-        width: w,
-        height: h,
-        depth,
-        label,
-        instance,
-        rays,
-    }
+    hits.into_frame(scene, cam, normals)
 }
 
 #[cfg(test)]

@@ -371,3 +371,35 @@ fn tracing_only_covered_pixels_gives_the_every_pixel_image() {
         }
     }
 }
+
+/// `render` casts primary rays primitive by primitive; the BVH traversal is the reference.
+/// Same depth bits, labels, persons, ray count and normals, on every preset with its rooms,
+/// clutter, occluders and several people, at full 640×480 so that triangles cover few pixels.
+#[test]
+fn primitive_order_casting_gives_the_bvh_traversal_image_bit_for_bit() {
+    use raycast_gen::render::{render, render_normals, trace, trace_normals, Bvh, Pixels};
+    let m = model();
+    for name in ["1", "2", "3", "4", "room", "room-tof", "room-people"] {
+        let g = Generator::new(&m, SetDef::preset_named(name).unwrap(), 11).unwrap();
+        let cam = *g.camera();
+        for i in 0..3 {
+            let scene = g.generate(i).unwrap().scene;
+            let bvh = Bvh::build(&scene);
+            let reference = trace(&scene, &cam, &bvh, Pixels::Covered);
+            let binned = render(&scene, &cam);
+            let bits = |f: &raycast_gen::render::Frame| {
+                f.depth.iter().map(|d| d.to_bits()).collect::<Vec<_>>()
+            };
+            assert_eq!(bits(&binned), bits(&reference), "{name} sample {i}: depth");
+            assert_eq!(binned, reference, "{name} sample {i}");
+            assert!(
+                binned.label.iter().any(|&l| l > 0),
+                "{name} sample {i}: a person shows"
+            );
+            let (fb, nb) = render_normals(&scene, &cam);
+            let (fr, nr) = trace_normals(&scene, &cam, &bvh);
+            assert_eq!(fb, fr, "{name} sample {i}: frame with normals");
+            assert!(nb == nr, "{name} sample {i}: normals");
+        }
+    }
+}

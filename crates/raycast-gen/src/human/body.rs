@@ -214,3 +214,37 @@ impl<'m> BodySampler<'m> {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+
+    /// Support-point proxies decide every drawn pose as parry's convex hulls of the same
+    /// points did, rejections and the pair named alike.
+    #[test]
+    fn support_point_proxies_decide_poses_as_convex_hulls_did() {
+        let model = HumanModel::default_human().unwrap();
+        let s = BodySampler::new(&model);
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+        let (mut rejected, mut n) = (0, 0);
+        for _ in 0..30 {
+            let weights = s.sample_phenotype(&mut rng).target_weights(&model);
+            let shaped = shape::apply(&model, &weights);
+            let proxies = Proxies::build(&model, &shaped, s.shrink, &s.hulls);
+            for _ in 0..20 {
+                let posed = forward(&model, &shaped, &s.limits.sample(&mut rng));
+                let ours = proxies.first_collision(&posed);
+                let hulls = proxies
+                    .first_collision_with(&posed, super::super::collide::convex_hulls_intersect);
+                assert_eq!(ours, hulls, "pose {n}");
+                rejected += ours.is_some() as usize;
+                n += 1;
+            }
+        }
+        assert!(
+            rejected > 30 && rejected < n - 30,
+            "{rejected} of {n} rejected"
+        );
+    }
+}

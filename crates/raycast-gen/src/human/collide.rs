@@ -9,8 +9,8 @@
 
 use glam::{Affine3A, Vec3};
 use parry3d::math::{Pose3, Rot3, Vector};
-use parry3d::query::intersection_test;
-use parry3d::shape::ConvexPolyhedron;
+use parry3d::query::details::intersection_test_support_map_support_map;
+use parry3d::shape::SupportMap;
 
 use super::model::HumanModel;
 use super::shape::Shaped;
@@ -151,10 +151,32 @@ impl HullCandidates {
     }
 }
 
+/// A convex proxy: the convex hull of its points, given by its support function alone.
+///
+/// GJK, which decides whether two proxies intersect, needs nothing but support points, and
+/// the support point of a point cloud is a vertex of its hull (parry's `ConvexPolyhedron`
+/// answers with the same brute-force search over its vertices). So the hull itself is never
+/// built: the points are the bind pose's hull vertices of the group (`HullCandidates`), moved
+/// to the shaped body, and building a hull from them per sample was a fifth of a sample's time.
+#[derive(Debug, Clone)]
+pub struct Cloud(Vec<Vector>);
+
+impl SupportMap for Cloud {
+    fn local_support_point(&self, dir: Vector) -> Vector {
+        parry3d::utils::point_cloud_support_point(dir, &self.0)
+    }
+}
+
+impl Cloud {
+    fn points(&self) -> &[Vector] {
+        &self.0
+    }
+}
+
 /// Convex proxies of one shaped body, ready to be posed.
 pub struct Proxies {
     /// (joint whose frame the hull is in, region, hull in that joint's shaped bind frame).
-    hulls: Vec<(usize, usize, ConvexPolyhedron)>,
+    hulls: Vec<(usize, usize, Cloud)>,
     /// Region pairs to test.
     pairs: Vec<(usize, usize)>,
 }
@@ -191,9 +213,7 @@ impl Proxies {
                     to_parry(Vec3::new(l.x * shrink, l.y, l.z * shrink))
                 })
                 .collect();
-            if let Some(h) = ConvexPolyhedron::from_convex_hull(&pts) {
-                hulls.push((*j, *region, h));
-            }
+            hulls.push((*j, *region, Cloud(pts)));
         }
         let idx = |name: &str| REGIONS.iter().position(|(r, _)| *r == name).unwrap();
         let adjacent: Vec<(usize, usize)> =
@@ -211,6 +231,18 @@ impl Proxies {
 
     /// The first pair of non-adjacent regions whose posed proxies intersect, if any.
     pub fn first_collision(&self, posed: &Posed) -> Option<Collision> {
+        // What `parry3d::query::intersection_test` does for two support maps.
+        self.first_collision_with(posed, |p1, a, p2, b| {
+            intersection_test_support_map_support_map(&p1.inv_mul(p2), a, b)
+        })
+    }
+
+    /// [`Self::first_collision`] with another test of whether two posed proxies intersect.
+    pub(crate) fn first_collision_with(
+        &self,
+        posed: &Posed,
+        intersect: impl Fn(&Pose3, &Cloud, &Pose3, &Cloud) -> bool,
+    ) -> Option<Collision> {
         let poses: Vec<Pose3> = self
             .hulls
             .iter()
@@ -243,10 +275,7 @@ impl Proxies {
                     if ca.distance(cb) > rad_a + rad_b {
                         continue;
                     }
-                    if intersection_test(&poses[i], ha, &poses[k], hb)
-                        .map(|r| r.intersecting)
-                        .unwrap_or(false)
-                    {
+                    if intersect(&poses[i], ha, &poses[k], hb) {
                         return Some(Collision {
                             a: REGIONS[ra].0,
                             b: REGIONS[rb].0,
@@ -257,4 +286,15 @@ impl Proxies {
         }
         None
     }
+}
+
+/// The test as it was before [`Cloud`]: parry's convex hull of each proxy's points, and
+/// parry's intersection test of the two hulls.
+#[cfg(test)]
+pub(crate) fn convex_hulls_intersect(p1: &Pose3, a: &Cloud, p2: &Pose3, b: &Cloud) -> bool {
+    use parry3d::shape::ConvexPolyhedron;
+    let hull = |c: &Cloud| ConvexPolyhedron::from_convex_hull(c.points()).expect("a 3D hull");
+    parry3d::query::intersection_test(p1, &hull(a), p2, &hull(b))
+        .map(|r| r.intersecting)
+        .unwrap_or(false)
 }

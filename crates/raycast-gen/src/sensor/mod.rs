@@ -15,7 +15,7 @@ use rand::Rng;
 use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
-use crate::render::{render, trace_normals, Bvh, Frame, Scene};
+use crate::render::{render, render_normals, Bvh, Frame, Scene};
 use dataset::Camera;
 
 /// Which device a set is seen through.
@@ -182,16 +182,16 @@ pub fn capture(
         SensorKind::Ideal => render(scene, cam),
         SensorKind::KinectV1 => {
             let p = merged(kinect::defaults())?;
+            let (mut f, normals) = render_normals(scene, cam);
+            // The shadow rays towards the projector are the only rays that need a BVH.
             let bvh = Bvh::build(scene);
-            let (mut f, normals) = trace_normals(scene, cam, &bvh);
             kinect::apply(&mut f, &normals, scene, &bvh, cam, &p, rng);
             no_reading_border(&mut f, &p, rng);
             f
         }
         SensorKind::Tof => {
             let p = merged(tof::defaults())?;
-            let bvh = Bvh::build(scene);
-            let (mut f, normals) = trace_normals(scene, cam, &bvh);
+            let (mut f, normals) = render_normals(scene, cam);
             tof::apply(&mut f, &normals, cam, &p, rng);
             no_reading_border(&mut f, &p, rng);
             f
