@@ -19,14 +19,21 @@ pub struct Packed {
     pub truth: GroundTruth,
 }
 
-/// HDF5's shuffle filter: byte k of every element, for k = 0..size.
-fn shuffle(bytes: &[u8], size: usize) -> Vec<u8> {
-    let n = bytes.len() / size;
-    let mut out = vec![0u8; bytes.len()];
-    for (i, e) in bytes.chunks_exact(size).enumerate() {
-        for (k, &b) in e.iter().enumerate() {
-            out[k * n + i] = b;
-        }
+/// HDF5's shuffle filter on 4-byte little-endian elements: byte k of every element, for
+/// k = 0..4, as one plane each.
+fn shuffle_f32(values: &[f32]) -> Vec<u8> {
+    let n = values.len();
+    let mut out = vec![0u8; 4 * n];
+    // Four disjoint planes written in step, so the loop runs without bounds checks.
+    let (b0, rest) = out.split_at_mut(n);
+    let (b1, rest) = rest.split_at_mut(n);
+    let (b2, b3) = rest.split_at_mut(n);
+    for (i, v) in values.iter().enumerate() {
+        let [x0, x1, x2, x3] = v.to_le_bytes();
+        b0[i] = x0;
+        b1[i] = x1;
+        b2[i] = x2;
+        b3[i] = x3;
     }
     out
 }
@@ -44,12 +51,15 @@ fn deflate1(bytes: &[u8]) -> Vec<u8> {
 /// Filters a sample's chunks for a file written with `compression`. `None` for LZF, whose
 /// chunks only HDF5 itself compresses here.
 pub fn pack(sample: &Sample, compression: Compression) -> Option<Packed> {
-    let depth: Vec<u8> = sample.depth.iter().flat_map(|d| d.to_le_bytes()).collect();
     let (depth, label, instance) = match compression {
-        Compression::None => (depth, sample.label.clone(), sample.instance.clone()),
+        Compression::None => (
+            sample.depth.iter().flat_map(|d| d.to_le_bytes()).collect(),
+            sample.label.clone(),
+            sample.instance.clone(),
+        ),
         // Shuffle of 1-byte elements is the identity.
         Compression::Gzip1 => (
-            deflate1(&shuffle(&depth, 4)),
+            deflate1(&shuffle_f32(&sample.depth)),
             deflate1(&sample.label),
             deflate1(&sample.instance),
         ),

@@ -271,11 +271,35 @@ fn triangle_rect(t: &Triangle, cam: &Camera, k: &Pinhole32) -> Option<Rect> {
     }
     // Pixel centres sit at integer coordinates; a small margin covers rounding.
     let e = 0.01;
-    let x0 = (u0 - e).ceil().max(0.0) as usize;
-    let x1 = ((u1 + e).floor() + 1.0).clamp(0.0, cam.width as f32) as usize;
-    let y0 = (v0 - e).ceil().max(0.0) as usize;
-    let y1 = ((v1 + e).floor() + 1.0).clamp(0.0, cam.height as f32) as usize;
+    let x0 = ceil(u0 - e).max(0.0) as usize;
+    let x1 = (floor(u1 + e) + 1.0).clamp(0.0, cam.width as f32) as usize;
+    let y0 = ceil(v0 - e).max(0.0) as usize;
+    let y1 = (floor(v1 + e) + 1.0).clamp(0.0, cam.height as f32) as usize;
     (x0 < x1 && y0 < y1).then_some((x0, x1, y0, y1))
+}
+
+/// `f32::ceil` for the finite values of projected coordinates, inline: without SSE4.1 the
+/// standard one is a libm call, once per vertex bound of every triangle. Exact below 2^31 in
+/// magnitude; beyond, both end up clamped to the image the same way.
+#[inline]
+fn ceil(x: f32) -> f32 {
+    let t = x as i32 as f32;
+    if t < x {
+        t + 1.0
+    } else {
+        t
+    }
+}
+
+/// `f32::floor`, as [`ceil`].
+#[inline]
+fn floor(x: f32) -> f32 {
+    let t = x as i32 as f32;
+    if t > x {
+        t - 1.0
+    } else {
+        t
+    }
 }
 
 /// A primitive a primary ray can hit: a triangle of `Scene::triangles` or a shape of
@@ -378,16 +402,14 @@ struct Hits {
 
 impl Hits {
     /// No hits yet: each ray reaches the room (where there is one) or the camera's range.
-    fn new(scene: &Scene, cam: &Camera) -> Self {
+    fn new(scene: &Scene, cam: &Camera, grid: &RayGrid) -> Self {
         let (w, h) = (cam.width, cam.height);
-        let k = cam.pinhole32();
         let mut room = Vec::new();
         if !scene.planes.is_empty() {
             room.reserve(w * h);
             for y in 0..h {
                 for x in 0..w {
-                    let dir = Vec3A::from(k.ray(x as f32, y as f32));
-                    let (t, plane) = room_exit(&scene.planes, dir);
+                    let (t, plane) = room_exit(&scene.planes, grid.dir(x, y));
                     room.push((t, plane as u32));
                 }
             }
@@ -406,26 +428,31 @@ impl Hits {
     }
 
     /// Depth, class and person per pixel (and normals), with the room behind every miss.
-    fn into_frame(self, scene: &Scene, cam: &Camera, mut normals: Option<&mut [Vec3]>) -> Frame {
+    fn into_frame(
+        self,
+        scene: &Scene,
+        cam: &Camera,
+        grid: &RayGrid,
+        mut normals: Option<&mut [Vec3]>,
+    ) -> Frame {
         let (w, h) = (cam.width, cam.height);
-        let k = cam.pinhole32();
         let n_tris = scene.triangles.len() as u32;
         let mut depth = vec![cam.max_depth; w * h];
         let mut label = vec![0u8; w * h];
+        let mut instance = vec![0u8; w * h];
         for i in 0..w * h {
             let prim = self.prim[i];
             if prim != NONE {
                 let t = self.t[i];
                 depth[i] = t.min(cam.max_depth);
-                label[i] = if prim < n_tris {
-                    scene.triangle_label[prim as usize]
-                } else {
-                    0
-                };
+                if prim < n_tris {
+                    // A triangle's byte holds its class (low 4 bits) and person (high 4).
+                    let l = scene.triangle_label[prim as usize];
+                    label[i] = l & 0x0f;
+                    instance[i] = l >> 4;
+                }
                 if let Some(n) = normals.as_deref_mut() {
-                    let (x, y) = (i % w, i / w);
-                    let dir = Vec3A::from(k.ray(x as f32, y as f32));
-                    let p = Vec3::from(dir * t);
+                    let p = Vec3::from(grid.dir(i % w, i / w) * t);
                     let nn = if prim < n_tris {
                         let t = &scene.triangles[prim as usize];
                         Vec3::from((t.v1 - t.v0).cross(t.v2 - t.v0))
@@ -444,9 +471,6 @@ impl Hits {
                 }
             }
         }
-        // Split the traced byte into class and person.
-        let instance = label.iter().map(|&l| l >> 4).collect();
-        label.iter_mut().for_each(|l| *l &= 0x0f);
         Frame {
             width: w,
             height: h,
@@ -459,16 +483,9 @@ impl Hits {
 }
 
 fn trace_binned(scene: &Scene, cam: &Camera, normals: Option<&mut [Vec3]>) -> Frame {
-    let k = cam.pinhole32();
-    let mut hits = Hits::new(scene, cam);
+    let rays = RayGrid::new(cam);
+    let mut hits = Hits::new(scene, cam, &rays);
     let mut covered = vec![false; cam.width * cam.height];
-    // Ray directions are ((x - cx)/fx, (y - cy)/fy, 1): the same expressions as `k.ray`, once
-    // per column and row instead of per pixel and primitive.
-    let rays = RayGrid {
-        w: cam.width,
-        cols: (0..cam.width).map(|x| k.ray(x as f32, 0.0)[0]).collect(),
-        rows: (0..cam.height).map(|y| k.ray(0.0, y as f32)[1]).collect(),
-    };
     let n_tris = scene.triangles.len() as u32;
     for_each_cover(scene, cam, |prim, rect| match prim {
         Prim::Tri(i) => {
@@ -483,7 +500,7 @@ fn trace_binned(scene: &Scene, cam: &Camera, normals: Option<&mut [Vec3]>) -> Fr
         }
     });
     hits.rays = covered.iter().filter(|&&c| c).count();
-    hits.into_frame(scene, cam, normals)
+    hits.into_frame(scene, cam, &rays, normals)
 }
 
 /// The primary rays of a frame, by pixel column and row.
@@ -494,6 +511,22 @@ struct RayGrid {
 }
 
 impl RayGrid {
+    /// Ray directions are ((x - cx)/fx, (y - cy)/fy, 1): the same expressions as
+    /// `Pinhole32::ray`, once per column and row instead of per pixel (and primitive).
+    fn new(cam: &Camera) -> Self {
+        let k = cam.pinhole32();
+        Self {
+            w: cam.width,
+            cols: (0..cam.width).map(|x| k.ray(x as f32, 0.0)[0]).collect(),
+            rows: (0..cam.height).map(|y| k.ray(0.0, y as f32)[1]).collect(),
+        }
+    }
+
+    #[inline]
+    fn dir(&self, x: usize, y: usize) -> Vec3A {
+        Vec3A::new(self.cols[x], self.rows[y], 1.0)
+    }
+
     /// Casts the rays of the pixels in `rect` against one primitive (`hit`: its intersection
     /// test), with the BVH traversal's rule: intersect within [0, nearest so far], keep if
     /// nearer.
@@ -543,9 +576,9 @@ fn trace_with(
         Pixels::Covered => coverage(scene, cam),
         Pixels::All => vec![true; w * h],
     };
-    let k = cam.pinhole32();
+    let grid = RayGrid::new(cam);
     let n_tris = scene.triangles.len() as u32;
-    let mut hits = Hits::new(scene, cam);
+    let mut hits = Hits::new(scene, cam, &grid);
     // One traversal stack for the whole frame (obvhs's `ray_traverse` zeroes a new one per
     // ray); the traversal and its closest-hit rule are `Bvh2::ray_traverse`'s.
     let mut stack: Vec<u32> = Vec::with_capacity(bvh.bvh.max_depth.max(64));
@@ -556,7 +589,7 @@ fn trace_with(
                 continue;
             }
             hits.rays += 1;
-            let dir = Vec3A::from(k.ray(x as f32, y as f32));
+            let dir = grid.dir(x, y);
             let tmax = hits.t[i];
             let ray = Ray::new(Vec3A::ZERO, dir, 0.0, tmax);
             let mut hit = RayHit::none();
@@ -589,12 +622,28 @@ fn trace_with(
             }
         }
     }
-    hits.into_frame(scene, cam, normals)
+    hits.into_frame(scene, cam, &grid, normals)
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The inline rounding matches the standard one over the projected coordinates' range.
+    #[test]
+    fn inline_ceil_and_floor_match_std() {
+        let mut xs: Vec<f32> = (-300_000..300_000).map(|i| i as f32 * 0.0037).collect();
+        xs.extend([
+            0.0, -0.0, 0.5, -0.5, 1.0, -1.0, 639.99, 640.0, 1e9, -1e9, 3e38, -3e38,
+        ]);
+        xs.extend([f32::INFINITY, f32::NEG_INFINITY]);
+        for x in xs {
+            // Compared as the rectangle uses them: clamped to an image.
+            let img = |v: f32| v.clamp(0.0, 4096.0);
+            assert_eq!(img(ceil(x)), img(x.ceil()), "ceil {x}");
+            assert_eq!(img(floor(x)), img(x.floor()), "floor {x}");
+        }
+    }
 
     /// A triangle facing the camera, a sphere and a room: every pixel the full trace hits is
     /// covered, so covered-only tracing gives the same frame.

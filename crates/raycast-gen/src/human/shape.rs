@@ -139,7 +139,8 @@ pub fn apply(model: &HumanModel, weights: &[f32]) -> Shaped {
         if w == 0.0 {
             continue;
         }
-        for (p, d) in positions.iter_mut().zip(&t.deltas) {
+        // The same p + d·w per component, on flat floats so that it vectorises.
+        for (p, d) in flat_mut(&mut positions).iter_mut().zip(flat(&t.deltas)) {
             *p += *d * w;
         }
         if let Some(o) = &t.joint_offsets {
@@ -152,6 +153,18 @@ pub fn apply(model: &HumanModel, weights: &[f32]) -> Shaped {
         positions,
         joint_offsets,
     }
+}
+
+/// The components of `v`, x, y, z in turn.
+fn flat(v: &[Vec3]) -> &[f32] {
+    // SAFETY: glam's Vec3 is `repr(C)` { x, y, z: f32 }: three f32s, no padding, f32-aligned.
+    unsafe { std::slice::from_raw_parts(v.as_ptr().cast::<f32>(), 3 * v.len()) }
+}
+
+/// [`flat`], mutable.
+fn flat_mut(v: &mut [Vec3]) -> &mut [f32] {
+    // SAFETY: as in `flat`; the borrow of `v` is held for the slice's lifetime.
+    unsafe { std::slice::from_raw_parts_mut(v.as_mut_ptr().cast::<f32>(), 3 * v.len()) }
 }
 
 /// Stature of a rest-pose body: its extent along +Y.
