@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Evaluates a model on the validation files of tools/shipped-model-data.sh and prints the
 # README's table (per-class accuracy and IoU per preset): the room presets' stage-3 validation
-# files (val3-*) and sets 1–4 (val-*). Usage: tools/shipped-model-eval.sh DATA_DIR [MODEL_DIR]
+# files (val3-*) and sets 1–4 (val-*), counted on the pixels with a reading (`fcn eval`).
+# Usage: tools/shipped-model-eval.sh DATA_DIR [MODEL_DIR]
 set -euo pipefail
 data=${1:?usage: tools/shipped-model-eval.sh DATA_DIR [MODEL_DIR]}
 fcn=${FCN:-target/release/fcn}
@@ -31,4 +32,7 @@ for c in order:
 for key, label in [("pixel_accuracy", "pixel accuracy"), ("mean_class_accuracy", "**mean class accuracy**"),
                    ("mean_iou", "mean IoU"), ("person_iou", "**person IoU**")]:
     print(f"| {label} | " + " | ".join(f(r[s][key]) for s in sets) + " |")
+# Pixels without a sensor reading are left out of every figure above (fcn eval's rule).
+share = lambda m: m["no_reading_pixels"] / (m["pixels"] + m["no_reading_pixels"])
+print("| pixels without a reading (left out) | " + " | ".join(f(share(r[s])) for s in sets) + " |")
 PY

@@ -77,7 +77,7 @@ pub fn evaluate(cfg: &EvalConfig, device: &Device) -> Result<EvalReport> {
             truth.extend(readers[f].label(j)?);
         }
         let (pred, _) = predictor.predict_camera(&depth, chunk.len(), w, h, &k, false)?;
-        cm.add(&truth, &pred.labels);
+        cm.add_readings(&truth, &pred.labels, depth.iter().map(|&d| d != 0.0));
     }
     if let Some(dir) = &cfg.confusion_out {
         write_confusion(dir, &cm)?;

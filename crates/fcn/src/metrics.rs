@@ -13,12 +13,15 @@ use crate::error::{Error, Result};
 #[derive(Debug, Clone, PartialEq, Eq, Serialize)]
 pub struct ConfusionMatrix {
     pub counts: [[u64; NUM_CLASSES]; NUM_CLASSES],
+    /// Pixels without a sensor reading, left out of `counts` (see [`Self::add_readings`]).
+    pub no_reading: u64,
 }
 
 impl Default for ConfusionMatrix {
     fn default() -> Self {
         Self {
             counts: [[0; NUM_CLASSES]; NUM_CLASSES],
+            no_reading: 0,
         }
     }
 }
@@ -38,7 +41,10 @@ pub struct Metrics {
     pub person_precision: f64,
     /// Of the person pixels, the share called person (person recall).
     pub person_recall: f64,
+    /// Pixels counted.
     pub pixels: u64,
+    /// Pixels without a sensor reading, not counted (0 for ideal frames).
+    pub no_reading_pixels: u64,
 }
 
 impl ConfusionMatrix {
@@ -50,12 +56,38 @@ impl ConfusionMatrix {
         }
     }
 
+    /// As [`Self::add`], counting only the pixels where `reading` holds. A pixel without a
+    /// sensor reading is no point of any person: predictions label it background by design,
+    /// and it weighs nothing in training (README, "no reading"). Its true label, the class of
+    /// what the ray hit, is no test of the network, so it is counted apart (`no_reading`).
+    /// Ideal frames have a reading everywhere and count alike either way.
+    pub fn add_readings(
+        &mut self,
+        truth: &[u8],
+        pred: &[u8],
+        reading: impl IntoIterator<Item = bool>,
+    ) {
+        assert_eq!(truth.len(), pred.len());
+        let mut n = 0;
+        for ((&t, &p), r) in truth.iter().zip(pred).zip(reading) {
+            n += 1;
+            if r {
+                self.counts[(t as usize).min(NUM_CLASSES - 1)]
+                    [(p as usize).min(NUM_CLASSES - 1)] += 1;
+            } else {
+                self.no_reading += 1;
+            }
+        }
+        assert_eq!(n, truth.len(), "one reading flag per pixel");
+    }
+
     pub fn merge(&mut self, other: &ConfusionMatrix) {
         for t in 0..NUM_CLASSES {
             for p in 0..NUM_CLASSES {
                 self.counts[t][p] += other.counts[t][p];
             }
         }
+        self.no_reading += other.no_reading;
     }
 
     pub fn metrics(&self) -> Metrics {
@@ -113,6 +145,7 @@ impl ConfusionMatrix {
             class_accuracy,
             iou,
             pixels: total,
+            no_reading_pixels: self.no_reading,
         }
     }
 
@@ -176,6 +209,17 @@ pub fn table(m: &Metrics) -> String {
         100.0 * m.person_recall
     )
     .unwrap();
+    if m.no_reading_pixels > 0 {
+        let all = m.pixels + m.no_reading_pixels;
+        writeln!(
+            s,
+            "counted: the {} pixels with a reading; {} without one ({:.1} %) are left out",
+            m.pixels,
+            m.no_reading_pixels,
+            100.0 * m.no_reading_pixels as f64 / all as f64
+        )
+        .unwrap();
+    }
     s
 }
 
@@ -194,6 +238,27 @@ pub fn write_confusion(dir: &Path, cm: &ConfusionMatrix) -> Result<()> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// No-reading pixels are counted apart, and ideal frames count as with `add`.
+    #[test]
+    fn pixels_without_a_reading_are_left_out_and_counted_apart() {
+        let (truth, pred) = ([0, 3, 3, 5], [0, 3, 0, 0]);
+        let mut cm = ConfusionMatrix::default();
+        cm.add_readings(&truth, &pred, [true, true, false, true]);
+        assert_eq!(cm.no_reading, 1);
+        assert_eq!(cm.counts[3][0], 0, "the hole on class 3 is not a miss");
+        assert_eq!(cm.counts[3][3], 1);
+        assert_eq!(cm.counts[5][0], 1);
+        let m = cm.metrics();
+        assert_eq!((m.pixels, m.no_reading_pixels), (3, 1));
+        assert_eq!(m.class_accuracy[3], Some(1.0));
+        let mut all = ConfusionMatrix::default();
+        all.add_readings(&truth, &pred, [true; 4]);
+        let mut plain = ConfusionMatrix::default();
+        plain.add(&truth, &pred);
+        assert_eq!(all, plain);
+        assert!(table(&m).contains("without one"));
+    }
 
     #[test]
     fn metrics_match_a_hand_computed_matrix() {

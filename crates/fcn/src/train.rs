@@ -133,7 +133,9 @@ pub fn validate(
     let mut cm = ConfusionMatrix::default();
     for b in Loader::spawn(set, items.to_vec(), batch, prep, 2) {
         let b = b?;
-        cm.add(&b.label, &argmax(model, &b.input_tensor(model.device())?)?);
+        let pred = argmax(model, &b.input_tensor(model.device())?)?;
+        let reading = b.input.iter().map(|&x| x != Normalisation::NO_READING);
+        cm.add_readings(&b.label, &pred, reading);
     }
     Ok(cm)
 }
