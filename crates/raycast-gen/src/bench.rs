@@ -216,7 +216,7 @@ fn stages(g: &Generator, compression: Compression, out: &mut dyn Write) -> Resul
             median(&mut wt)
         ),
         "  baselines, same image:".to_string(),
-        format!("    BVH build (Kinect shadow rays only)            {:6.2} ms", m[3]),
+        format!("    BVH build                                      {:6.2} ms", m[3]),
         format!(
             "    BVH traversal of the covered pixels            {:6.2} ms (+ build: {:.1}× the cast)",
             m[4],

@@ -6,8 +6,9 @@
 //! and every pixel no primitive covers is background without a test. [`trace`] is the same
 //! image through one binary BVH (obvhs Bvh2, built with PLOC: Meister & Bittner 2018,
 //! <https://meistdan.github.io/publications/ploc/paper.pdf>), one traversal per ray: the
-//! reference that `render` is tested against bit for bit, the bench's baseline, and the
-//! structure the Kinect model's shadow rays ([`Bvh::occluded`]) need, as they share no origin.
+//! reference that `render` is tested against bit for bit, and the bench's baseline. The
+//! Kinect model's shadow rays share an end, the projector, and are cast the same way, primitive
+//! by primitive ([`occluded_towards`], tested against [`Bvh::occluded`]).
 //! Back-facing triangles are left out: on a closed surface seen from outside the first hit
 //! always faces the camera.
 
@@ -63,7 +64,8 @@ impl Plane {
 }
 
 /// Nearest exit through the room's planes along `dir` from the camera; infinity without a room.
-#[inline]
+/// The per-pixel reference of `room_exits`.
+#[cfg(test)]
 fn room_exit(planes: &[Plane], dir: Vec3A) -> (f32, usize) {
     let mut best = (f32::INFINITY, usize::MAX);
     for (k, p) in planes.iter().enumerate() {
@@ -73,6 +75,34 @@ fn room_exit(planes: &[Plane], dir: Vec3A) -> (f32, usize) {
         }
     }
     best
+}
+
+/// [`room_exit`] of every pixel's ray, row by row and plane by plane so that the divisions
+/// vectorise: the same products, sums and quotient as `Plane::exit` (glam's `Vec3A::dot` is
+/// (x·x′ + y·y′) + z·z′, and the rays' z is 1), planes taken in the same order with the same
+/// strict comparison, so the same bits.
+fn room_exits(planes: &[Plane], grid: &RayGrid, h: usize) -> Vec<(f32, u32)> {
+    let w = grid.w;
+    let mut out = Vec::with_capacity(w * h);
+    let (mut best_t, mut best_k) = (vec![f32::INFINITY; w], vec![u32::MAX; w]);
+    for y in 0..h {
+        best_t.fill(f32::INFINITY);
+        best_k.fill(u32::MAX);
+        for (k, p) in planes.iter().enumerate() {
+            let (nx, nz, off) = (p.normal.x, p.normal.z, p.offset);
+            let ny_dy = p.normal.y * grid.rows[y];
+            for ((bt, bk), &dx) in best_t.iter_mut().zip(best_k.iter_mut()).zip(&grid.cols) {
+                let nd = (nx * dx + ny_dy) + nz;
+                let t = if nd < 0.0 { off / -nd } else { f32::INFINITY };
+                if t < *bt {
+                    *bt = t;
+                    *bk = k as u32;
+                }
+            }
+        }
+        out.extend(best_t.iter().copied().zip(best_k.iter().copied()));
+    }
+    out
 }
 
 /// A rendered frame.
@@ -249,6 +279,125 @@ fn project_box(a: &Aabb, cam: &Camera) -> Option<(usize, usize, usize, usize)> {
 /// Pixel rectangle [x0, x1) × [y0, y1).
 type Rect = (usize, usize, usize, usize);
 
+/// Whether anything blocks each open segment from `from[q]` to `to`, for segments that all
+/// share the end `to` (the Kinect's shadow rays towards its projector): [`Bvh::occluded`] for
+/// every query, with the same primitives, ray and hit rule, but without a BVH.
+///
+/// Seen from `to`, a whole segment projects to one point, its start's. So the queries are
+/// bucketed on a grid by that point, and each primitive is tested against the queries in the
+/// grid cells its projection from `to` can cover. Any hit answers a query, so the order the
+/// primitives come in cannot change an answer. A query or primitive that does not lie wholly
+/// in front of `to` (z above `to`'s) has no bounded projection and is tested against all.
+pub fn occluded_towards(scene: &Scene, from: &[Vec3], to: Vec3) -> Vec<bool> {
+    const EPS: f32 = 1e-4;
+    let project = |p: Vec3| {
+        let d = p - to;
+        (d.z > EPS).then(|| (d.x / d.z, d.y / d.z))
+    };
+    let mut blocked = vec![false; from.len()];
+    let ray = |q: usize| {
+        let f = from[q];
+        Ray::new(Vec3A::from(f), Vec3A::from(to - f), 1e-4, 1.0 - 1e-4)
+    };
+    // The grid over the queries' projections: about four queries a cell.
+    let pts: Vec<Option<(f32, f32)>> = from.iter().map(|&p| project(p)).collect();
+    let (mut lo, mut hi) = (
+        (f32::INFINITY, f32::INFINITY),
+        (f32::NEG_INFINITY, f32::NEG_INFINITY),
+    );
+    for &(u, v) in pts.iter().flatten() {
+        lo = (lo.0.min(u), lo.1.min(v));
+        hi = (hi.0.max(u), hi.1.max(v));
+    }
+    let binned = pts.iter().flatten().count();
+    let side = ((binned as f32 / 4.0).sqrt().ceil() as usize).clamp(1, 512);
+    let cell = |lo: f32, hi: f32, x: f32| -> usize {
+        let span = (hi - lo).max(1e-6);
+        (((x - lo) / span * side as f32) as isize).clamp(0, side as isize - 1) as usize
+    };
+    // Queries by cell (CSR), and the ones that cannot be binned.
+    let mut count = vec![0u32; side * side + 1];
+    let mut unbinned = Vec::new();
+    let key: Vec<usize> = pts
+        .iter()
+        .enumerate()
+        .map(|(q, p)| match p {
+            Some((u, v)) => cell(lo.1, hi.1, *v) * side + cell(lo.0, hi.0, *u),
+            None => {
+                unbinned.push(q);
+                usize::MAX
+            }
+        })
+        .collect();
+    for &k in key.iter().filter(|&&k| k != usize::MAX) {
+        count[k + 1] += 1;
+    }
+    for c in 1..count.len() {
+        count[c] += count[c - 1];
+    }
+    let mut fill = count.clone();
+    let mut order = vec![0u32; binned];
+    for (q, &k) in key.iter().enumerate() {
+        if k != usize::MAX {
+            order[fill[k] as usize] = q as u32;
+            fill[k] += 1;
+        }
+    }
+    let mut test = |hit: &dyn Fn(&Ray) -> f32, corners: &[Vec3]| {
+        let mut try_query = |q: usize| {
+            if !blocked[q] {
+                let r = ray(q);
+                if hit(&r) < r.tmax {
+                    blocked[q] = true;
+                }
+            }
+        };
+        // The projection's bounds, with a margin for rounding; unbounded: every query.
+        let proj: Option<Vec<(f32, f32)>> = corners.iter().map(|&c| project(c)).collect();
+        let Some(proj) = proj else {
+            (0..from.len()).for_each(&mut try_query);
+            return;
+        };
+        let (mut a, mut b) = (
+            (f32::INFINITY, f32::INFINITY),
+            (f32::NEG_INFINITY, f32::NEG_INFINITY),
+        );
+        for (u, v) in proj {
+            a = (a.0.min(u), a.1.min(v));
+            b = (b.0.max(u), b.1.max(v));
+        }
+        let m = |x: f32| EPS * (1.0 + x.abs());
+        let (a, b) = ((a.0 - m(a.0), a.1 - m(a.1)), (b.0 + m(b.0), b.1 + m(b.1)));
+        if binned > 0 && a.0 <= hi.0 && b.0 >= lo.0 && a.1 <= hi.1 && b.1 >= lo.1 {
+            let (x0, x1) = (cell(lo.0, hi.0, a.0), cell(lo.0, hi.0, b.0));
+            let (y0, y1) = (cell(lo.1, hi.1, a.1), cell(lo.1, hi.1, b.1));
+            for y in y0..=y1 {
+                let row = &order[count[y * side + x0] as usize..count[y * side + x1 + 1] as usize];
+                row.iter().for_each(|&q| try_query(q as usize));
+            }
+        }
+        unbinned.iter().for_each(|&q| try_query(q));
+    };
+    for t in scene.triangles.iter().filter(|t| faces_camera(t)) {
+        let v = |p: Vec3A| Vec3::from(p);
+        test(&|r| t.intersect(r), &[v(t.v0), v(t.v1), v(t.v2)]);
+    }
+    for sh in &scene.shapes {
+        let (lo, hi) = (Vec3::from(sh.aabb().min), Vec3::from(sh.aabb().max));
+        let corners: Vec<Vec3> = (0..8)
+            .map(|i| {
+                Vec3::new(
+                    if i & 1 == 0 { lo.x } else { hi.x },
+                    if i & 2 == 0 { lo.y } else { hi.y },
+                    if i & 4 == 0 { lo.z } else { hi.z },
+                )
+            })
+            .collect();
+        test(&|r| sh.intersect(r), &corners);
+    }
+    blocked
+}
+
 /// Pixel rectangle whose pixel centres a camera-facing triangle can cover: its projected
 /// vertices' bounds, or its box's where it reaches the camera plane.
 fn triangle_rect(t: &Triangle, cam: &Camera, k: &Pinhole32) -> Option<Rect> {
@@ -358,8 +507,7 @@ pub enum Pixels {
 /// through a BVH: each camera-facing triangle (and shape) is intersected with the rays of the
 /// pixels its projected bounds cover, with the same intersection test and nearest-hit rule as
 /// the BVH traversal of [`trace`]. The image is the same, bit for bit (tested); it saves
-/// building a BVH and descending it once per ray. Sensor models that cast secondary rays
-/// (the Kinect's shadow rays) still build a [`Bvh`].
+/// building a BVH and descending it once per ray.
 pub fn render(scene: &Scene, cam: &Camera) -> Frame {
     trace_binned(scene, cam, None)
 }
@@ -404,16 +552,11 @@ impl Hits {
     /// No hits yet: each ray reaches the room (where there is one) or the camera's range.
     fn new(scene: &Scene, cam: &Camera, grid: &RayGrid) -> Self {
         let (w, h) = (cam.width, cam.height);
-        let mut room = Vec::new();
-        if !scene.planes.is_empty() {
-            room.reserve(w * h);
-            for y in 0..h {
-                for x in 0..w {
-                    let (t, plane) = room_exit(&scene.planes, grid.dir(x, y));
-                    room.push((t, plane as u32));
-                }
-            }
-        }
+        let room = if scene.planes.is_empty() {
+            Vec::new()
+        } else {
+            room_exits(&scene.planes, grid, h)
+        };
         let t = if room.is_empty() {
             vec![cam.max_depth; w * h]
         } else {
@@ -628,6 +771,39 @@ fn trace_with(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The row-wise room exits are `room_exit`'s, bit for bit, for rooms of every tilt.
+    #[test]
+    fn room_exits_by_rows_match_room_exit_per_pixel() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+        let cam = Camera::default().resized(160, 120);
+        let grid = RayGrid::new(&cam);
+        for _ in 0..20 {
+            // A box room around the camera, tilted and turned at random (camera mounts).
+            let q = glam::Quat::from_euler(
+                glam::EulerRot::YXZ,
+                rng.random_range(-0.5..0.5),
+                rng.random_range(-0.6..0.6),
+                rng.random_range(-0.1..0.1),
+            );
+            let planes: Vec<Plane> = [Vec3::X, Vec3::NEG_X, Vec3::Y, Vec3::NEG_Y, Vec3::NEG_Z]
+                .iter()
+                .map(|&n| Plane {
+                    normal: q * n,
+                    offset: rng.random_range(0.5..6.0),
+                })
+                .collect();
+            let rows = room_exits(&planes, &grid, cam.height);
+            for y in 0..cam.height {
+                for x in 0..cam.width {
+                    let (t, k) = room_exit(&planes, grid.dir(x, y));
+                    let (rt, rk) = rows[y * cam.width + x];
+                    assert_eq!((t.to_bits(), k as u32), (rt.to_bits(), rk), "pixel {x},{y}");
+                }
+            }
+        }
+    }
 
     /// The inline rounding matches the standard one over the projected coordinates' range.
     #[test]

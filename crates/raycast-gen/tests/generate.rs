@@ -403,3 +403,44 @@ fn primitive_order_casting_gives_the_bvh_traversal_image_bit_for_bit() {
         }
     }
 }
+
+/// The Kinect's shadow rays, all at once without a BVH, answer as `Bvh::occluded` does for
+/// each: surface points of room frames with several people and furniture, every 5th pixel,
+/// towards the projector, plus starts beside and behind it (unbinned queries).
+#[test]
+fn batched_shadow_rays_answer_as_the_bvh_does() {
+    use raycast_gen::render::{occluded_towards, render_normals, Bvh};
+    let m = model();
+    let mut blocked_total = 0;
+    for name in ["room", "room-people"] {
+        let g = Generator::new(&m, SetDef::preset_named(name).unwrap(), 21).unwrap();
+        let cam = *g.camera();
+        let k = cam.pinhole32();
+        for i in 0..2 {
+            let scene = g.generate(i).unwrap().scene;
+            let (f, normals) = render_normals(&scene, &cam);
+            let proj = Vec3::new(0.075, 0.0, 0.0);
+            let mut starts: Vec<Vec3> = (0..f.depth.len())
+                .step_by(5)
+                .filter(|&p| f.depth[p] < cam.max_depth)
+                .map(|p| {
+                    let [x, y, _] = k.ray((p % cam.width) as f32, (p / cam.width) as f32);
+                    let z = f.depth[p];
+                    Vec3::new(x * z, y * z, z) + normals[p] * (1e-3 * z)
+                })
+                .collect();
+            starts.extend([Vec3::new(0.5, 0.1, 0.0), Vec3::new(-0.3, 0.2, -0.5)]);
+            let bvh = Bvh::build(&scene);
+            let batched = occluded_towards(&scene, &starts, proj);
+            for (q, &from) in starts.iter().enumerate() {
+                assert_eq!(
+                    batched[q],
+                    bvh.occluded(&scene, from, proj),
+                    "{name} sample {i}: query {q} from {from}"
+                );
+            }
+            blocked_total += batched.iter().filter(|&&b| b).count();
+        }
+    }
+    assert!(blocked_total > 100, "shadows occur: {blocked_total}");
+}

@@ -33,7 +33,7 @@ use glam::Vec3;
 use rand::Rng;
 
 use super::{cos_incidence, grazing_loss, noise_words, normal, unit16, SensorParams};
-use crate::render::{Bvh, Frame, Scene};
+use crate::render::{occluded_towards, Frame, Scene};
 use dataset::Camera;
 
 pub fn defaults() -> SensorParams {
@@ -123,12 +123,11 @@ fn jitter_chance(sigma: f32) -> f32 {
 }
 
 /// Turns the ideal frame into what a Kinect v1 delivers (0 = no reading). `normals` are the
-/// ideal frame's unit hit normals; `bvh` is the frame's BVH, used for shadow rays.
+/// ideal frame's unit hit normals.
 pub fn apply(
     f: &mut Frame,
     normals: &[Vec3],
     scene: &Scene,
-    bvh: &Bvh,
     cam: &Camera,
     p: &SensorParams,
     rng: &mut impl Rng,
@@ -148,7 +147,7 @@ pub fn apply(
     // iff some pixel u' > u in its row shows a surface nearer than that, i.e. iff
     // max over u' > u of (D(u') − u') exceeds D(u) − u, with D = f b / z the disparity in
     // pixels. A right-to-left scan finds the candidates; each is confirmed by a real shadow
-    // ray through the BVH, which is what decides. Pixel sampling can misplace an occluder's
+    // ray (`render::occluded_towards`, all of them at once), which is what decides. Pixel sampling can misplace an occluder's
     // left edge by up to a pixel, so keys from pixels just right of a depth step (their left
     // neighbour much farther or empty) get a pixel of slack. Along one plane D is affine in u,
     // so a plane facing the projector never becomes a candidate, and a floor costs no rays.
@@ -158,6 +157,7 @@ pub fn apply(
         let fb = fx * b;
         let proj = Vec3::new(b, 0.0, 0.0);
         let disp = |i: usize| if hit(i) { fb / ideal[i] } else { 0.0 };
+        let (mut candidates, mut starts) = (Vec::new(), Vec::new());
         for y in 0..h {
             let (mut best, mut best_edge) = (f32::NEG_INFINITY, f32::NEG_INFINITY);
             for x in (0..w).rev() {
@@ -172,13 +172,20 @@ pub fn apply(
                     let pt = Vec3::new((x as f32 - cx) / fx * z, (y as f32 - cy) / fy * z, z);
                     // Off the surface by a millimetre per metre so the ray cannot hit its start.
                     let from = pt + normals[i] * (1e-3 * z);
-                    lit[i] = !bvh.occluded(scene, from, proj);
+                    candidates.push(i as u32);
+                    starts.push(from);
                 }
                 best = best.max(key);
                 if x > 0 && di - disp(i - 1) > 0.5 {
                     best_edge = best_edge.max(key);
                 }
             }
+        }
+        for (&i, blocked) in candidates
+            .iter()
+            .zip(occluded_towards(scene, &starts, proj))
+        {
+            lit[i as usize] = !blocked;
         }
     }
 

@@ -15,7 +15,7 @@ use rand::Rng;
 use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
-use crate::render::{render, render_normals, Bvh, Frame, Scene};
+use crate::render::{render, render_normals, Frame, Scene};
 use dataset::Camera;
 
 /// Which device a set is seen through.
@@ -183,9 +183,7 @@ pub fn capture(
         SensorKind::KinectV1 => {
             let p = merged(kinect::defaults())?;
             let (mut f, normals) = render_normals(scene, cam);
-            // The shadow rays towards the projector are the only rays that need a BVH.
-            let bvh = Bvh::build(scene);
-            kinect::apply(&mut f, &normals, scene, &bvh, cam, &p, rng);
+            kinect::apply(&mut f, &normals, scene, cam, &p, rng);
             no_reading_border(&mut f, &p, rng);
             f
         }
