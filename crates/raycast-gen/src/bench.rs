@@ -23,8 +23,8 @@ use dataset::{Compression, Durability};
 #[derive(Debug, Clone)]
 pub struct BenchOptions {
     pub set: SetDef,
-    /// A second set whose whole-sample rate is measured in the same run, for the ratio (the
-    /// `room` preset's rule: at least 0.5× set 2).
+    /// A second set whose whole-sample rate is measured in the same run, for the ratio (by
+    /// default `room` against set 2).
     pub versus: Option<SetDef>,
     /// Samples per generation run.
     pub n: usize,
