@@ -109,11 +109,15 @@ enum Cmd {
         device: DeviceArg,
     },
     /// Evaluate: pixel accuracy, per-class accuracy (Tables 6.1–6.4), mean IoU, confusion matrix.
+    ///
+    /// Counted on the pixels with a sensor reading (depth > 0): a pixel without one is labelled
+    /// background by design, so it is left out and its share reported (ideal sets have none).
     Eval {
         /// Checkpoint directory written by `fcn train` (default: the shipped model,
         /// assets/models/room-skip, embedded in this binary).
         #[arg(long)]
         model: Option<PathBuf>,
+        /// Samples files with ground truth (HDF5, the data contract) to evaluate on.
         #[arg(long, required = true, num_args = 1..)]
         data: Vec<PathBuf>,
         /// Only samples START..END.
