@@ -264,16 +264,19 @@ fn project_box(a: &Aabb, cam: &Camera) -> Option<(usize, usize, usize, usize)> {
         return Some((0, cam.width, 0, cam.height));
     }
     // The extreme projections of a box in front of the camera occur at its corners.
-    let corners: Vec<Vec3> = (0..8)
-        .map(|i| {
-            Vec3::new(
-                if i & 1 == 0 { lo.x } else { hi.x },
-                if i & 2 == 0 { lo.y } else { hi.y },
-                if i & 4 == 0 { lo.z } else { hi.z },
-            )
-        })
-        .collect();
-    project_points(&corners, cam)
+    project_points(&box_corners(a), cam)
+}
+
+/// The eight corners of a box.
+fn box_corners(a: &Aabb) -> [Vec3; 8] {
+    let (lo, hi) = (Vec3::from(a.min), Vec3::from(a.max));
+    std::array::from_fn(|i| {
+        Vec3::new(
+            if i & 1 == 0 { lo.x } else { hi.x },
+            if i & 2 == 0 { lo.y } else { hi.y },
+            if i & 4 == 0 { lo.z } else { hi.z },
+        )
+    })
 }
 
 /// Pixel rectangle [x0, x1) × [y0, y1).
@@ -383,17 +386,7 @@ pub fn occluded_towards(scene: &Scene, from: &[Vec3], to: Vec3) -> Vec<bool> {
         test(&|r| t.intersect(r), &[v(t.v0), v(t.v1), v(t.v2)]);
     }
     for sh in &scene.shapes {
-        let (lo, hi) = (Vec3::from(sh.aabb().min), Vec3::from(sh.aabb().max));
-        let corners: Vec<Vec3> = (0..8)
-            .map(|i| {
-                Vec3::new(
-                    if i & 1 == 0 { lo.x } else { hi.x },
-                    if i & 2 == 0 { lo.y } else { hi.y },
-                    if i & 4 == 0 { lo.z } else { hi.z },
-                )
-            })
-            .collect();
-        test(&|r| sh.intersect(r), &corners);
+        test(&|r| sh.intersect(r), &box_corners(&sh.aabb()));
     }
     blocked
 }
