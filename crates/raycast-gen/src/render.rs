@@ -356,19 +356,19 @@ pub fn occluded_towards(scene: &Scene, from: &[Vec3], to: Vec3) -> Vec<bool> {
             }
         };
         // The projection's bounds, with a margin for rounding; unbounded: every query.
-        let proj: Option<Vec<(f32, f32)>> = corners.iter().map(|&c| project(c)).collect();
-        let Some(proj) = proj else {
+        let bounds = corners.iter().try_fold(
+            (
+                (f32::INFINITY, f32::INFINITY),
+                (f32::NEG_INFINITY, f32::NEG_INFINITY),
+            ),
+            |(a, b), &c| {
+                project(c).map(|(u, v)| ((a.0.min(u), a.1.min(v)), (b.0.max(u), b.1.max(v))))
+            },
+        );
+        let Some((a, b)) = bounds else {
             (0..from.len()).for_each(&mut try_query);
             return;
         };
-        let (mut a, mut b) = (
-            (f32::INFINITY, f32::INFINITY),
-            (f32::NEG_INFINITY, f32::NEG_INFINITY),
-        );
-        for (u, v) in proj {
-            a = (a.0.min(u), a.1.min(v));
-            b = (b.0.max(u), b.1.max(v));
-        }
         let m = |x: f32| EPS * (1.0 + x.abs());
         let (a, b) = ((a.0 - m(a.0), a.1 - m(a.1)), (b.0 + m(b.0), b.1 + m(b.1)));
         if binned > 0 && a.0 <= hi.0 && b.0 >= lo.0 && a.1 <= hi.1 && b.1 >= lo.1 {
