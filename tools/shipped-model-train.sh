@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Trains the shipped model (assets/models/room-skip) on the data of tools/shipped-model-data.sh.
-# Usage: tools/shipped-model-train.sh DATA_DIR OUT_DIR [1|2|3|4|5 EPOCH|6 EPOCH]
+# Usage: tools/shipped-model-train.sh DATA_DIR OUT_DIR [1|2|3|4|5 EPOCH|6 EPOCH|7 EPOCH]
 #   stage 1: 5 epochs from scratch on the stage-1 data (65 min on 2 CPU cores).
 #   stage 2: continues OUT_DIR (the stage-1 checkpoint) on the stage-2 data plus sets 1–4 at
 #            half the learning rate, keeping every epoch in OUT_DIR/epoch-N (epochs 6–7).
@@ -12,8 +12,11 @@
 #   stage 6 E: one epoch (E = 21, 22, ...) at --scale 0.5 (320×240 network input) on the
 #            fresh data of `shipped-model-data.sh DIR 6 E`, 2e-4 for the first two, 1e-4 after,
 #            continuing epoch E-1 (the first continues stage 5's epoch 20).
+#   stage 7 E: one epoch (E = 24, 25, ...) like stage 5 (fresh data of
+#            `shipped-model-data.sh DIR 5 E`, mirrored) at 5e-5, continuing epoch E-1
+#            (the first continues stage 5's epoch 23).
 set -euo pipefail
-usage="usage: tools/shipped-model-train.sh DATA_DIR OUT_DIR [1|2|3|4|5 EPOCH|6 EPOCH]"
+usage="usage: tools/shipped-model-train.sh DATA_DIR OUT_DIR [1|2|3|4|5 EPOCH|6 EPOCH|7 EPOCH]"
 data=${1:?$usage}
 out=${2:?$usage}
 stage=${3:-3}
@@ -30,10 +33,11 @@ elif [ "$stage" = 2 ]; then
     --data "$data"/train2-room-people.h5 "$data"/train2-room.h5 "$data"/train2-room-tof.h5 "${thesis[@]}" \
     --val-data "$data"/val2-room.h5 "$data"/val2-room-people.h5 \
     --arch skip --out "$out"
-elif [ "$stage" = 5 ]; then
-  e=${4:?stage 5 needs the epoch}
+elif [ "$stage" = 5 ] || [ "$stage" = 7 ]; then
+  e=${4:?stage $stage needs the epoch}
   lr=2e-4
   [ "$e" -gt 18 ] && lr=1e-4
+  [ "$stage" = 7 ] && lr=5e-5
   d="$data/train5-e$e"
   "$fcn" train --resume --keep-epochs --mirror --epochs "$e" --lr $lr \
     --data "$d"-room-people.h5 "$d"-room.h5 "$d"-room-tof.h5 "$d"-1.h5 "$d"-2.h5 "$d"-3.h5 "$d"-4.h5 \

@@ -33,6 +33,8 @@ pub struct EvalConfig {
     pub batch: usize,
     /// Writes `confusion.csv` and `confusion.json` here when set.
     pub confusion_out: Option<PathBuf>,
+    /// Mirror averaging ([`Predictor::mirror`]).
+    pub mirror: bool,
 }
 
 /// Runs the model over the data at the files' full resolution (predictions of a scaled model
@@ -41,7 +43,7 @@ pub struct EvalConfig {
 pub fn evaluate(cfg: &EvalConfig, device: &Device) -> Result<EvalReport> {
     let ck = Checkpoint::load_or_shipped(cfg.model.as_deref(), device)?;
     let set = DataSet::open(&cfg.data)?;
-    let predictor = Predictor::new(ck);
+    let predictor = Predictor::new(ck).with_mirror(cfg.mirror);
     let items: Vec<usize> = match &cfg.range {
         Some(r) if r.end > set.len() => {
             return Err(Error::Invalid(format!(

@@ -22,6 +22,23 @@ pub fn argmax(model: &Model, x: &Tensor) -> Result<Vec<u8>> {
     Ok(y.to_vec1::<u32>()?.into_iter().map(|v| v as u8).collect())
 }
 
+/// Mean log-probabilities of the network on `x` and on `x` mirrored left to right (the
+/// mirrored scores flipped back, left and right parts swapped).
+fn mirrored_mean(model: &Model, x: &Tensor) -> Result<Tensor> {
+    let dev = x.device();
+    let w = x.dim(3)?;
+    let rev = Tensor::from_vec((0..w as u32).rev().collect::<Vec<_>>(), w, dev)?;
+    let sides: Vec<u32> = (0..NUM_CLASSES as u8)
+        .map(|c| dataset::classes::mirror(c) as u32)
+        .collect();
+    let sides = Tensor::from_vec(sides, NUM_CLASSES, dev)?;
+    let a = candle_nn::ops::log_softmax(&model.forward(x)?, 1)?;
+    let b = model.forward(&x.contiguous()?.index_select(&rev, 3)?.contiguous()?)?;
+    let b = b.contiguous()?.index_select(&rev, 3)?.contiguous()?;
+    let b = candle_nn::ops::log_softmax(&b.index_select(&sides, 1)?, 1)?;
+    Ok(((a + b)? * 0.5)?)
+}
+
 /// Labels `[n,H,W]` and, when asked, probabilities ×255 `[n,13,H,W]`.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Prediction {
@@ -41,11 +58,25 @@ fn clear_holes(labels: &mut [u8], depth: &[f32]) {
 /// A loaded model ready to segment raw depth images (metres).
 pub struct Predictor {
     pub checkpoint: Checkpoint,
+    /// Averages the network's log-probabilities over the frame and its mirror image (left and
+    /// right parts swapped back): twice the network time, and on the shipped model +1 to 2
+    /// points of mean class accuracy on every held-out preset and +0.01 person IoU on the real
+    /// frame (README). On by default; off for the lowest latency.
+    pub mirror: bool,
 }
 
 impl Predictor {
     pub fn new(checkpoint: Checkpoint) -> Self {
-        Self { checkpoint }
+        Self {
+            checkpoint,
+            mirror: true,
+        }
+    }
+
+    /// The same predictor with mirror averaging on or off.
+    pub fn with_mirror(mut self, on: bool) -> Self {
+        self.mirror = on;
+        self
     }
 
     pub fn load(dir: &Path, device: &Device) -> Result<Self> {
@@ -122,7 +153,11 @@ impl Predictor {
     ) -> Result<(Vec<u8>, Option<Vec<u8>>)> {
         let model = &self.checkpoint.model;
         let x = Tensor::from_vec(input, (n, 1, h, w), model.device())?;
-        let scores = model.forward(&x)?;
+        let scores = if self.mirror {
+            mirrored_mean(model, &x)?
+        } else {
+            model.forward(&x)?
+        };
         let small: Vec<u8> = scores
             .argmax(1)?
             .flatten_all()?
@@ -255,6 +290,8 @@ pub struct PredictConfig {
     pub preview_count: usize,
     pub batch: usize,
     pub force: bool,
+    /// Mirror averaging ([`Predictor::mirror`]).
+    pub mirror: bool,
 }
 
 #[derive(Debug, Clone)]
@@ -269,7 +306,8 @@ pub struct PredictReport {
 
 /// Predicts every sample of `cfg.data` into the predictions file `cfg.out`.
 pub fn predict(cfg: &PredictConfig, device: &Device) -> Result<PredictReport> {
-    let predictor = Predictor::load_or_shipped(cfg.model.as_deref(), device)?;
+    let predictor =
+        Predictor::load_or_shipped(cfg.model.as_deref(), device)?.with_mirror(cfg.mirror);
     let reader = Reader::open_samples(&cfg.data)?;
     let meta = reader.meta().clone();
     let out_meta = Meta {
@@ -428,6 +466,8 @@ pub struct FramesConfig {
     /// Units per metre of 16-bit PNGs (1000: millimetres).
     pub png_units_per_metre: f32,
     pub force: bool,
+    /// Mirror averaging ([`Predictor::mirror`]).
+    pub mirror: bool,
 }
 
 /// The flags that say how to read real frames, shared by `fcn predict --input` and `pose
@@ -444,6 +484,10 @@ pub struct FrameArgs {
     /// Units per metre of 16-bit depth PNGs (1000: millimetres; the TUM RGB-D set: 5000).
     #[arg(long, default_value_t = 1000.0)]
     pub png_units_per_metre: f32,
+    /// One network pass per frame instead of averaging it with its mirror image: half the
+    /// network time, about 1 to 2 points less accurate.
+    #[arg(long)]
+    pub no_mirror: bool,
 }
 
 impl FrameArgs {
@@ -471,6 +515,7 @@ impl FrameArgs {
             camera: self.camera_hint()?,
             png_units_per_metre: self.png_units_per_metre,
             force,
+            mirror: !self.no_mirror,
         })
     }
 }
@@ -631,7 +676,8 @@ fn stems(files: &[FrameFile]) -> Vec<String> {
 /// so.
 pub fn predict_frames(cfg: &FramesConfig, device: &Device) -> Result<FramesReport> {
     let start = Instant::now();
-    let predictor = Predictor::load_or_shipped(cfg.model.as_deref(), device)?;
+    let predictor =
+        Predictor::load_or_shipped(cfg.model.as_deref(), device)?.with_mirror(cfg.mirror);
     let paths = frames::open_frames(&cfg.inputs)?;
     // Every header first: a bad file fails the run before anything is written.
     let files: Vec<FrameFile> = paths
@@ -765,4 +811,58 @@ pub fn predict_frames(cfg: &FramesConfig, device: &Device) -> Result<FramesRepor
         predict_seconds,
         notes,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::Arch;
+
+    /// Mirror averaging is itself mirror-symmetric: the averaged scores of a mirrored frame
+    /// are those of the frame, flipped back with left and right swapped (up to the rounding of
+    /// the softmax's sums in another order).
+    #[test]
+    fn mirror_averaging_of_a_mirrored_frame_is_the_mirrored_average() {
+        let dev = Device::Cpu;
+        let model = Model::new(Arch::Skip, &dev, 3).unwrap();
+        let (h, w) = (32, 48);
+        let x: Vec<f32> = (0..h * w)
+            .map(|i| ((i as f32 * 0.61).sin() + (i / w) as f32 * 0.05).clamp(-1.0, 1.0))
+            .collect();
+        let flip = |v: &[f32], planes: usize| -> Vec<f32> {
+            let mut out = v.to_vec();
+            for p in 0..planes {
+                for r in 0..h {
+                    out[(p * h + r) * w..][..w].reverse();
+                }
+            }
+            out
+        };
+        let t = |v: Vec<f32>| Tensor::from_vec(v, (1, 1, h, w), &dev).unwrap();
+        let scores = |v: Vec<f32>| {
+            let s = mirrored_mean(&model, &t(v)).unwrap();
+            s.flatten_all().unwrap().to_vec1::<f32>().unwrap()
+        };
+        let (a, b) = (scores(x.clone()), scores(flip(&x, 1)));
+        let b = flip(&b, NUM_CLASSES);
+        let plane = h * w;
+        let mut worst = 0f32;
+        for c in 0..NUM_CLASSES {
+            let m = dataset::classes::mirror(c as u8) as usize;
+            for q in 0..plane {
+                worst = worst.max((a[c * plane + q] - b[m * plane + q]).abs());
+            }
+        }
+        assert!(worst < 1e-5, "largest difference {worst}");
+        // And the averaged scores differ from one pass (the mirror pass was counted).
+        let one = model.forward(&t(x)).unwrap();
+        let one = candle_nn::ops::log_softmax(&one, 1).unwrap();
+        let one = one.flatten_all().unwrap().to_vec1::<f32>().unwrap();
+        let moved = one
+            .iter()
+            .zip(&a)
+            .map(|(p, q)| (p - q).abs())
+            .fold(0f32, f32::max);
+        assert!(moved > 1e-3, "mirror averaging changed nothing ({moved})");
+    }
 }

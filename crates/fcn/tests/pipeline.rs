@@ -108,6 +108,7 @@ fn skip_net_learns_rectangles_and_beats_the_untrained_baseline() {
             range: None,
             batch: 4,
             confusion_out: None,
+            mirror: false,
         },
         &Device::Cpu,
     )

@@ -65,12 +65,14 @@ impl std::fmt::Display for Latency {
 }
 
 /// Times `repeat` passes over the frame at `path` with the model in `model` (the shipped one
-/// when `None`).
+/// when `None`), its network averaged over the frame and its mirror image when `mirror` (as
+/// `pose estimate` and `fcn predict` do by default) or in one pass.
 pub fn frame_latency(
     path: &Path,
     model: Option<&Path>,
     intrinsics: Option<dataset::Intrinsics>,
     repeat: usize,
+    mirror: bool,
 ) -> Result<Latency> {
     let frame = dataset::frames::read_frame(path)?;
     let k = frame.intrinsics.or(intrinsics).ok_or_else(|| {
@@ -82,7 +84,9 @@ pub fn frame_latency(
     let (w, h) = (frame.width, frame.height);
     let fcn_err = |e: fcn::Error| Error::input(path.display().to_string(), e.to_string());
     let cpu = fcn::device(fcn::DeviceKind::Cpu).map_err(fcn_err)?;
-    let predictor = fcn::infer::Predictor::load_or_shipped(model, &cpu).map_err(fcn_err)?;
+    let predictor = fcn::infer::Predictor::load_or_shipped(model, &cpu)
+        .map_err(fcn_err)?
+        .with_mirror(mirror);
     let max_depth = 20.0;
     let (mut net, mut split, mut total) = (vec![], vec![], vec![]);
     let (mut clouds_t, mut fits_t, mut joints_t) = (vec![], vec![], vec![]);

@@ -132,6 +132,10 @@ enum Cmd {
         /// Print the report as JSON instead of the table.
         #[arg(long)]
         json: bool,
+        /// One network pass per image instead of averaging it with its mirror image, as
+        /// `fcn predict` does by default (training's validation makes one pass).
+        #[arg(long)]
+        no_mirror: bool,
         #[command(flatten)]
         device: DeviceArg,
     },
@@ -314,10 +318,12 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             confusion,
             batch,
             json,
+            no_mirror,
             device,
         } => {
             let dev = fcn::device(device.device)?;
             let cfg = eval::EvalConfig {
+                mirror: !no_mirror,
                 confusion_out: confusion.or_else(|| model.clone()),
                 range: range.as_deref().map(data::parse_range).transpose()?,
                 model,
@@ -376,6 +382,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 preview_count,
                 batch,
                 force,
+                mirror: !frames.no_mirror,
             };
             let r = infer::predict(&cfg, &dev)?;
             println!(

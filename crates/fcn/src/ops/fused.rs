@@ -116,7 +116,7 @@ pub fn conv_fwd(
 
 /// Weight and bias gradients of [`conv_fwd`] for output gradient `dy [n,o,oh,ow]` (already
 /// masked by the ReLU): `[o, c·k·k + 1]`, the last column the bias gradient.
-fn conv_bwd_weight(
+pub(crate) fn conv_bwd_weight(
     x: &[f32],
     (n, c, h, w): (usize, usize, usize, usize),
     dy: &[f32],

@@ -655,4 +655,89 @@ mod timing {
             }
         }
     }
+
+    /// Per-layer timing of one training step's convolutions (not a check): forward (with
+    /// ReLU), input gradient and weight gradient of each 3×3 layer of the encoder at 160×120,
+    /// batch 8: `cargo test --release -p fcn --lib training_layer_times -- --ignored --nocapture`.
+    #[test]
+    #[ignore]
+    fn training_layer_times() {
+        use std::time::Instant;
+        let n = 8;
+        let layers = [
+            (1, 32, 128, 160),
+            (32, 32, 128, 160),
+            (32, 64, 64, 80),
+            (64, 64, 64, 80),
+            (64, 128, 32, 40),
+            (128, 128, 32, 40),
+            (128, 256, 16, 20),
+            (256, 256, 16, 20),
+        ];
+        let mut total = [0f64; 3];
+        for &(c, o, h, w) in &layers {
+            let x: Vec<f32> = (0..n * c * h * w)
+                .map(|i| (i as f32 * 0.37).sin())
+                .collect();
+            let wt: Vec<f32> = (0..o * c * 9).map(|i| (i as f32 * 0.11).cos()).collect();
+            let dy: Vec<f32> = (0..n * o * h * w)
+                .map(|i| (i as f32 * 0.23).sin())
+                .collect();
+            let mut t = [[0f64; 5]; 3];
+            for rep in 0..5 {
+                let s = Instant::now();
+                std::hint::black_box(crate::ops::fused::conv_fwd(
+                    &x,
+                    (n, c, h, w),
+                    &wt,
+                    o,
+                    3,
+                    1,
+                    None,
+                    true,
+                ));
+                t[0][rep] = s.elapsed().as_secs_f64() * 1e3;
+                let s = Instant::now();
+                // The input gradient is a forward convolution of dy (o -> c channels).
+                std::hint::black_box(crate::ops::fused::conv_fwd(
+                    &dy,
+                    (n, o, h, w),
+                    &wt,
+                    c,
+                    3,
+                    1,
+                    None,
+                    false,
+                ));
+                t[1][rep] = s.elapsed().as_secs_f64() * 1e3;
+                let s = Instant::now();
+                std::hint::black_box(crate::ops::fused::conv_bwd_weight(
+                    &x,
+                    (n, c, h, w),
+                    &dy,
+                    o,
+                    3,
+                    1,
+                ));
+                t[2][rep] = s.elapsed().as_secs_f64() * 1e3;
+            }
+            let med = |v: &mut [f64; 5]| {
+                v.sort_by(f64::total_cmp);
+                v[2]
+            };
+            let m: Vec<f64> = t.iter_mut().map(med).collect();
+            for k in 0..3 {
+                total[k] += m[k];
+            }
+            let gmac = (n * h * w * c * o * 9) as f64 / 1e9;
+            println!(
+                "c {c:3} o {o:3} {h:3}x{w:3}: fwd {:7.2} ms ({:5.1} GMAC/s)  dx {:7.2} ms  dw {:7.2} ms  wino {}",
+                m[0], gmac / m[0] * 1e3, m[1], m[2], super::eligible(n, (c, h, w), o, 3, 1)
+            );
+        }
+        println!(
+            "total: fwd {:.1} ms  dx {:.1} ms  dw {:.1} ms",
+            total[0], total[1], total[2]
+        );
+    }
 }

@@ -139,6 +139,10 @@ enum Cmd {
         model: Option<PathBuf>,
         #[arg(long, default_value_t = 20)]
         repeat: usize,
+        /// One network pass per frame (the live, camera-rate setting) instead of averaging it
+        /// with its mirror image, as `pose estimate` does by default.
+        #[arg(long)]
+        no_mirror: bool,
     },
     /// Write one sample's cloud (PLY, PCD), skeleton (PLY, JSON) and overlay (PNG).
     Export {
@@ -192,10 +196,11 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             input,
             model,
             repeat,
+            no_mirror,
         } => {
             print!(
                 "{}",
-                pose::bench::frame_latency(&input, model.as_deref(), None, repeat)?
+                pose::bench::frame_latency(&input, model.as_deref(), None, repeat, !no_mirror)?
             );
         }
         Cmd::Export {
