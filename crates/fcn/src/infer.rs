@@ -22,21 +22,56 @@ pub fn argmax(model: &Model, x: &Tensor) -> Result<Vec<u8>> {
     Ok(y.to_vec1::<u32>()?.into_iter().map(|v| v as u8).collect())
 }
 
-/// Mean log-probabilities of the network on `x` and on `x` mirrored left to right (the
-/// mirrored scores flipped back, left and right parts swapped).
-fn mirrored_mean(model: &Model, x: &Tensor) -> Result<Tensor> {
-    let dev = x.device();
-    let w = x.dim(3)?;
-    let rev = Tensor::from_vec((0..w as u32).rev().collect::<Vec<_>>(), w, dev)?;
-    let sides: Vec<u32> = (0..NUM_CLASSES as u8)
-        .map(|c| dataset::classes::mirror(c) as u32)
-        .collect();
-    let sides = Tensor::from_vec(sides, NUM_CLASSES, dev)?;
-    let a = candle_nn::ops::log_softmax(&model.forward(x)?, 1)?;
-    let b = model.forward(&x.contiguous()?.index_select(&rev, 3)?.contiguous()?)?;
-    let b = b.contiguous()?.index_select(&rev, 3)?.contiguous()?;
-    let b = candle_nn::ops::log_softmax(&b.index_select(&sides, 1)?, 1)?;
-    Ok(((a + b)? * 0.5)?)
+/// Mean log-probabilities `[n,13,h,w]` of the network on `n` inputs `[n,h,w]` and on their
+/// mirror images (the mirrored scores flipped back, left and right parts swapped). Both run
+/// as one batch; the flips and the log-softmax run on the host (candle's index-select and
+/// softmax cost as much as the second pass).
+fn mirrored_mean(model: &Model, input: &[f32], n: usize, h: usize, w: usize) -> Result<Tensor> {
+    use rayon::prelude::*;
+    let hw = h * w;
+    let mut both = Vec::with_capacity(2 * n * hw);
+    for img in input.chunks_exact(hw) {
+        both.extend_from_slice(img);
+        for row in img.chunks_exact(w) {
+            both.extend(row.iter().rev());
+        }
+    }
+    let x = Tensor::from_vec(both, (2 * n, 1, h, w), model.device())?;
+    let scores = model.forward(&x)?.flatten_all()?.to_vec1::<f32>()?;
+    let sides: [usize; NUM_CLASSES] =
+        std::array::from_fn(|c| dataset::classes::mirror(c as u8) as usize);
+    let per = NUM_CLASSES * hw;
+    // log Σ_c exp(score) of every pixel of every pass.
+    let mut lse = vec![0f32; 2 * n * hw];
+    lse.par_chunks_mut(hw).enumerate().for_each(|(k, l)| {
+        crate::ops::fused::per_pixel_lse(&scores[k * per..][..per], NUM_CLASSES, hw, |q, m, s| {
+            l[q] = m + s
+        });
+    });
+    let mut out = vec![0f32; n * per];
+    out.par_chunks_mut(hw).enumerate().for_each(|(k, o)| {
+        let (i, c) = (k / NUM_CLASSES, k % NUM_CLASSES);
+        let a = &scores[2 * i * per + c * hw..][..hw];
+        let b = &scores[(2 * i + 1) * per + sides[c] * hw..][..hw];
+        let (la, lb) = (&lse[2 * i * hw..][..hw], &lse[(2 * i + 1) * hw..][..hw]);
+        for r in 0..h {
+            let row = r * w..(r + 1) * w;
+            // Pixel x of the frame is pixel w-1-x of its mirror image.
+            let mirrored = b[row.clone()].iter().zip(&lb[row.clone()]).rev();
+            for ((o, (&a, &la)), (&b, &lb)) in o[row.clone()]
+                .iter_mut()
+                .zip(a[row.clone()].iter().zip(&la[row]))
+                .zip(mirrored)
+            {
+                *o = 0.5 * ((a - la) + (b - lb));
+            }
+        }
+    });
+    Ok(Tensor::from_vec(
+        out,
+        (n, NUM_CLASSES, h, w),
+        model.device(),
+    )?)
 }
 
 /// Labels `[n,H,W]` and, when asked, probabilities ×255 `[n,13,H,W]`.
@@ -152,11 +187,10 @@ impl Predictor {
         with_prob: bool,
     ) -> Result<(Vec<u8>, Option<Vec<u8>>)> {
         let model = &self.checkpoint.model;
-        let x = Tensor::from_vec(input, (n, 1, h, w), model.device())?;
         let scores = if self.mirror {
-            mirrored_mean(model, &x)?
+            mirrored_mean(model, &input, n, h, w)?
         } else {
-            model.forward(&x)?
+            model.forward(&Tensor::from_vec(input, (n, 1, h, w), model.device())?)?
         };
         let small: Vec<u8> = scores
             .argmax(1)?
@@ -840,7 +874,7 @@ mod tests {
         };
         let t = |v: Vec<f32>| Tensor::from_vec(v, (1, 1, h, w), &dev).unwrap();
         let scores = |v: Vec<f32>| {
-            let s = mirrored_mean(&model, &t(v)).unwrap();
+            let s = mirrored_mean(&model, &v, 1, h, w).unwrap();
             s.flatten_all().unwrap().to_vec1::<f32>().unwrap()
         };
         let (a, b) = (scores(x.clone()), scores(flip(&x, 1)));

@@ -368,7 +368,12 @@ pub struct SoftmaxNll {
 
 /// Per pixel `p` of a `[C, hw]` plane pair: calls `f(p, max, log Σ exp(z - max))`.
 #[inline]
-fn per_pixel_lse(z: &[f32], classes: usize, hw: usize, mut f: impl FnMut(usize, f32, f32)) {
+pub(crate) fn per_pixel_lse(
+    z: &[f32],
+    classes: usize,
+    hw: usize,
+    mut f: impl FnMut(usize, f32, f32),
+) {
     // Column blocks keep the C rows of a block in L1.
     const B: usize = 256;
     let mut m = [0f32; B];
