@@ -275,14 +275,13 @@ impl CustomOp2 for ReluMask {
         if g.len() != y.len() {
             bail!("fcn-relu-mask: sizes differ");
         }
-        let mut out = vec![0f32; g.len()];
-        out.par_chunks_mut(1 << 14)
-            .zip(g.par_chunks(1 << 14).zip(y.par_chunks(1 << 14)))
-            .for_each(|(o, (g, y))| {
-                for ((o, &g), &y) in o.iter_mut().zip(g).zip(y) {
-                    *o = if y > 0.0 { g } else { 0.0 };
-                }
-            });
+        // Collected, not zero-filled first: one write pass over the gradient, not two.
+        let out: Vec<f32> = g
+            .par_iter()
+            .with_min_len(1 << 14)
+            .zip(y)
+            .map(|(&g, &y)| if y > 0.0 { g } else { 0.0 })
+            .collect();
         Ok((CpuStorage::F32(out), l1.shape().clone()))
     }
 }

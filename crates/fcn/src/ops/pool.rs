@@ -59,28 +59,50 @@ impl CustomOp2 for MaxPool2Bwd {
         let (n, c, h, w) = l1.shape().dims4()?;
         let (oh, ow) = (h / 2, w / 2);
         let (x, dy) = (f32s(s1, l1)?, f32s(s2, l2)?);
-        let mut dx = vec![0f32; n * c * h * w];
-        dx.par_chunks_mut(h * w).enumerate().for_each(|(p, dxp)| {
-            let xp = &x[p * h * w..(p + 1) * h * w];
-            let dyp = &dy[p * oh * ow..(p + 1) * oh * ow];
-            for oy in 0..oh {
-                for ox in 0..ow {
-                    let idx = [
-                        2 * oy * w + 2 * ox,
-                        2 * oy * w + 2 * ox + 1,
-                        (2 * oy + 1) * w + 2 * ox,
-                        (2 * oy + 1) * w + 2 * ox + 1,
-                    ];
-                    let mut best = idx[0];
-                    for &i in &idx[1..] {
-                        if xp[i] > xp[best] {
-                            best = i;
-                        }
+        let mut dx = Vec::<f32>::with_capacity(n * c * h * w);
+        // Every element written once, row after row (no zero fill, no scattered stores): each
+        // window's gradient goes to its first maximum, the rest of it 0.
+        dx.spare_capacity_mut()
+            .par_chunks_mut(h * w)
+            .enumerate()
+            .for_each(|(p, dxp)| {
+                let xp = &x[p * h * w..(p + 1) * h * w];
+                let dyp = &dy[p * oh * ow..(p + 1) * oh * ow];
+                for yy in 0..h {
+                    let oy = yy / 2;
+                    let out = &mut dxp[yy * w..(yy + 1) * w];
+                    if oy >= oh {
+                        out.iter_mut().for_each(|d| {
+                            d.write(0.0);
+                        });
+                        continue;
                     }
-                    dxp[best] = dyp[oy * ow + ox];
+                    let (r0, r1) = (&xp[2 * oy * w..][..w], &xp[(2 * oy + 1) * w..][..w]);
+                    for ox in 0..ow {
+                        let (a, b, c2, d) = (r0[2 * ox], r0[2 * ox + 1], r1[2 * ox], r1[2 * ox + 1]);
+                        // The first maximum in reading order, as the forward's max chain.
+                        let m = a.max(b).max(c2).max(d);
+                        let first = if a == m {
+                            0
+                        } else if b == m {
+                            1
+                        } else if c2 == m {
+                            2
+                        } else {
+                            3
+                        };
+                        let g = dyp[oy * ow + ox];
+                        let at = 2 * (yy % 2);
+                        out[2 * ox].write(if first == at { g } else { 0.0 });
+                        out[2 * ox + 1].write(if first == at + 1 { g } else { 0.0 });
+                    }
+                    for d in &mut out[2 * ow..] {
+                        d.write(0.0);
+                    }
                 }
-            }
-        });
+            });
+        // SAFETY: every element of the n·c planes of h·w was written above.
+        unsafe { dx.set_len(n * c * h * w) };
         Ok((CpuStorage::F32(dx), Shape::from((n, c, h, w))))
     }
 }
