@@ -62,6 +62,97 @@ impl Optimiser {
         }
     }
 
+    /// One step of one f32 variable on the CPU, in a single pass over its elements (the tensor
+    /// version above makes a dozen full-size temporaries per variable, a few percent of a
+    /// training step). Same update, to f32 rounding; returns the new moments.
+    fn host_step(
+        &self,
+        clr: f64,
+        t: u64,
+        var: &Var,
+        g: &Tensor,
+        m: Option<Tensor>,
+        v: Option<Tensor>,
+    ) -> Result<(Option<Tensor>, Option<Tensor>)> {
+        use rayon::prelude::*;
+        let host = |t: &Tensor| -> Result<Vec<f32>> { Ok(t.flatten_all()?.to_vec1::<f32>()?) };
+        let (shape, dev) = (var.shape().clone(), var.device().clone());
+        let (g, mut x) = (host(g)?, host(var.as_tensor())?);
+        let fresh = m.is_none();
+        let mut m = match m {
+            Some(m) => host(&m)?,
+            None => vec![0f32; x.len()],
+        };
+        const CHUNK: usize = 1 << 14;
+        let tensor = |v: Vec<f32>| Tensor::from_vec(v, shape.clone(), &dev);
+        match *self {
+            Optimiser::Sgd {
+                weight_decay,
+                momentum,
+                dampening,
+                ..
+            } => {
+                let (wd, mom, damp, lr) = (
+                    weight_decay as f32,
+                    momentum as f32,
+                    (1.0 - dampening) as f32,
+                    clr as f32,
+                );
+                // Torch7: the first step's velocity is the gradient itself.
+                let first = fresh || momentum == 0.0;
+                x.par_chunks_mut(CHUNK)
+                    .zip(m.par_chunks_mut(CHUNK))
+                    .zip(g.par_chunks(CHUNK))
+                    .for_each(|((x, m), g)| {
+                        for ((x, m), &g) in x.iter_mut().zip(m).zip(g) {
+                            let g = g + *x * wd;
+                            let d = if first { g } else { *m * mom + g * damp };
+                            *x -= d * lr;
+                            *m = d;
+                        }
+                    });
+                var.set(&tensor(x)?)?;
+                Ok(((momentum != 0.0).then(|| tensor(m)).transpose()?, None))
+            }
+            Optimiser::Adamw {
+                beta1,
+                beta2,
+                eps,
+                weight_decay,
+                ..
+            } => {
+                let mut v = match v {
+                    Some(v) => host(&v)?,
+                    None => vec![0f32; x.len()],
+                };
+                let (b1, b2, c1, c2) = (
+                    beta1 as f32,
+                    beta2 as f32,
+                    (1.0 - beta1) as f32,
+                    (1.0 - beta2) as f32,
+                );
+                let (h1, h2) = (
+                    (1.0 / (1.0 - beta1.powi(t as i32))) as f32,
+                    (1.0 / (1.0 - beta2.powi(t as i32))) as f32,
+                );
+                let (keep, lr, eps) = ((1.0 - clr * weight_decay) as f32, clr as f32, eps as f32);
+                x.par_chunks_mut(CHUNK)
+                    .zip(m.par_chunks_mut(CHUNK))
+                    .zip(v.par_chunks_mut(CHUNK))
+                    .zip(g.par_chunks(CHUNK))
+                    .for_each(|(((x, m), v), g)| {
+                        for (((x, m), v), &g) in x.iter_mut().zip(m).zip(v).zip(g) {
+                            *m = *m * b1 + g * c1;
+                            *v = *v * b2 + g * g * c2;
+                            *x = *x * keep - (*m * h1) / ((*v * h2).sqrt() + eps) * lr;
+                        }
+                    });
+                var.set(&tensor(x)?)?;
+                Ok((Some(tensor(m)?), Some(tensor(v)?)))
+            }
+        }
+    }
+
     pub fn with_lr(mut self, new: f64) -> Self {
         match &mut self {
             Optimiser::Sgd { lr, .. } | Optimiser::Adamw { lr, .. } => *lr = new,
@@ -121,6 +212,11 @@ impl State {
             let Some(g) = grads.get(var.as_tensor()) else {
                 continue;
             };
+            if var.device().is_cpu() && var.dtype() == candle_core::DType::F32 {
+                let (m, v) = (self.m[i].take(), self.v[i].take());
+                (self.m[i], self.v[i]) = self.optimiser.host_step(clr, t, var, g, m, v)?;
+                continue;
+            }
             match self.optimiser {
                 Optimiser::Sgd {
                     weight_decay,
@@ -246,5 +342,55 @@ mod tests {
         let v = 0.5 * (3.0 + 1e-4) + 0.5 * (3.0 + 1e-4 * x1);
         let x2 = x1 - 0.1 / 1.001 * v;
         assert!((vm_.to_vec1::<f32>().unwrap()[0] as f64 - x2).abs() < 1e-6);
+    }
+
+    /// AdamW against a hand computation in f64 over three steps of a five-element variable
+    /// (the CPU path updates in one pass; the formula is PyTorch's AdamW).
+    #[test]
+    fn adamw_matches_hand_computation() {
+        let vm = VarMap::new();
+        let x = vm
+            .get(
+                5,
+                "x",
+                candle_nn::Init::Const(0.5),
+                DType::F32,
+                &Device::Cpu,
+            )
+            .unwrap();
+        let opt = Optimiser::adamw().with_lr(0.01);
+        let mut s = State::new(opt, 0, &vm);
+        let c = [1.0f64, -2.0, 0.5, 3.0, -0.25];
+        let (mut xr, mut m, mut v) = ([0.5f64; 5], [0f64; 5], [0f64; 5]);
+        for t in 1..=3 {
+            // loss = Σ c_j x_j²: g_j = 2 c_j x_j.
+            let ct = Tensor::new(&[1.0f32, -2.0, 0.5, 3.0, -0.25], &Device::Cpu).unwrap();
+            let g = (x.sqr().unwrap() * &ct)
+                .unwrap()
+                .sum_all()
+                .unwrap()
+                .backward()
+                .unwrap();
+            s.step(&g).unwrap();
+            for j in 0..5 {
+                let g = 2.0 * c[j] * xr[j];
+                m[j] = 0.9 * m[j] + 0.1 * g;
+                v[j] = 0.999 * v[j] + 0.001 * g * g;
+                let (mh, vh) = (
+                    m[j] / (1.0 - 0.9f64.powi(t)),
+                    v[j] / (1.0 - 0.999f64.powi(t)),
+                );
+                xr[j] = xr[j] * (1.0 - 0.01 * 0.01) - 0.01 * mh / (vh.sqrt() + 1e-8);
+            }
+        }
+        let got = x.to_vec1::<f32>().unwrap();
+        for j in 0..5 {
+            assert!(
+                (got[j] as f64 - xr[j]).abs() < 1e-6,
+                "{j}: {} vs {}",
+                got[j],
+                xr[j]
+            );
+        }
     }
 }

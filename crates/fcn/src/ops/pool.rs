@@ -79,7 +79,8 @@ impl CustomOp2 for MaxPool2Bwd {
                     }
                     let (r0, r1) = (&xp[2 * oy * w..][..w], &xp[(2 * oy + 1) * w..][..w]);
                     for ox in 0..ow {
-                        let (a, b, c2, d) = (r0[2 * ox], r0[2 * ox + 1], r1[2 * ox], r1[2 * ox + 1]);
+                        let (a, b, c2, d) =
+                            (r0[2 * ox], r0[2 * ox + 1], r1[2 * ox], r1[2 * ox + 1]);
                         // The first maximum in reading order, as the forward's max chain.
                         let m = a.max(b).max(c2).max(d);
                         let first = if a == m {
