@@ -19,6 +19,8 @@ fn main() -> fcn::Result<()> {
     let weights = [1.0f32; 13];
     let mut t = vec![[0f64; 5]; 9];
     for s in 0..10 {
+        // Per-op times over the 9 timed steps (the first warms up).
+        fcn::ops::profile::enable(s > 0);
         let t0 = Instant::now();
         let x = b.input_tensor(&dev)?;
         let (tt, norm) = b.target_tensor(&weights, &dev)?;
@@ -56,5 +58,17 @@ fn main() -> fcn::Result<()> {
         "sum of medians",
         8e3 / total
     );
+    fcn::ops::profile::enable(false);
+    println!("per op, mean per step (forward and backward ops of fcn::ops):");
+    let mut ops = 0.0;
+    for (name, ms, calls) in fcn::ops::profile::take() {
+        ops += ms / 9.0;
+        println!(
+            "{name:>18}: {:8.2} ms ({} calls a step)",
+            ms / 9.0,
+            calls / 9
+        );
+    }
+    println!("{:>18}: {ops:8.2} ms", "ops in all");
     Ok(())
 }

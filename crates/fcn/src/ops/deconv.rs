@@ -117,7 +117,9 @@ impl CustomOp3 for ConvTranspose2dBias {
         grad: &Tensor,
     ) -> Result<(Option<Tensor>, Option<Tensor>, Option<Tensor>)> {
         let (gx, gw) = self.0.bwd(x, w, res, grad)?;
-        let gb = grad.contiguous()?.apply_op1_no_bwd(&ChannelSum)?;
+        let gb = super::profile::timed("deconv bwd bias", || {
+            grad.contiguous()?.apply_op1_no_bwd(&ChannelSum)
+        })?;
         Ok((gx, gw, Some(gb)))
     }
 }
@@ -210,14 +212,13 @@ impl CustomOp2 for ConvTranspose2d {
         grad: &Tensor,
     ) -> Result<(Option<Tensor>, Option<Tensor>)> {
         let grad = grad.contiguous()?;
-        let gx = grad.apply_op2_no_bwd(w, &DeconvBwdInput { op: *self })?;
-        let gw = x.apply_op2_no_bwd(
-            &grad,
-            &DeconvBwdWeight {
-                op: *self,
-                k: w.dim(2)?,
-            },
-        )?;
+        let gx = super::profile::timed("deconv bwd input", || {
+            grad.apply_op2_no_bwd(w, &DeconvBwdInput { op: *self })
+        })?;
+        let k = w.dim(2)?;
+        let gw = super::profile::timed("deconv bwd weight", || {
+            x.apply_op2_no_bwd(&grad, &DeconvBwdWeight { op: *self, k })
+        })?;
         Ok((Some(gx), Some(gw)))
     }
 }

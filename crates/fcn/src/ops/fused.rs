@@ -232,24 +232,26 @@ impl CustomOp3 for ConvBiasAct {
     ) -> Result<(Option<Tensor>, Option<Tensor>, Option<Tensor>)> {
         let grad = grad.contiguous()?;
         let g = if self.relu {
-            grad.apply_op2_no_bwd(res, &ReluMask)?
+            super::profile::timed("relu mask", || grad.apply_op2_no_bwd(res, &ReluMask))?
         } else {
             grad
         };
         let (o, c, k, _) = w.dims4()?;
         let gx = if x.track_op() {
-            Some(g.apply_op2_no_bwd(
-                w,
-                &ConvBwdInput {
-                    pad: self.pad,
-                    h: x.dim(2)?,
-                    w: x.dim(3)?,
-                },
-            )?)
+            let op = ConvBwdInput {
+                pad: self.pad,
+                h: x.dim(2)?,
+                w: x.dim(3)?,
+            };
+            Some(super::profile::timed("conv bwd input", || {
+                g.apply_op2_no_bwd(w, &op)
+            })?)
         } else {
             None
         };
-        let gwb = x.apply_op2_no_bwd(&g, &ConvBwdWeightBias { k, pad: self.pad })?;
+        let gwb = super::profile::timed("conv bwd weight", || {
+            x.apply_op2_no_bwd(&g, &ConvBwdWeightBias { k, pad: self.pad })
+        })?;
         let r = c * k * k;
         let gw = gwb.narrow(1, 0, r)?.reshape((o, c, k, k))?;
         let gb = gwb.narrow(1, r, 1)?.reshape(o)?;
@@ -360,9 +362,22 @@ impl CustomOp2 for ConvBwdWeightBias {
 }
 
 /// `-(1/norm) Σ target · log_softmax(logits, dim 1)` for `logits`, `target` `[n,C,h,w]`.
-#[derive(Debug, Clone, Copy)]
+/// The forward also works out the gradient (one exp per element serves both) and keeps it for
+/// the backward, which only scales it.
+#[derive(Debug)]
 pub struct SoftmaxNll {
     pub norm: f32,
+    /// `target - softmax(logits) · Σ_c target`, from the forward.
+    grad: std::sync::Mutex<Option<Vec<f32>>>,
+}
+
+impl SoftmaxNll {
+    pub fn new(norm: f32) -> Self {
+        Self {
+            norm,
+            grad: std::sync::Mutex::new(None),
+        }
+    }
 }
 
 /// Per pixel `p` of a `[C, hw]` plane pair: calls `f(p, max, log Σ exp(z - max))`.
@@ -397,6 +412,53 @@ pub(crate) fn per_pixel_lse(
     }
 }
 
+/// One image's loss term `Σ target · log_softmax` (returned) and its gradient factor
+/// `target - softmax · Σ_c target` (into `g`), `[C, hw]` planes. Blocks of pixels keep the C
+/// rows in L1, and each `exp` serves the sum and the softmax.
+fn softmax_nll_plane(z: &[f32], t: &[f32], classes: usize, hw: usize, g: &mut [f32]) -> f64 {
+    const B: usize = 256;
+    let (mut m, mut s, mut ts) = ([0f32; B], [0f32; B], [0f32; B]);
+    let mut acc = 0f64;
+    for p0 in (0..hw).step_by(B) {
+        let nb = B.min(hw - p0);
+        m[..nb].copy_from_slice(&z[p0..p0 + nb]);
+        for c in 1..classes {
+            for (m, &v) in m[..nb].iter_mut().zip(&z[c * hw + p0..]) {
+                *m = m.max(v);
+            }
+        }
+        s[..nb].fill(0.0);
+        ts[..nb].fill(0.0);
+        for c in 0..classes {
+            let (zc, tc) = (&z[c * hw + p0..][..nb], &t[c * hw + p0..][..nb]);
+            let gc = &mut g[c * hw + p0..][..nb];
+            for j in 0..nb {
+                let e = (zc[j] - m[j]).exp();
+                gc[j] = e;
+                s[j] += e;
+                ts[j] += tc[j];
+            }
+        }
+        // Per pixel: m + ln s is its log-sum-exp, Σ_c t / s the softmax's factor.
+        let mut a = [0f32; B];
+        for j in 0..nb {
+            (m[j], s[j]) = (m[j] + s[j].ln(), ts[j] / s[j]);
+        }
+        for c in 0..classes {
+            let (zc, tc) = (&z[c * hw + p0..][..nb], &t[c * hw + p0..][..nb]);
+            let gc = &mut g[c * hw + p0..][..nb];
+            for j in 0..nb {
+                if tc[j] != 0.0 {
+                    a[j] += tc[j] * (zc[j] - m[j]);
+                }
+                gc[j] = tc[j] - gc[j] * s[j];
+            }
+        }
+        acc += a[..nb].iter().map(|&v| v as f64).sum::<f64>();
+    }
+    acc
+}
+
 impl SoftmaxNll {
     fn planes(l1: &Layout, l2: &Layout) -> Result<(usize, usize, usize)> {
         let (n, c, h, w) = l1.shape().dims4()?;
@@ -424,29 +486,19 @@ impl CustomOp2 for SoftmaxNll {
     ) -> Result<(CpuStorage, Shape)> {
         let (n, classes, hw) = Self::planes(l1, l2)?;
         let (z, t) = (f32s(s1, l1)?, f32s(s2, l2)?);
-        let total: f64 = (0..n)
-            .into_par_iter()
-            .map(|i| {
-                let (zi, ti) = (
-                    &z[i * classes * hw..(i + 1) * classes * hw],
-                    &t[i * classes * hw..(i + 1) * classes * hw],
-                );
-                let mut acc = 0f64;
-                per_pixel_lse(zi, classes, hw, |p, m, lse| {
-                    let mut a = 0f32;
-                    for c in 0..classes {
-                        let tv = ti[c * hw + p];
-                        if tv != 0.0 {
-                            a += tv * (zi[c * hw + p] - m - lse);
-                        }
-                    }
-                    acc += a as f64;
-                });
-                acc
+        let per = classes * hw;
+        let mut grad = vec![0f32; n * per];
+        let total: f64 = grad
+            .par_chunks_mut(per.max(1))
+            .enumerate()
+            .map(|(i, gi)| {
+                let (zi, ti) = (&z[i * per..(i + 1) * per], &t[i * per..(i + 1) * per]);
+                softmax_nll_plane(zi, ti, classes, hw, gi)
             })
             .collect::<Vec<f64>>()
             .iter()
             .sum();
+        *self.grad.lock().unwrap() = Some(grad);
         let loss = (-total / self.norm as f64) as f32;
         Ok((CpuStorage::F32(vec![loss]), Shape::from(())))
     }
@@ -459,12 +511,18 @@ impl CustomOp2 for SoftmaxNll {
         grad: &Tensor,
     ) -> Result<(Option<Tensor>, Option<Tensor>)> {
         let g = grad.flatten_all()?.to_vec1::<f32>()?[0];
-        let gz = z.apply_op2_no_bwd(
-            t,
-            &SoftmaxNllBwd {
-                scale: -g / self.norm,
-            },
-        )?;
+        let scale = -g / self.norm;
+        let gz = super::profile::timed("softmax nll bwd", || {
+            match self.grad.lock().unwrap().take() {
+                Some(mut d) => {
+                    d.par_chunks_mut(1 << 14)
+                        .for_each(|d| d.iter_mut().for_each(|v| *v *= scale));
+                    Tensor::from_vec(d, z.shape(), z.device())
+                }
+                // A second backward of the same loss.
+                None => z.apply_op2_no_bwd(t, &SoftmaxNllBwd { scale }),
+            }
+        })?;
         Ok((Some(gz), None))
     }
 }

@@ -8,6 +8,7 @@ pub mod fused;
 pub mod gemm;
 pub mod im2col;
 pub mod pool;
+pub mod profile;
 pub mod winograd;
 
 use std::cell::Cell;
@@ -46,11 +47,13 @@ pub fn conv2d_relu(x: &Tensor, w: &Tensor, b: &Tensor, padding: usize) -> Result
 
 fn conv2d_act(x: &Tensor, w: &Tensor, b: &Tensor, padding: usize, relu: bool) -> Result<Tensor> {
     if fast(x) {
-        Ok(x.contiguous()?.apply_op3(
-            &w.contiguous()?,
-            &b.contiguous()?,
-            fused::ConvBiasAct { pad: padding, relu },
-        )?)
+        Ok(profile::timed("conv", || {
+            x.contiguous()?.apply_op3(
+                &w.contiguous()?,
+                &b.contiguous()?,
+                fused::ConvBiasAct { pad: padding, relu },
+            )
+        })?)
     } else {
         let y = add_bias(x.conv2d(w, padding, 1, 1, 1)?, b)?;
         if relu {
@@ -65,9 +68,11 @@ fn conv2d_act(x: &Tensor, w: &Tensor, b: &Tensor, padding: usize, relu: bool) ->
 /// shape [n, C, h, w]) divided by `norm`: a scalar. Fused, with an analytic backward, on CPU.
 pub fn softmax_nll(logits: &Tensor, target: &Tensor, norm: f32) -> Result<Tensor> {
     if fast(logits) {
-        Ok(logits
-            .contiguous()?
-            .apply_op2(&target.contiguous()?, fused::SoftmaxNll { norm })?)
+        Ok(profile::timed("softmax nll", || {
+            logits
+                .contiguous()?
+                .apply_op2(&target.contiguous()?, fused::SoftmaxNll::new(norm))
+        })?)
     } else {
         let lp = candle_nn::ops::log_softmax(logits, 1)?;
         Ok(((lp * target)?.sum_all()? * (-1.0 / norm as f64))?)
@@ -84,14 +89,16 @@ pub fn conv_transpose2d(
     stride: usize,
 ) -> Result<Tensor> {
     if fast(x) {
-        Ok(x.contiguous()?.apply_op3(
-            &w.contiguous()?,
-            &b.contiguous()?,
-            deconv::ConvTranspose2dBias(deconv::ConvTranspose2d {
-                stride,
-                pad: padding,
-            }),
-        )?)
+        Ok(profile::timed("deconv", || {
+            x.contiguous()?.apply_op3(
+                &w.contiguous()?,
+                &b.contiguous()?,
+                deconv::ConvTranspose2dBias(deconv::ConvTranspose2d {
+                    stride,
+                    pad: padding,
+                }),
+            )
+        })?)
     } else {
         add_bias(x.conv_transpose2d(w, padding, 0, stride, 1)?, b)
     }
@@ -100,7 +107,9 @@ pub fn conv_transpose2d(
 /// 2×2 max pooling, stride 2 (odd trailing rows/columns are dropped).
 pub fn max_pool2(x: &Tensor) -> Result<Tensor> {
     if fast(x) {
-        Ok(x.contiguous()?.apply_op1(pool::MaxPool2)?)
+        Ok(profile::timed("max pool", || {
+            x.contiguous()?.apply_op1(pool::MaxPool2)
+        })?)
     } else {
         max_pool2_generic(x)
     }

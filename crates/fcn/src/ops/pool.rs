@@ -36,9 +36,9 @@ impl CustomOp1 for MaxPool2 {
         Ok((CpuStorage::F32(y), Shape::from((n, c, oh, ow))))
     }
     fn bwd(&self, arg: &Tensor, _res: &Tensor, grad: &Tensor) -> Result<Option<Tensor>> {
-        Ok(Some(
-            arg.apply_op2_no_bwd(&grad.contiguous()?, &MaxPool2Bwd)?,
-        ))
+        Ok(Some(super::profile::timed("max pool bwd", || {
+            arg.apply_op2_no_bwd(&grad.contiguous()?, &MaxPool2Bwd)
+        })?))
     }
 }
 
@@ -68,38 +68,33 @@ impl CustomOp2 for MaxPool2Bwd {
             .for_each(|(p, dxp)| {
                 let xp = &x[p * h * w..(p + 1) * h * w];
                 let dyp = &dy[p * oh * ow..(p + 1) * oh * ow];
-                for yy in 0..h {
-                    let oy = yy / 2;
-                    let out = &mut dxp[yy * w..(yy + 1) * w];
-                    if oy >= oh {
-                        out.iter_mut().for_each(|d| {
-                            d.write(0.0);
-                        });
-                        continue;
-                    }
+                for oy in 0..oh {
+                    let (top, bottom) = dxp[2 * oy * w..(2 * oy + 2) * w].split_at_mut(w);
                     let (r0, r1) = (&xp[2 * oy * w..][..w], &xp[(2 * oy + 1) * w..][..w]);
+                    let g = &dyp[oy * ow..][..ow];
                     for ox in 0..ow {
                         let (a, b, c2, d) =
                             (r0[2 * ox], r0[2 * ox + 1], r1[2 * ox], r1[2 * ox + 1]);
-                        // The first maximum in reading order, as the forward's max chain.
+                        // The first maximum in reading order, as masks (no branches).
                         let m = a.max(b).max(c2).max(d);
-                        let first = if a == m {
-                            0
-                        } else if b == m {
-                            1
-                        } else if c2 == m {
-                            2
-                        } else {
-                            3
-                        };
-                        let g = dyp[oy * ow + ox];
-                        let at = 2 * (yy % 2);
-                        out[2 * ox].write(if first == at { g } else { 0.0 });
-                        out[2 * ox + 1].write(if first == at + 1 { g } else { 0.0 });
+                        let ea = a == m;
+                        let eb = !ea & (b == m);
+                        let ec = !ea & !eb & (c2 == m);
+                        let ed = !ea & !eb & !ec;
+                        let g = g[ox];
+                        top[2 * ox].write(if ea { g } else { 0.0 });
+                        top[2 * ox + 1].write(if eb { g } else { 0.0 });
+                        bottom[2 * ox].write(if ec { g } else { 0.0 });
+                        bottom[2 * ox + 1].write(if ed { g } else { 0.0 });
                     }
-                    for d in &mut out[2 * ow..] {
+                    // An odd last column is in no window.
+                    for d in top[2 * ow..].iter_mut().chain(&mut bottom[2 * ow..]) {
                         d.write(0.0);
                     }
+                }
+                // So is an odd last row.
+                for d in &mut dxp[2 * oh * w..] {
+                    d.write(0.0);
                 }
             });
         // SAFETY: every element of the n·c planes of h·w was written above.
