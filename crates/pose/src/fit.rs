@@ -396,15 +396,52 @@ pub fn fit_points(points: &[DVec3], params: &FitParams) -> Option<Fit> {
 /// image (perpendicular to axis and view ray) has variance R²/3.
 pub const SURFACE_DEPTH_PER_RADIUS: f64 = std::f64::consts::FRAC_PI_4;
 
-/// The surface fit's depth per radius for each part (classes 1..=12), measured on generated
-/// people: the shift that zeroes the mean toward-camera error of the robust fit on ground-truth
-/// masks of `train-1.h5` (800 set-1 samples, seed 4000; README "Pose"). Limbs come out a little
-/// under π/4 (they are not quite round), head and torso halves above it (flatter than round:
-/// their depth exceeds what their width implies), and the lower leg 0: it holds the foot, whose
-/// surface reaches toward the camera and cancels the bias.
-pub const PART_SURFACE_DEPTH_PER_RADIUS: [f64; NUM_PARTS] = [
-    1.40, 1.40, 1.25, 1.25, 0.70, 0.70, 0.72, 0.72, 0.93, 0.93, 0.0, 0.0,
-];
+/// How far the surface fit moves a part's robust centre back along its view ray.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Depth {
+    /// This many radii, the radius implied by the spread across the image ([`surface_offset`]).
+    PerRadius(f64),
+    /// A fixed distance, metres.
+    Metres(f64),
+}
+
+/// The surface fit's depth for each part (classes 1..=12), measured on ground-truth masks of
+/// generated people (README "Pose"). Limbs move by a depth per radius: the shift that zeroes
+/// the robust fit's mean toward-camera error on `train-1.h5` (800 set-1 samples, seed 4000);
+/// they come out a little under π/4, not being quite round. Heads, torso halves and lower legs
+/// move by fixed distances: the medians of that error on `train-1.h5` and on 400 `room`
+/// samples (seed 78000), averaged over the two files and both sides: 52, 86 and 33 mm.
+/// Their width says little about their depth (a torso half seen edge-on, loose clothing, a
+/// foot reaching toward the camera), and a fixed shift errs less on both kinds of scene (head
+/// 27 against 44–46 mm median error on `train-1.h5`, 33–38 against 64–67 on the `room` file;
+/// torso 30–33 against 33–36 and 54–58 against 85).
+pub const PART_DEPTH: [Depth; NUM_PARTS] = {
+    use Depth::{Metres, PerRadius};
+    [
+        Metres(0.052),
+        Metres(0.052),
+        Metres(0.086),
+        Metres(0.086),
+        PerRadius(0.70),
+        PerRadius(0.70),
+        PerRadius(0.72),
+        PerRadius(0.72),
+        PerRadius(0.93),
+        PerRadius(0.93),
+        Metres(0.033),
+        Metres(0.033),
+    ]
+};
+
+/// Part `k`'s (0-based) surface-fit shift for a fit `f` at `at` whose spread across the image
+/// has variance `across_var`.
+pub fn part_offset(k: usize, at: DVec3, across_var: f64) -> DVec3 {
+    let ray = at.normalize_or_zero();
+    match PART_DEPTH[k] {
+        Depth::PerRadius(r) => ray * r * (3.0 * across_var.max(0.0)).sqrt(),
+        Depth::Metres(d) => ray * d,
+    }
+}
 
 /// The shift from a fit of visible points onto the part's axis: along the view ray through
 /// the centre, by `per_radius` times the radius implied by the spread across the image. Zero
@@ -514,7 +551,10 @@ pub fn fit_parts(clouds: &PartClouds, params: &FitParams) -> Skeleton {
                     },
                 )
                 .map(|mut f| {
-                    f.centre += surface_offset(&f, PART_SURFACE_DEPTH_PER_RADIUS[k]);
+                    f.centre += match PART_DEPTH[k] {
+                        Depth::PerRadius(r) => surface_offset(&f, r),
+                        Depth::Metres(_) => part_offset(k, f.centre, 0.0),
+                    };
                     f
                 }),
                 _ => fit_points(pts, params),

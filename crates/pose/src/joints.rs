@@ -18,7 +18,7 @@ use glam::DVec3;
 use serde::{Deserialize, Serialize};
 
 use crate::cloud::PartClouds;
-use crate::fit::{fit_points, FitParams, Skeleton, PART_SURFACE_DEPTH_PER_RADIUS};
+use crate::fit::{fit_points, part_offset, Depth, FitParams, Skeleton, PART_DEPTH};
 use crate::grid::Near;
 
 /// Points of two parts closer than this (metres) are where the parts meet.
@@ -222,13 +222,16 @@ fn inward(skel: &Skeleton, class: u8, at: DVec3) -> DVec3 {
     let (Some(axis), Some(ev)) = (p.axis(), p.eigenvalues) else {
         return DVec3::ZERO;
     };
-    let ray = at.normalize_or_zero();
-    let across = axis.cross(ray);
+    let k = class as usize - 1;
+    if let Depth::Metres(_) = PART_DEPTH[k] {
+        return part_offset(k, at, 0.0);
+    }
+    let across = axis.cross(at.normalize_or_zero());
     if across.length() < 0.3 {
         return DVec3::ZERO;
     }
     // The spread across the image is the middle eigenvalue for a limb seen side-on.
-    ray * PART_SURFACE_DEPTH_PER_RADIUS[class as usize - 1] * (3.0 * ev[1].max(0.0)).sqrt()
+    part_offset(k, at, ev[1])
 }
 
 /// The joints of one person from their part clouds and fitted skeleton, in [`JOINTS`] order.
