@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Evaluates a model on the validation files of tools/shipped-model-data.sh and prints the
 # README's table (per-class accuracy and IoU per preset): the room presets' stage-3 validation
-# files (val3-*) and sets 1–4 (val-*), counted on the pixels with a reading (`fcn eval`).
+# files (val3-*) and sets 1–4 (val-*), counted on the pixels with a reading (`fcn eval`), with
+# `fcn eval`'s default mirror averaging (FCN_EVAL_ARGS=--no-mirror for one network pass).
 # Usage: tools/shipped-model-eval.sh DATA_DIR [MODEL_DIR]
 set -euo pipefail
 data=${1:?usage: tools/shipped-model-eval.sh DATA_DIR [MODEL_DIR]}
@@ -13,7 +14,7 @@ trap 'rm -rf "$tmp"' EXIT
 for set in room room-people room-tof 1 2 3 4; do
   file="$data/val-$set.h5"
   case $set in room*) file="$data/val3-$set.h5" ;; esac
-  "$fcn" eval "${model[@]}" --data "$file" --confusion "$tmp/$set" --json > "$tmp/$set.json"
+  "$fcn" eval "${model[@]}" ${FCN_EVAL_ARGS:-} --data "$file" --confusion "$tmp/$set" --json > "$tmp/$set.json"
 done
 python3 - "$tmp" <<'PY'
 import json, sys, os

@@ -312,18 +312,18 @@ mod tests {
     use super::*;
     use candle_core::{DType, Device};
 
-    #[test]
-    fn torch7_sgd_matches_hand_computation() {
+    /// A map holding one variable "x" of `n` elements, all `v`.
+    fn one_var(n: usize, v: f64) -> (VarMap, Tensor) {
         let vm = VarMap::new();
         let x = vm
-            .get(
-                1,
-                "x",
-                candle_nn::Init::Const(1.0),
-                DType::F32,
-                &Device::Cpu,
-            )
+            .get(n, "x", candle_nn::Init::Const(v), DType::F32, &Device::Cpu)
             .unwrap();
+        (vm, x)
+    }
+
+    #[test]
+    fn torch7_sgd_matches_hand_computation() {
+        let (vm, x) = one_var(1, 1.0);
         let mut s = State::new(Optimiser::thesis(), 0, &vm);
         // loss = 3x: g = 3. Step 0: g' = 3 + 1e-4, v = g', x = 1 - 0.1 v.
         let g = (&x * 3.0).unwrap().sum_all().unwrap().backward().unwrap();
@@ -348,16 +348,7 @@ mod tests {
     /// (the CPU path updates in one pass; the formula is PyTorch's AdamW).
     #[test]
     fn adamw_matches_hand_computation() {
-        let vm = VarMap::new();
-        let x = vm
-            .get(
-                5,
-                "x",
-                candle_nn::Init::Const(0.5),
-                DType::F32,
-                &Device::Cpu,
-            )
-            .unwrap();
+        let (vm, x) = one_var(5, 0.5);
         let opt = Optimiser::adamw().with_lr(0.01);
         let mut s = State::new(opt, 0, &vm);
         let c = [1.0f64, -2.0, 0.5, 3.0, -0.25];

@@ -380,6 +380,18 @@ impl SoftmaxNll {
     }
 }
 
+/// `m[j]` = the largest of the `classes` scores of pixel `p0 + j`, `j < m.len()`.
+#[inline]
+fn block_max(z: &[f32], classes: usize, hw: usize, p0: usize, m: &mut [f32]) {
+    let nb = m.len();
+    m.copy_from_slice(&z[p0..p0 + nb]);
+    for c in 1..classes {
+        for (m, &v) in m.iter_mut().zip(&z[c * hw + p0..]) {
+            *m = m.max(v);
+        }
+    }
+}
+
 /// Per pixel `p` of a `[C, hw]` plane pair: calls `f(p, max, log Σ exp(z - max))`.
 #[inline]
 pub(crate) fn per_pixel_lse(
@@ -394,12 +406,7 @@ pub(crate) fn per_pixel_lse(
     let mut s = [0f32; B];
     for p0 in (0..hw).step_by(B) {
         let nb = B.min(hw - p0);
-        m[..nb].copy_from_slice(&z[p0..p0 + nb]);
-        for c in 1..classes {
-            for (m, &v) in m[..nb].iter_mut().zip(&z[c * hw + p0..]) {
-                *m = m.max(v);
-            }
-        }
+        block_max(z, classes, hw, p0, &mut m[..nb]);
         s[..nb].fill(0.0);
         for c in 0..classes {
             for ((s, &m), &v) in s[..nb].iter_mut().zip(&m[..nb]).zip(&z[c * hw + p0..]) {
@@ -421,12 +428,7 @@ fn softmax_nll_plane(z: &[f32], t: &[f32], classes: usize, hw: usize, g: &mut [f
     let mut acc = 0f64;
     for p0 in (0..hw).step_by(B) {
         let nb = B.min(hw - p0);
-        m[..nb].copy_from_slice(&z[p0..p0 + nb]);
-        for c in 1..classes {
-            for (m, &v) in m[..nb].iter_mut().zip(&z[c * hw + p0..]) {
-                *m = m.max(v);
-            }
-        }
+        block_max(z, classes, hw, p0, &mut m[..nb]);
         s[..nb].fill(0.0);
         ts[..nb].fill(0.0);
         for c in 0..classes {

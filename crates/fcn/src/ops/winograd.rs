@@ -606,23 +606,28 @@ mod tests {
 
 #[cfg(test)]
 mod timing {
+    /// (input channels, output channels, height, width) of the encoder's 3×3 layers at 160×120
+    /// (padded to 160×128).
+    const ENCODER_LAYERS: [(usize, usize, usize, usize); 8] = [
+        (1, 32, 128, 160),
+        (32, 32, 128, 160),
+        (32, 64, 64, 80),
+        (64, 64, 64, 80),
+        (64, 128, 32, 40),
+        (128, 128, 32, 40),
+        (128, 256, 16, 20),
+        (256, 256, 16, 20),
+    ];
+
     /// Per-layer timing of both paths (not a check): `cargo test --release -p fcn --lib
     /// winograd_layer_times -- --ignored --nocapture`.
     #[test]
     #[ignore]
     fn winograd_layer_times() {
         use std::time::Instant;
-        let layers = [
-            (32, 32, 128, 160),
-            (32, 64, 64, 80),
-            (64, 64, 64, 80),
-            (64, 128, 32, 40),
-            (128, 128, 32, 40),
-            (128, 256, 16, 20),
-            (256, 256, 16, 20),
-        ];
+        let layers = &ENCODER_LAYERS[1..];
         for n in [1, 8] {
-            for &(c, o, h, w) in &layers {
+            for &(c, o, h, w) in layers {
                 let x: Vec<f32> = (0..n * c * h * w)
                     .map(|i| (i as f32 * 0.37).sin())
                     .collect();
@@ -664,18 +669,9 @@ mod timing {
     fn training_layer_times() {
         use std::time::Instant;
         let n = 8;
-        let layers = [
-            (1, 32, 128, 160),
-            (32, 32, 128, 160),
-            (32, 64, 64, 80),
-            (64, 64, 64, 80),
-            (64, 128, 32, 40),
-            (128, 128, 32, 40),
-            (128, 256, 16, 20),
-            (256, 256, 16, 20),
-        ];
+        let layers = &ENCODER_LAYERS;
         let mut total = [0f64; 3];
-        for &(c, o, h, w) in &layers {
+        for &(c, o, h, w) in layers {
             let x: Vec<f32> = (0..n * c * h * w)
                 .map(|i| (i as f32 * 0.37).sin())
                 .collect();
@@ -683,43 +679,31 @@ mod timing {
             let dy: Vec<f32> = (0..n * o * h * w)
                 .map(|i| (i as f32 * 0.23).sin())
                 .collect();
+            let d = (n, c, h, w);
+            let runs: [&dyn Fn(); 3] = [
+                &|| drop(crate::ops::fused::conv_fwd(&x, d, &wt, o, 3, 1, None, true)),
+                // The input gradient is a forward convolution of dy (o -> c channels).
+                &|| {
+                    drop(crate::ops::fused::conv_fwd(
+                        &dy,
+                        (n, o, h, w),
+                        &wt,
+                        c,
+                        3,
+                        1,
+                        None,
+                        false,
+                    ))
+                },
+                &|| drop(crate::ops::fused::conv_bwd_weight(&x, d, &dy, o, 3, 1)),
+            ];
             let mut t = [[0f64; 5]; 3];
             for rep in 0..5 {
-                let s = Instant::now();
-                std::hint::black_box(crate::ops::fused::conv_fwd(
-                    &x,
-                    (n, c, h, w),
-                    &wt,
-                    o,
-                    3,
-                    1,
-                    None,
-                    true,
-                ));
-                t[0][rep] = s.elapsed().as_secs_f64() * 1e3;
-                let s = Instant::now();
-                // The input gradient is a forward convolution of dy (o -> c channels).
-                std::hint::black_box(crate::ops::fused::conv_fwd(
-                    &dy,
-                    (n, o, h, w),
-                    &wt,
-                    c,
-                    3,
-                    1,
-                    None,
-                    false,
-                ));
-                t[1][rep] = s.elapsed().as_secs_f64() * 1e3;
-                let s = Instant::now();
-                std::hint::black_box(crate::ops::fused::conv_bwd_weight(
-                    &x,
-                    (n, c, h, w),
-                    &dy,
-                    o,
-                    3,
-                    1,
-                ));
-                t[2][rep] = s.elapsed().as_secs_f64() * 1e3;
+                for (k, f) in runs.iter().enumerate() {
+                    let s = Instant::now();
+                    f();
+                    t[k][rep] = s.elapsed().as_secs_f64() * 1e3;
+                }
             }
             let med = |v: &mut [f64; 5]| {
                 v.sort_by(f64::total_cmp);
