@@ -98,6 +98,7 @@ fn generate_train_predict_estimate_score() {
         preview_count: 0,
         batch: 4,
         force: true,
+        mirror: true,
     };
     fcn::infer::predict(&pcfg, &dev).unwrap();
     let pr = Reader::open(&pred_h5).unwrap();
