@@ -153,6 +153,118 @@ pub const JOINTS: [JointDef; 14] = [
     ),
 ];
 
+/// Where the truth of a joint between parts lies from its estimate, in the person's body frame
+/// (metres: up the torso, out to the joint's own side, and forward out of the chest): the
+/// median over 400 one-person `room` samples (`raycast-gen --set room --seed 78000 --n 400`,
+/// no validation seed), ground-truth masks, averaged over both sides. The contact of a thigh
+/// with the torso lies low on the groin and the side of the hip, and the contact of an upper
+/// arm with the torso low under the shoulder, so both joints sit higher and further in than
+/// their contacts (README "Joints"). Elbows, knees and the neck moved by less than their
+/// scatter there, or differently on set 1, and are left as they are.
+const BODY_OFFSET: [(&str, [f64; 3]); 4] = [
+    ("shoulder_left", [0.022, 0.005, 0.002]),
+    ("shoulder_right", [0.022, 0.005, 0.002]),
+    ("hip_left", [0.0285, 0.005, -0.0175]),
+    ("hip_right", [0.0285, 0.005, -0.0175]),
+];
+
+/// A person's body frame from the fitted torso halves: up the torso (toward the head where one
+/// was fitted, else toward the camera's up, −y), out to the person's left (the left half's
+/// centre from the right's), and forward (left × up). `None` unless both halves were fitted.
+pub fn body_frame(skel: &Skeleton) -> Option<[DVec3; 3]> {
+    let (l, r) = (skel.part(3), skel.part(4));
+    let (cl, cr) = (l.centre()?, r.centre()?);
+    let mid = (cl + cr) / 2.0;
+    let heads: Vec<DVec3> = [1u8, 2]
+        .iter()
+        .filter_map(|&c| skel.part(c).centre())
+        .collect();
+    let toward = if heads.is_empty() {
+        DVec3::NEG_Y
+    } else {
+        heads.iter().sum::<DVec3>() / heads.len() as f64 - mid
+    };
+    let oriented = |a: DVec3| if a.dot(toward) < 0.0 { -a } else { a };
+    let up = (oriented(l.axis()?) + oriented(r.axis()?)).try_normalize()?;
+    let left = (cl - cr).reject_from_normalized(up).try_normalize()?;
+    Some([up, left, left.cross(up)])
+}
+
+/// `at` moved by joint `name`'s [`BODY_OFFSET`] in `frame` (unchanged for other joints).
+fn body_offset(name: &str, at: DVec3, frame: Option<[DVec3; 3]>) -> DVec3 {
+    let (Some([up, left, fwd]), Some((_, o))) =
+        (frame, BODY_OFFSET.iter().find(|(n, _)| *n == name))
+    else {
+        return at;
+    };
+    let out = if name.ends_with("_right") {
+        -left
+    } else {
+        left
+    };
+    at + up * o[0] + out * o[1] + fwd * o[2]
+}
+
+/// Where the torso's joints lie in the body frame from the middle of the two torso halves'
+/// fitted centres (metres: up, out to the joint's side, forward): medians over the same 400
+/// `room` samples as [`BODY_OFFSET`], both sides averaged. Where an arm or thigh was not seen,
+/// its shoulder or hip is guessed there.
+const TORSO_TEMPLATE: [(&str, [f64; 3]); 5] = [
+    ("neck", [0.290, 0.0, 0.002]),
+    ("shoulder_left", [0.201, 0.159, 0.002]),
+    ("shoulder_right", [0.201, 0.159, 0.002]),
+    ("hip_left", [-0.241, 0.100, -0.015]),
+    ("hip_right", [-0.241, 0.100, -0.015]),
+];
+
+/// Joint `name` from [`TORSO_TEMPLATE`], where it has one and both torso halves were fitted.
+fn from_torso(name: &str, skel: &Skeleton, frame: Option<[DVec3; 3]>) -> Option<DVec3> {
+    let [up, left, fwd] = frame?;
+    let (_, o) = TORSO_TEMPLATE.iter().find(|(n, _)| *n == name)?;
+    let mid = (skel.part(3).centre()? + skel.part(4).centre()?) / 2.0;
+    let out = if name.ends_with("_right") {
+        -left
+    } else {
+        left
+    };
+    Some(mid + up * o[0] + out * o[1] + fwd * o[2])
+}
+
+/// Confidence of a joint guessed from one part's axis end where the two parts' clouds do not
+/// meet (a forearm or shin hidden, or a gap in the labels): below every joint found from a
+/// contact, so that such guesses only ever add to average precision at the end of the ranking.
+const GUESS_CONFIDENCE: f64 = 0.02;
+
+/// A joint between limb parts `a` (upper) and `b` (lower) whose clouds do not meet: the
+/// facing ends' midpoint where both were fitted, else the fitted part's end on the joint's
+/// side: the upper part's end away from `base` (the joint at its other end, a shoulder or a
+/// hip, or the torso half's centre), the lower part's end toward it. `None` where none can be
+/// placed.
+fn guessed_between(skel: &Skeleton, a: u8, b: u8, base: Option<DVec3>) -> Option<DVec3> {
+    if let Some((ea, eb)) = facing_ends(skel, a, b) {
+        return Some((ea + eb) / 2.0);
+    }
+    let base = base?;
+    let end = |class: u8, away: bool| {
+        let p = skel.part(class);
+        let (c, x, h) = (p.centre()?, p.axis()?, p.half_length?);
+        let x = if ((c - base).dot(x) < 0.0) == away {
+            -x
+        } else {
+            x
+        };
+        Some(c + x * h)
+    };
+    end(a, true).or_else(|| end(b, false))
+}
+
+/// The index in [`JOINTS`] of the joint between the torso and limb part `class`.
+fn joint_above(class: u8) -> Option<usize> {
+    JOINTS
+        .iter()
+        .position(|d| matches!(d.rule, Rule::Between(_, b, _) if b == [class]))
+}
+
 /// An estimated joint.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Joint {
@@ -237,6 +349,7 @@ fn inward(skel: &Skeleton, class: u8, at: DVec3) -> DVec3 {
 /// The joints of one person from their part clouds and fitted skeleton, in [`JOINTS`] order.
 pub fn estimate_joints(clouds: &PartClouds, skel: &Skeleton) -> Vec<Joint> {
     let mut out: Vec<Joint> = Vec::with_capacity(JOINTS.len());
+    let frame = body_frame(skel);
     for def in &JOINTS {
         let (position, support, confidence) = match def.rule {
             Rule::HeadCentre => {
@@ -257,8 +370,23 @@ pub fn estimate_joints(clouds: &PartClouds, skel: &Skeleton) -> Vec<Joint> {
                 let pb: Vec<DVec3> = b.iter().flat_map(|&c| clouds.part(c)).copied().collect();
                 let mut contact = touching(&pa, &pb);
                 contact.extend(touching(&pb, &pa));
+                let limb = matches!(place, Place::ContactAndSecondEnd | Place::FirstEnd);
                 if contact.is_empty() {
-                    (None, 0, 0.0)
+                    // Elbows and knees from a limb part's end, the torso's joints from the torso.
+                    // From the shoulder or hip, else from the torso half's centre.
+                    let torso = if a[0] % 2 == 1 { 3 } else { 4 };
+                    let base = joint_above(a[0])
+                        .and_then(|j| out.get(j)?.position())
+                        .or_else(|| skel.part(torso).centre());
+                    let guess = if limb {
+                        guessed_between(skel, a[0], b[0], base)
+                    } else {
+                        from_torso(def.name, skel, frame)
+                    };
+                    match guess {
+                        Some(at) => (Some(at), 0, GUESS_CONFIDENCE),
+                        None => (None, 0, 0.0),
+                    }
                 } else {
                     let m = contact.iter().sum::<DVec3>() / contact.len() as f64;
                     // Into the thinner of the two parts (the joint sits inside both).
@@ -272,6 +400,7 @@ pub fn estimate_joints(clouds: &PartClouds, skel: &Skeleton) -> Vec<Joint> {
                         (Place::FirstEnd, Some((ea, _))) => ea,
                         _ => contact_at,
                     };
+                    let at = body_offset(def.name, at, frame);
                     (Some(at), contact.len(), agreement(contact_at, ends))
                 }
             }
@@ -327,6 +456,57 @@ pub fn estimate_joints(clouds: &PartClouds, skel: &Skeleton) -> Vec<Joint> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A skeleton with the given parts fitted: (class, centre, axis, half length).
+    fn skeleton(parts: &[(u8, DVec3, DVec3, f64)]) -> Skeleton {
+        let mut s = Skeleton::none_found();
+        for &(c, centre, axis, h) in parts {
+            let p = &mut s.parts[c as usize - 1];
+            (p.missing, p.confidence) = (false, 0.9);
+            p.centre = Some(centre.to_array());
+            p.axis = Some(axis.to_array());
+            p.half_length = Some(h);
+        }
+        s
+    }
+
+    /// A person facing the camera 2 m away, upright (camera y points down): up is −y whatever
+    /// the axes' signs, their left is the camera's +x (where the left half's centre lies), and
+    /// forward points back at the camera.
+    #[test]
+    fn body_frame_follows_the_torso_halves_and_the_head() {
+        let at = DVec3::new(0.0, 0.0, 2.0);
+        let (l, r) = (at + DVec3::X * 0.08, at - DVec3::X * 0.08);
+        let head = (1, at - DVec3::Y * 0.45, DVec3::Y, 0.1);
+        let s = skeleton(&[(3, l, DVec3::Y, 0.25), (4, r, DVec3::NEG_Y, 0.25), head]);
+        let [up, left, fwd] = body_frame(&s).unwrap();
+        assert!(up.distance(DVec3::NEG_Y) < 1e-12, "{up}");
+        assert!(left.distance(DVec3::X) < 1e-12, "{left}");
+        assert!(fwd.distance(DVec3::NEG_Z) < 1e-12, "{fwd}");
+        // The hip moves up and out to its own side; a joint without an offset stays.
+        let hip = body_offset("hip_right", at, Some([up, left, fwd]));
+        assert!(hip.y < at.y && hip.x < at.x, "{hip}");
+        assert_eq!(body_offset("knee_right", at, Some([up, left, fwd])), at);
+        // Without a head, "up" is the camera's up.
+        assert!(body_frame(&skeleton(&[(3, l, DVec3::Y, 0.25), (4, r, DVec3::Y, 0.25)])).is_some());
+        assert!(body_frame(&skeleton(&[(3, l, DVec3::Y, 0.25)])).is_none());
+    }
+
+    /// An elbow whose forearm was not seen is guessed at the upper arm's end away from the
+    /// shoulder, and one whose upper arm was not seen at the forearm's end toward it.
+    #[test]
+    fn an_unseen_limb_part_leaves_a_guess_at_the_other_parts_end() {
+        let shoulder = DVec3::new(0.2, -0.2, 2.0);
+        let upper = (5, shoulder + DVec3::Y * 0.14, DVec3::NEG_Y, 0.14);
+        let g = guessed_between(&skeleton(&[upper]), 5, 7, Some(shoulder)).unwrap();
+        assert!(g.distance(shoulder + DVec3::Y * 0.28) < 1e-12, "{g}");
+        let lower = (7, shoulder + DVec3::Y * 0.4, DVec3::Y, 0.12);
+        let g = guessed_between(&skeleton(&[lower]), 5, 7, Some(shoulder)).unwrap();
+        assert!(g.distance(shoulder + DVec3::Y * 0.28) < 1e-12, "{g}");
+        assert!(guessed_between(&skeleton(&[upper]), 5, 7, None).is_none());
+        assert_eq!(joint_above(5), Some(2));
+        assert_eq!(joint_above(10), Some(9));
+    }
 
     /// Estimates that agree rank first: a joint whose contact sits where both axis ends meet
     /// outranks one whose ends gap apart or whose contact strays, and one without fits ranks
