@@ -99,6 +99,7 @@ fn generate_train_predict_estimate_score() {
         batch: 4,
         force: true,
         mirror: true,
+        people_only: true,
     };
     fcn::infer::predict(&pcfg, &dev).unwrap();
     let pr = Reader::open(&pred_h5).unwrap();

@@ -31,6 +31,12 @@ fn the_shipped_model_finds_the_five_people_of_a_raw_kinect_frame() {
         .predict_camera(&frame.depth, 1, w, h, &k, false)
         .unwrap();
     let labels = &p.labels;
+    let raw = predictor
+        .with_people_only(false)
+        .predict_camera(&frame.depth, 1, w, h, &k, false)
+        .unwrap()
+        .0
+        .labels;
 
     // No reading, no label.
     for (d, l) in frame.depth.iter().zip(labels) {
@@ -46,13 +52,23 @@ fn the_shipped_model_finds_the_five_people_of_a_raw_kinect_frame() {
     eprintln!(
         "five_people.pcd: person IoU {iou:.3} against the above-the-floor mask (precision {precision:.3}, recall {recall:.3})"
     );
-    // The shipped model gives 0.851 here (precision 0.887, recall 0.954); the first shipped model
-    // (random poses, bare skin) gave 0.58. For scale: a set-2 model scored 0.03 person IoU on
-    // other raw Kinect frames (../shared/notes), not measured here.
-    assert!(iou > 0.75, "person IoU {iou:.3}");
+    // The shipped model gives 0.890 here (precision 0.936, recall 0.948), and 0.861 with the
+    // network's labels as they are; the first shipped model (random poses, bare skin) gave 0.58.
+    // For scale: a set-2 model scored 0.03 person IoU on other raw Kinect frames
+    // (../shared/notes), not measured here.
+    assert!(iou > 0.85, "person IoU {iou:.3}");
     assert!(
-        precision > 0.85 && recall > 0.85,
+        precision > 0.9 && recall > 0.9,
         "precision {precision:.3}, recall {recall:.3}"
+    );
+    // Keeping only the people drops the stray labels on floor and walls, not the people.
+    let mut cm_raw = fcn::metrics::ConfusionMatrix::default();
+    cm_raw.add(&geo.iter().map(|&g| g as u8).collect::<Vec<_>>(), &raw);
+    let raw_iou = cm_raw.metrics().person_iou;
+    eprintln!("five_people.pcd: person IoU {raw_iou:.3} with the network's labels as they are");
+    assert!(
+        iou > raw_iou + 0.01,
+        "people only {iou:.3}, raw {raw_iou:.3}"
     );
 
     // Every person: PCL's people detector finds exactly five in this cloud; so does the pose

@@ -35,6 +35,8 @@ pub struct EvalConfig {
     pub confusion_out: Option<PathBuf>,
     /// Mirror averaging ([`Predictor::mirror`]).
     pub mirror: bool,
+    /// People-only labels ([`Predictor::people_only`]).
+    pub people_only: bool,
 }
 
 /// Runs the model over the data at the files' full resolution (predictions of a scaled model
@@ -43,7 +45,9 @@ pub struct EvalConfig {
 pub fn evaluate(cfg: &EvalConfig, device: &Device) -> Result<EvalReport> {
     let ck = Checkpoint::load_or_shipped(cfg.model.as_deref(), device)?;
     let set = DataSet::open(&cfg.data)?;
-    let predictor = Predictor::new(ck).with_mirror(cfg.mirror);
+    let predictor = Predictor::new(ck)
+        .with_mirror(cfg.mirror)
+        .with_people_only(cfg.people_only);
     let items: Vec<usize> = match &cfg.range {
         Some(r) if r.end > set.len() => {
             return Err(Error::Invalid(format!(

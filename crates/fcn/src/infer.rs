@@ -98,13 +98,52 @@ pub struct Predictor {
     /// points of mean class accuracy on every held-out preset and +0.01 person IoU on the real
     /// frame (README). On by default; off for the lowest latency.
     pub mirror: bool,
+    /// Keeps the labels of people only ([`people::keep_people`]): labelled blobs too small to
+    /// be a person become background. On the shipped model it raised the person IoU of every
+    /// held-out preset and of the real frame, for at most 1.4 points of mean class accuracy
+    /// (README "Person cleanup"). On by default in [`Predictor::predict_camera`], `fcn
+    /// predict` and `fcn eval`; [`Predictor::predict`] and [`Predictor::predict_resampled`]
+    /// give the network's labels as they are.
+    pub people_only: bool,
 }
+
+/// Depths beyond which no pixel belongs to a person in [`Predictor::keep_people`].
+const PERSON_RANGE: f32 = 20.0;
 
 impl Predictor {
     pub fn new(checkpoint: Checkpoint) -> Self {
         Self {
             checkpoint,
             mirror: true,
+            people_only: true,
+        }
+    }
+
+    /// The same predictor with the people-only cleanup on or off.
+    pub fn with_people_only(mut self, on: bool) -> Self {
+        self.people_only = on;
+        self
+    }
+
+    /// With [`Predictor::people_only`], the labels of `n` images `width` pixels wide, taken
+    /// with intrinsics `k`, keep only their people; unchanged otherwise. Probabilities stay
+    /// the network's.
+    pub fn keep_people(
+        &self,
+        p: &mut Prediction,
+        depth: &[f32],
+        n: usize,
+        width: usize,
+        k: &Intrinsics,
+    ) {
+        if !self.people_only || n == 0 {
+            return;
+        }
+        let px = p.labels.len() / n;
+        let params = people::SplitParams::cleanup();
+        for (labels, depth) in p.labels.chunks_mut(px).zip(depth.chunks(px)) {
+            let kept = people::keep_people(labels, depth, width, k, PERSON_RANGE, &params);
+            labels.copy_from_slice(&kept);
         }
     }
 
@@ -241,7 +280,8 @@ impl Predictor {
 
     /// Segments `n` images of any camera: the model's own camera as in training
     /// ([`Predictor::predict`]), any other resampled to the model's pixel size
-    /// ([`Predictor::predict_resampled`]). The second value says which, for the user.
+    /// ([`Predictor::predict_resampled`]), then with [`Predictor::people_only`] the people
+    /// alone kept. The second value says which camera path, for the user.
     pub fn predict_camera(
         &self,
         depth: &[f32],
@@ -251,14 +291,17 @@ impl Predictor {
         k: &Intrinsics,
         with_prob: bool,
     ) -> Result<(Prediction, Option<String>)> {
-        if self.is_native(width, height, k) {
-            return Ok((self.predict(depth, n, width, height, with_prob)?, None));
-        }
-        let r = self
-            .resampler(width, height, k)
-            .map_err(|why| Error::Invalid(format!("{width}×{height} images: {why}")))?;
-        let note = self.resample_note(&r, k);
-        Ok((self.predict_resampled(&r, depth, n, with_prob)?, Some(note)))
+        let (mut p, note) = if self.is_native(width, height, k) {
+            (self.predict(depth, n, width, height, with_prob)?, None)
+        } else {
+            let r = self
+                .resampler(width, height, k)
+                .map_err(|why| Error::Invalid(format!("{width}×{height} images: {why}")))?;
+            let note = self.resample_note(&r, k);
+            (self.predict_resampled(&r, depth, n, with_prob)?, Some(note))
+        };
+        self.keep_people(&mut p, depth, n, width, k);
+        Ok((p, note))
     }
 
     /// What happens to frames of `r`'s camera, in one line.
@@ -326,6 +369,8 @@ pub struct PredictConfig {
     pub force: bool,
     /// Mirror averaging ([`Predictor::mirror`]).
     pub mirror: bool,
+    /// People-only labels ([`Predictor::people_only`]).
+    pub people_only: bool,
 }
 
 #[derive(Debug, Clone)]
@@ -340,8 +385,9 @@ pub struct PredictReport {
 
 /// Predicts every sample of `cfg.data` into the predictions file `cfg.out`.
 pub fn predict(cfg: &PredictConfig, device: &Device) -> Result<PredictReport> {
-    let predictor =
-        Predictor::load_or_shipped(cfg.model.as_deref(), device)?.with_mirror(cfg.mirror);
+    let predictor = Predictor::load_or_shipped(cfg.model.as_deref(), device)?
+        .with_mirror(cfg.mirror)
+        .with_people_only(cfg.people_only);
     let reader = Reader::open_samples(&cfg.data)?;
     let meta = reader.meta().clone();
     let out_meta = Meta {
@@ -377,10 +423,11 @@ pub fn predict(cfg: &PredictConfig, device: &Device) -> Result<PredictReport> {
     for s in (0..meta.len).step_by(batch) {
         let e = (s + batch).min(meta.len);
         let depth = reader.depth_range(s..e)?;
-        let p = match &resampler {
+        let mut p = match &resampler {
             None => predictor.predict(&depth, e - s, w, h, cfg.prob)?,
             Some(r) => predictor.predict_resampled(r, &depth, e - s, cfg.prob)?,
         };
+        predictor.keep_people(&mut p, &depth, e - s, w, &meta.intrinsics);
         let truth = if cfg.preview.is_some() && previews.len() < cfg.preview_count {
             Some(reader.label_range(s..e)?)
         } else {
@@ -502,6 +549,8 @@ pub struct FramesConfig {
     pub force: bool,
     /// Mirror averaging ([`Predictor::mirror`]).
     pub mirror: bool,
+    /// People-only labels ([`Predictor::people_only`]).
+    pub people_only: bool,
 }
 
 /// The flags that say how to read real frames, shared by `fcn predict --input` and `pose
@@ -522,6 +571,11 @@ pub struct FrameArgs {
     /// network time, about 1 to 2 points less accurate.
     #[arg(long)]
     pub no_mirror: bool,
+    /// Keep every label the network gives. By default only people keep theirs: labelled
+    /// blobs too small to be a person (0.5 % of the frame, after joining pieces that touch in
+    /// 3D) become background.
+    #[arg(long)]
+    pub raw_labels: bool,
 }
 
 impl FrameArgs {
@@ -550,6 +604,7 @@ impl FrameArgs {
             png_units_per_metre: self.png_units_per_metre,
             force,
             mirror: !self.no_mirror,
+            people_only: !self.raw_labels,
         })
     }
 }
@@ -710,8 +765,9 @@ fn stems(files: &[FrameFile]) -> Vec<String> {
 /// so.
 pub fn predict_frames(cfg: &FramesConfig, device: &Device) -> Result<FramesReport> {
     let start = Instant::now();
-    let predictor =
-        Predictor::load_or_shipped(cfg.model.as_deref(), device)?.with_mirror(cfg.mirror);
+    let predictor = Predictor::load_or_shipped(cfg.model.as_deref(), device)?
+        .with_mirror(cfg.mirror)
+        .with_people_only(cfg.people_only);
     let paths = frames::open_frames(&cfg.inputs)?;
     // Every header first: a bad file fails the run before anything is written.
     let files: Vec<FrameFile> = paths
@@ -805,7 +861,8 @@ pub fn predict_frames(cfg: &FramesConfig, device: &Device) -> Result<FramesRepor
                 )?);
             }
             let t = Instant::now();
-            let p = predictor.predict_resampled(&r, &frame.depth, 1, false)?;
+            let mut p = predictor.predict_resampled(&r, &frame.depth, 1, false)?;
+            predictor.keep_people(&mut p, &frame.depth, 1, w, &k);
             predict_seconds.push(t.elapsed().as_secs_f64());
             let wr = writer.as_mut().expect("created above");
             wr.write_prediction(slot, slot as u64, &p.labels, None)?;

@@ -109,6 +109,8 @@ fn skip_net_learns_rectangles_and_beats_the_untrained_baseline() {
             batch: 4,
             confusion_out: None,
             mirror: false,
+            // As training's validation counts: the network's labels as they are.
+            people_only: false,
         },
         &Device::Cpu,
     )

@@ -86,7 +86,9 @@ pub fn frame_latency(
     let cpu = fcn::device(fcn::DeviceKind::Cpu).map_err(fcn_err)?;
     let predictor = fcn::infer::Predictor::load_or_shipped(model, &cpu)
         .map_err(fcn_err)?
-        .with_mirror(mirror);
+        .with_mirror(mirror)
+        // The split into people below drops the same blobs (and limbs without a torso).
+        .with_people_only(false);
     let max_depth = 20.0;
     let (mut net, mut split, mut total) = (vec![], vec![], vec![]);
     let (mut clouds_t, mut fits_t, mut joints_t) = (vec![], vec![], vec![]);

@@ -19,7 +19,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::cloud::PartClouds;
 use crate::fit::{fit_points, part_offset, Depth, FitParams, Skeleton, PART_DEPTH};
-use crate::grid::Near;
+use people::grid::Near;
 
 /// Points of two parts closer than this (metres) are where the parts meet.
 pub const CONTACT: f64 = 0.04;

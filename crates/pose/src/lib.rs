@@ -25,12 +25,11 @@ pub mod export;
 /// Centre and PCA axis per part (eq 5.3): plain, robust (reweighted MCD), or surface (robust,
 /// centres moved from the visible surface onto the axis).
 pub mod fit;
-/// A fast-hashed map by 3D grid cell (people split, joint contacts).
-mod grid;
 /// The fourteen Kinect-style joints from a person's labelled cloud.
 pub mod joints;
-/// Splits a frame's labelled pixels into people (instance map, or depth continuity).
-pub mod persons;
+/// Splits a frame's labelled pixels into people (instance map, or depth continuity): the
+/// `people` crate, which fcn shares.
+pub use people as persons;
 /// Centre and axis errors against ground truth, per part and summarised.
 pub mod score;
 /// Pairs a samples file with an optional predictions file.

@@ -136,6 +136,10 @@ enum Cmd {
         /// `fcn predict` does by default (training's validation makes one pass).
         #[arg(long)]
         no_mirror: bool,
+        /// Score every label the network gives, instead of only the people's, as `fcn
+        /// predict --raw-labels` gives them.
+        #[arg(long)]
+        raw_labels: bool,
         #[command(flatten)]
         device: DeviceArg,
     },
@@ -319,11 +323,13 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             batch,
             json,
             no_mirror,
+            raw_labels,
             device,
         } => {
             let dev = fcn::device(device.device)?;
             let cfg = eval::EvalConfig {
                 mirror: !no_mirror,
+                people_only: !raw_labels,
                 confusion_out: confusion.or_else(|| model.clone()),
                 range: range.as_deref().map(data::parse_range).transpose()?,
                 model,
@@ -383,6 +389,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 batch,
                 force,
                 mirror: !frames.no_mirror,
+                people_only: !frames.raw_labels,
             };
             let r = infer::predict(&cfg, &dev)?;
             println!(

@@ -230,14 +230,20 @@ mod tests {
     /// The dense grid answers exactly as a scan over every point does.
     #[test]
     fn near_agrees_with_a_full_scan() {
-        let mut rng = crate::synth::Rng::new(7);
+        // Normal deviates by Box–Muller from a seeded SplitMix64.
+        let mut bits = dataset::stats::SplitMix64::new(7);
+        let mut uniform = move || ((bits.next_u64() >> 11) as f64 + 0.5) / (1u64 << 53) as f64;
+        let mut normal = move || {
+            let (a, b) = (uniform(), uniform());
+            (-2.0 * a.ln()).sqrt() * (std::f64::consts::TAU * b).cos()
+        };
         for (spread, r) in [(0.3, 0.04), (5.0, 0.04), (0.01, 0.04), (2.0, 0.5)] {
             let pts: Vec<DVec3> = (0..400)
-                .map(|_| DVec3::new(rng.normal(), rng.normal(), rng.normal()) * spread)
+                .map(|_| DVec3::new(normal(), normal(), normal()) * spread)
                 .collect();
             let near = Near::new(pts.iter().copied(), r);
             for _ in 0..2000 {
-                let q = DVec3::new(rng.normal(), rng.normal(), rng.normal()) * spread * 1.2;
+                let q = DVec3::new(normal(), normal(), normal()) * spread * 1.2;
                 let want = pts.iter().any(|p| p.distance_squared(q) < r * r);
                 assert_eq!(near.any_within(q), want, "spread {spread} r {r} q {q}");
             }

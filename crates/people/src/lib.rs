@@ -1,4 +1,5 @@
-//! Splits a frame's labelled pixels into people, so that each person gets a skeleton.
+//! Splits a frame's labelled pixels into people, so that each person gets a skeleton (the pose
+//! stage) and labelled blobs that are no person can be dropped from a prediction (fcn).
 //!
 //! With ground-truth masks the instance map says who is who. A predicted mask has no instance
 //! map: its labelled pixels are split into image regions whose neighbouring depths are
@@ -8,11 +9,40 @@
 //! from its upper arm, a head above a collar); and each person is matched to the ground-truth
 //! person it overlaps most where the file has one.
 
+/// A fast-hashed map by 3D grid cell, and a dense grid of points for nearness queries.
+pub mod grid;
+
 use dataset::Intrinsics;
-use glam::DVec2;
+use glam::{DVec2, DVec3};
 use serde::{Deserialize, Serialize};
 
 use crate::grid::{around, cell, CellOwners};
+
+/// Camera-frame point of pixel `i` of a row-major image `width` wide at depth `z`.
+fn back_project(k: &Intrinsics, i: usize, width: usize, z: f32) -> DVec3 {
+    DVec3::from(k.back_project((i % width) as f64, (i / width) as f64, z as f64))
+}
+
+/// `label` with only the people of [`by_depth`] (with `params`) left labelled: blobs too small
+/// to be a person, the network's stray labels on floor, walls and furniture, become background.
+/// On the shipped model's held-out predictions this lifted the person IoU of every preset
+/// (README "Person cleanup").
+pub fn keep_people(
+    label: &[u8],
+    depth: &[f32],
+    width: usize,
+    k: &Intrinsics,
+    max_depth: f32,
+    params: &SplitParams,
+) -> Vec<u8> {
+    let mut out = vec![0u8; label.len()];
+    for p in by_depth(label, depth, width, k, max_depth, params) {
+        for i in p.pixels {
+            out[i] = label[i];
+        }
+    }
+    out
+}
 
 /// One person of a frame: its pixels, and the ground-truth person it is where known.
 #[derive(Debug, Clone, PartialEq)]
@@ -38,12 +68,32 @@ pub struct SplitParams {
     /// pixels, not people (0.5 %: 1,536 pixels at 640×480; a whole person 6 m away covers
     /// about 4,000).
     pub min_share: f32,
+    /// People with a smaller share of their pixels on a head or torso are dropped: limbs
+    /// alone, with hardly a head or torso pixel, are mislabelled things (a chair's legs), not
+    /// a person, for whom a skeleton is fitted. 0 keeps them ([`SplitParams::cleanup`]).
+    #[serde(default = "default_core_share")]
+    pub core_share: f32,
+}
+
+fn default_core_share() -> f32 {
+    0.1
 }
 
 impl SplitParams {
     /// The fewest pixels a person may have in an image of `pixels` pixels.
     pub fn min_pixels(&self, pixels: usize) -> usize {
         ((self.min_share as f64 * pixels as f64).ceil() as usize).max(1)
+    }
+
+    /// The split that [`keep_people`] uses on predictions: the default without the head or
+    /// torso share. Limbs cut off from their person by noise or holes are then kept; with the
+    /// share, the `room-tof` files lost a third of their forearms and shins (README "Person
+    /// cleanup").
+    pub fn cleanup() -> Self {
+        Self {
+            core_share: 0.0,
+            ..Self::default()
+        }
     }
 }
 
@@ -53,6 +103,7 @@ impl Default for SplitParams {
             max_step: 0.3,
             join_within: 0.08,
             min_share: 0.005,
+            core_share: default_core_share(),
         }
     }
 }
@@ -87,8 +138,7 @@ pub fn by_depth(
     params: &SplitParams,
 ) -> Vec<Person> {
     let ground = |i: usize| {
-        let p =
-            crate::cloud::back_project(k, (i % width) as f64, (i / width) as f64, depth[i] as f64);
+        let p = back_project(k, i, width, depth[i]);
         DVec2::new(p.x, p.z)
     };
     // One person per head: a region with several heads is split between them, a region with
@@ -150,11 +200,9 @@ pub fn by_depth(
         .map(|h| h.1)
         .chain(alone)
         .filter(|p| p.len() >= params.min_pixels(label.len()))
-        // Limbs alone, with hardly a head or torso pixel, are mislabelled things (a chair's
-        // legs), not a person: anyone in view shows a torso or a head.
         .filter(|p| {
             let core = p.iter().filter(|&&i| (1..=4).contains(&label[i])).count();
-            core as f64 >= CORE_SHARE * p.len() as f64
+            core as f64 >= params.core_share as f64 * p.len() as f64
         })
         .collect();
     // Each person's pixels in image order: one pass over a per-pixel owner map is cheaper
@@ -184,9 +232,6 @@ pub fn by_depth(
 /// Head width (metres) a head blob is sliced by: blobs 1⅓ to 4 heads wide are taken for heads
 /// side by side (people standing shoulder to shoulder touch in the image and in depth).
 const HEAD_WIDTH: f64 = 0.24;
-
-/// Least share of a person's pixels on head or torso.
-const CORE_SHARE: f64 = 0.1;
 
 /// How far across the floor (metres) a headless region may lie from a head to be that
 /// person's: about a torso's half width plus an arm.
@@ -263,8 +308,7 @@ fn join_close(
         .enumerate()
         .flat_map(|(r, pixels)| {
             pixels.iter().step_by(4).map(move |&i| {
-                let z = depth[i] as f64;
-                let p = crate::cloud::back_project(k, (i % width) as f64, (i / width) as f64, z);
+                let p = back_project(k, i, width, depth[i]);
                 (cell(p, cube as f64), r as u32)
             })
         })
@@ -450,6 +494,29 @@ mod tests {
         let by_id = by_instance(&label, &inst, 1);
         assert_eq!(by_id.len(), 2);
         assert_eq!(by_id[0].pixels, people[1].pixels);
+    }
+
+    /// The cleanup keeps people and drops blobs too small to be one; unlike the pose split it
+    /// keeps a large blob of limbs alone (a person's legs cut off from their torso by holes).
+    #[test]
+    fn keeping_people_drops_stray_blobs_and_keeps_limbs() {
+        let (mut label, mut depth, _, w) = frame();
+        // Legs alone, apart from both people.
+        for y in 26..30 {
+            for x in 28..38 {
+                label[y * w + x] = 11;
+                depth[y * w + x] = 2.5;
+            }
+        }
+        let k = Intrinsics::kinect(w, depth.len() / w);
+        let kept = keep_people(&label, &depth, w, &k, 10.0, &SplitParams::cleanup());
+        assert_eq!(kept[w * 30 - 1], 0, "the stray pixel is dropped");
+        assert_eq!(kept[26 * w + 30], 11, "the legs stay");
+        let n = |l: &[u8]| l.iter().filter(|&&v| v > 0).count();
+        assert_eq!(n(&kept), n(&label) - 1);
+        let strict = keep_people(&label, &depth, w, &k, 10.0, &SplitParams::default());
+        assert_eq!(strict[26 * w + 30], 0, "limbs alone are no person to fit");
+        assert_eq!(n(&strict), n(&label) - 1 - 40);
     }
 
     #[test]
