@@ -101,7 +101,7 @@ pub struct Predictor {
     /// Keeps the labels of people only ([`people::keep_people`]): labelled blobs too small to
     /// be a person become background. On the shipped model it raised the person IoU of every
     /// held-out preset and of the real frame, for at most 1.4 points of mean class accuracy
-    /// (README "Person cleanup"). On by default in [`Predictor::predict_camera`], `fcn
+    /// (README "People only"). On by default in [`Predictor::predict_camera`], `fcn
     /// predict` and `fcn eval`; [`Predictor::predict`] and [`Predictor::predict_resampled`]
     /// give the network's labels as they are.
     pub people_only: bool,

@@ -26,7 +26,7 @@ fn back_project(k: &Intrinsics, i: usize, width: usize, z: f32) -> DVec3 {
 /// `label` with only the people of [`by_depth`] (with `params`) left labelled: blobs too small
 /// to be a person, the network's stray labels on floor, walls and furniture, become background.
 /// On the shipped model's held-out predictions this lifted the person IoU of every preset
-/// (README "Person cleanup").
+/// (README "People only").
 pub fn keep_people(
     label: &[u8],
     depth: &[f32],
@@ -87,8 +87,9 @@ impl SplitParams {
 
     /// The split that [`keep_people`] uses on predictions: the default without the head or
     /// torso share. Limbs cut off from their person by noise or holes are then kept; with the
-    /// share, the `room-tof` files lost a third of their forearms and shins (README "Person
-    /// cleanup").
+    /// share, the person IoU of the held-out `room-tof` file fell below the raw labels' (83.8
+    /// against 85.6 %; 86.8 % without it), most of the lost pixels forearms and shins (README
+    /// "People only").
     pub fn cleanup() -> Self {
         Self {
             core_share: 0.0,
