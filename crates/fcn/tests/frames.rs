@@ -95,7 +95,10 @@ fn checkpoints_record_their_camera_and_old_ones_default_to_kinect_v1() {
 fn a_frame_at_twice_the_resolution_gets_the_same_labels_upsampled() {
     let dir = tempfile::tempdir().unwrap();
     let data = write_rects(&dir.path().join("d.h5"), 8, 40, 30, 5);
-    let predictor = Predictor::load(&tiny_model(dir.path(), &data, 0.5), &Device::Cpu).unwrap();
+    // The network's labels as they are: the resampling is what is checked here.
+    let predictor = Predictor::load(&tiny_model(dir.path(), &data, 0.5), &Device::Cpu)
+        .unwrap()
+        .with_people_only(false);
     let r = Reader::open(&data).unwrap();
     let k1 = r.meta().intrinsics;
     let k2 = k1.scaled((40, 30), (80, 60));
