@@ -31,9 +31,18 @@ impl Hasher for CellHasher {
 /// Values by grid cell.
 pub type CellMap<V> = HashMap<[i32; 3], V, BuildHasherDefault<CellHasher>>;
 
+/// ⌊x⌋ as an integer, inline: on baseline x86-64 `f64::floor` is a libm call, and the split
+/// and the joints floor every point's three coordinates (2 % of a `pose bench` frame).
+#[inline]
+fn floor_i64(x: f64) -> i64 {
+    let t = x as i64;
+    t - ((t as f64) > x) as i64
+}
+
 /// The cell of `p` in a grid of cubes of side `size`.
 pub fn cell(p: glam::DVec3, size: f64) -> [i32; 3] {
-    (p / size).floor().as_ivec3().to_array()
+    let q = p / size;
+    [q.x, q.y, q.z].map(|v| floor_i64(v) as i32)
 }
 
 /// The 27 cells around and including `c`.
@@ -187,7 +196,8 @@ impl Near {
     }
 
     fn coords(&self, p: glam::DVec3) -> [i64; 3] {
-        ((p - self.lo) / self.size).floor().as_i64vec3().to_array()
+        let q = (p - self.lo) / self.size;
+        [q.x, q.y, q.z].map(floor_i64)
     }
 
     fn index(&self, c: [i64; 3]) -> usize {
@@ -226,6 +236,24 @@ impl Near {
 mod tests {
     use super::*;
     use glam::DVec3;
+
+    #[test]
+    fn the_inline_floor_is_floor() {
+        for x in [
+            -2.5,
+            -2.0,
+            -1e-12,
+            -0.0,
+            0.0,
+            0.3,
+            1.0,
+            1.999,
+            7.5e6,
+            -7.5e6 - 0.5,
+        ] {
+            assert_eq!(floor_i64(x), x.floor() as i64, "{x}");
+        }
+    }
 
     /// The dense grid answers exactly as a scan over every point does.
     #[test]
