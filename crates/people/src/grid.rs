@@ -33,16 +33,17 @@ pub type CellMap<V> = HashMap<[i32; 3], V, BuildHasherDefault<CellHasher>>;
 
 /// ⌊x⌋ as an integer, inline: on baseline x86-64 `f64::floor` is a libm call, and the split
 /// and the joints floor every point's three coordinates (2 % of a `pose bench` frame).
+/// Saturating at the ends of `i64` as `f64::floor(x) as i64` does (infinities included).
 #[inline]
 fn floor_i64(x: f64) -> i64 {
     let t = x as i64;
-    t - ((t as f64) > x) as i64
+    t.saturating_sub(((t as f64) > x) as i64)
 }
 
-/// The cell of `p` in a grid of cubes of side `size`.
+/// The cell of `p` in a grid of cubes of side `size` (saturating as `as_ivec3` does).
 pub fn cell(p: glam::DVec3, size: f64) -> [i32; 3] {
     let q = p / size;
-    [q.x, q.y, q.z].map(|v| floor_i64(v) as i32)
+    [q.x, q.y, q.z].map(|v| floor_i64(v).clamp(i32::MIN as i64, i32::MAX as i64) as i32)
 }
 
 /// The 27 cells around and including `c`.
@@ -239,7 +240,8 @@ mod tests {
 
     #[test]
     fn the_inline_floor_is_floor() {
-        for x in [
+        let ends = [f64::INFINITY, f64::NEG_INFINITY, f64::NAN, 1e300, -1e300];
+        let values = [
             -2.5,
             -2.0,
             -1e-12,
@@ -250,8 +252,11 @@ mod tests {
             1.999,
             7.5e6,
             -7.5e6 - 0.5,
-        ] {
+        ];
+        for x in values.into_iter().chain(ends) {
             assert_eq!(floor_i64(x), x.floor() as i64, "{x}");
+            let p = DVec3::splat(x);
+            assert_eq!(cell(p, 1.0), p.floor().as_ivec3().to_array(), "{x}");
         }
     }
 
