@@ -190,19 +190,26 @@ pub fn body_frame(skel: &Skeleton) -> Option<[DVec3; 3]> {
     Some([up, left, left.cross(up)])
 }
 
-/// `at` moved by joint `name`'s [`BODY_OFFSET`] in `frame` (unchanged for other joints).
-fn body_offset(name: &str, at: DVec3, frame: Option<[DVec3; 3]>) -> DVec3 {
-    let (Some([up, left, fwd]), Some((_, o))) =
-        (frame, BODY_OFFSET.iter().find(|(n, _)| *n == name))
-    else {
-        return at;
-    };
+/// Joint `name`'s entry of `table` as a displacement in `frame` (up, out to the joint's own
+/// side, forward); `None` without a frame or an entry.
+fn in_body_frame(
+    table: &[(&str, [f64; 3])],
+    name: &str,
+    frame: Option<[DVec3; 3]>,
+) -> Option<DVec3> {
+    let [up, left, fwd] = frame?;
+    let (_, o) = table.iter().find(|(n, _)| *n == name)?;
     let out = if name.ends_with("_right") {
         -left
     } else {
         left
     };
-    at + up * o[0] + out * o[1] + fwd * o[2]
+    Some(up * o[0] + out * o[1] + fwd * o[2])
+}
+
+/// `at` moved by joint `name`'s [`BODY_OFFSET`] in `frame` (unchanged for other joints).
+fn body_offset(name: &str, at: DVec3, frame: Option<[DVec3; 3]>) -> DVec3 {
+    at + in_body_frame(&BODY_OFFSET, name, frame).unwrap_or(DVec3::ZERO)
 }
 
 /// Where the torso's joints lie in the body frame from the middle of the two torso halves'
@@ -219,15 +226,8 @@ const TORSO_TEMPLATE: [(&str, [f64; 3]); 5] = [
 
 /// Joint `name` from [`TORSO_TEMPLATE`], where it has one and both torso halves were fitted.
 fn from_torso(name: &str, skel: &Skeleton, frame: Option<[DVec3; 3]>) -> Option<DVec3> {
-    let [up, left, fwd] = frame?;
-    let (_, o) = TORSO_TEMPLATE.iter().find(|(n, _)| *n == name)?;
     let mid = (skel.part(3).centre()? + skel.part(4).centre()?) / 2.0;
-    let out = if name.ends_with("_right") {
-        -left
-    } else {
-        left
-    };
-    Some(mid + up * o[0] + out * o[1] + fwd * o[2])
+    Some(mid + in_body_frame(&TORSO_TEMPLATE, name, frame)?)
 }
 
 /// Confidence of a joint guessed from one part's axis end where the two parts' clouds do not
