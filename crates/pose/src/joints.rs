@@ -346,6 +346,41 @@ fn inward(skel: &Skeleton, class: u8, at: DVec3) -> DVec3 {
     part_offset(k, at, ev[1])
 }
 
+/// A lower leg's points within this share of its reach from the knee show the shin's own
+/// direction: the foot at its far end bends the whole part's axis.
+const SHIN_SHARE: f64 = 0.6;
+
+/// The direction of a lower leg's near half alone (its points from 5 % to [`SHIN_SHARE`] of
+/// the part's reach along `axis` from the knee `base`), where that fit is a shin's: `None` for a forearm,
+/// and where the near half reaches less than 70 % as far as the whole part (the fit strayed
+/// across the limb). Forearms keep the whole part's axis: where the labels of the two arm parts
+/// mix over the elbow, the near half's fit strayed across the arm, and a hand bends the axis
+/// less than a foot. Measured on calibration seeds (set 1 seed 4000, set 2 seed 5000, `room`
+/// seed 78000; README "Joints"): wrist AP on the `room` file's ground-truth masks 44 → 66–71 %,
+/// on set 2's predicted masks 43–44 → 57–59 %; set 1's ground truth lost 0–2 points.
+fn shin_axis(pts: &[DVec3], base: DVec3, axis: DVec3, part: u8) -> Option<DVec3> {
+    if part <= 8 {
+        return None;
+    }
+    let reach = far_reach(pts, base, axis);
+    let near: Vec<DVec3> = pts
+        .iter()
+        .filter(|p| (0.05 * reach..SHIN_SHARE * reach).contains(&(**p - base).dot(axis)))
+        .copied()
+        .collect();
+    let a = fit_points(&near, &FitParams::plain())?.axis();
+    let a = if a.dot(axis) < 0.0 { -a } else { a };
+    (far_reach(pts, base, a) >= 0.7 * reach).then_some(a)
+}
+
+/// How far the part's points reach from `base` along `axis`: the 98th percentile, robust to a
+/// few stray points.
+fn far_reach(pts: &[DVec3], base: DVec3, axis: DVec3) -> f64 {
+    let mut t: Vec<f64> = pts.iter().map(|p| (*p - base).dot(axis)).collect();
+    let at = (t.len() - 1) * 98 / 100;
+    *t.select_nth_unstable_by(at, f64::total_cmp).1
+}
+
 /// The joints of one person from their part clouds and fitted skeleton, in [`JOINTS`] order.
 pub fn estimate_joints(clouds: &PartClouds, skel: &Skeleton) -> Vec<Joint> {
     let mut out: Vec<Joint> = Vec::with_capacity(JOINTS.len());
@@ -414,30 +449,11 @@ pub fn estimate_joints(clouds: &PartClouds, skel: &Skeleton) -> Vec<Joint> {
                         } else {
                             axis
                         };
-                        let far = |axis: DVec3| {
-                            let mut t: Vec<f64> =
-                                pts.iter().map(|p| (*p - base).dot(axis)).collect();
-                            // The far end, robust to a few stray points.
-                            let at = (t.len() - 1) * 98 / 100;
-                            *t.select_nth_unstable_by(at, f64::total_cmp).1
-                        };
-                        // The direction of the limb's near half alone: the hand or foot at
-                        // the far end bends the whole part's axis away from the forearm or shin.
-                        let reach = far(axis);
-                        let near: Vec<DVec3> = pts
-                            .iter()
-                            .filter(|p| {
-                                (0.05 * reach..0.6 * reach).contains(&(**p - base).dot(axis))
-                            })
-                            .copied()
-                            .collect();
-                        let axis = fit_points(&near, &FitParams::plain())
-                            .map(|f| f.axis())
-                            .map(|a| if a.dot(axis) < 0.0 { -a } else { a })
-                            .unwrap_or(axis);
+                        let axis = shin_axis(pts, base, axis, part).unwrap_or(axis);
                         // As sure as the joint it starts from and the part's axis.
                         let conf = out[from].confidence * skel.part(part).confidence;
-                        (Some(base + axis * far(axis) * share), pts.len(), conf)
+                        let at = base + axis * far_reach(pts, base, axis) * share;
+                        (Some(at), pts.len(), conf)
                     }
                     _ => (None, 0, 0.0),
                 }
@@ -506,6 +522,41 @@ mod tests {
         assert!(guessed_between(&skeleton(&[upper]), 5, 7, None).is_none());
         assert_eq!(joint_above(5), Some(2));
         assert_eq!(joint_above(10), Some(9));
+    }
+
+    /// A shin keeps its own direction when a foot bends the whole lower leg's axis, and falls
+    /// back to the whole axis where its near half's fit runs across the leg; a forearm always
+    /// keeps the whole axis.
+    #[test]
+    fn the_shin_axis_ignores_the_foot_and_a_stray_near_half() {
+        let knee = DVec3::new(0.0, 0.0, 2.0);
+        let jitter = |i: usize| {
+            DVec3::new(
+                ((i * 7) % 5) as f64 * 0.004,
+                0.0,
+                ((i * 3) % 4) as f64 * 0.004,
+            )
+        };
+        let shin: Vec<DVec3> = (0..200)
+            .map(|i| knee + DVec3::Y * (i as f64 * 0.002) + jitter(i))
+            .collect();
+        let foot: Vec<DVec3> = (0..80)
+            .map(|i| knee + DVec3::new(0.0, 0.4, -(i as f64) * 0.002) + jitter(i))
+            .collect();
+        let leg: Vec<DVec3> = shin.iter().chain(&foot).copied().collect();
+        let whole = fit_points(&leg, &FitParams::plain()).unwrap().axis();
+        let whole = if whole.y < 0.0 { -whole } else { whole };
+        let a = shin_axis(&leg, knee, whole, 11).unwrap();
+        assert!(
+            a.dot(DVec3::Y) > whole.dot(DVec3::Y) && a.dot(DVec3::Y) > 0.995,
+            "{a} {whole}"
+        );
+        assert_eq!(shin_axis(&leg, knee, whole, 7), None);
+        // Labels spilled across the leg near the knee: a wide band the near half's fit follows.
+        let band = (0..400).map(|i| knee + DVec3::new(i as f64 * 0.0005 - 0.1, 0.1, 0.0));
+        let spilled: Vec<DVec3> = shin.iter().step_by(4).copied().chain(band).collect();
+        assert_eq!(shin_axis(&spilled, knee, DVec3::Y, 11), None);
+        assert!((far_reach(&shin, knee, DVec3::Y) - 0.39).abs() < 0.01);
     }
 
     /// Estimates that agree rank first: a joint whose contact sits where both axis ends meet
