@@ -351,15 +351,16 @@ fn inward(skel: &Skeleton, class: u8, at: DVec3) -> DVec3 {
 const SHIN_SHARE: f64 = 0.6;
 
 /// The direction of a lower leg's near half alone (its points from 5 % to [`SHIN_SHARE`] of
-/// the part's reach along `axis` from the knee `base`), where that fit is a shin's: `None` for a forearm,
-/// and where the near half reaches less than 70 % as far as the whole part (the fit strayed
-/// across the limb). Forearms keep the whole part's axis: where the labels of the two arm parts
+/// the part's reach along `axis` from the knee `base`), where that fit is a shin's: `None` for
+/// a forearm, and where the near half reaches less than 70 % as far as the whole part (the fit
+/// strayed across the limb). Forearms keep the whole part's axis: where the labels of the two arm parts
 /// mix over the elbow, the near half's fit strayed across the arm, and a hand bends the axis
 /// less than a foot. Measured on calibration seeds (set 1 seed 4000, set 2 seed 5000, `room`
 /// seed 78000; README "Joints"): wrist AP on the `room` file's ground-truth masks 44 → 66–71 %,
 /// on set 2's predicted masks 43–44 → 57–59 %; set 1's ground truth lost 0–2 points.
 fn shin_axis(pts: &[DVec3], base: DVec3, axis: DVec3, part: u8) -> Option<DVec3> {
-    if part <= 8 {
+    // Classes 11 and 12 are the lower legs; 7 and 8 the forearms.
+    if !matches!(part, 11 | 12) {
         return None;
     }
     let reach = far_reach(pts, base, axis);
