@@ -52,8 +52,8 @@ fn the_shipped_model_finds_the_five_people_of_a_raw_kinect_frame() {
     eprintln!(
         "five_people.pcd: person IoU {iou:.3} against the above-the-floor mask (precision {precision:.3}, recall {recall:.3})"
     );
-    // The shipped model gives 0.890 here (precision 0.936, recall 0.948), and 0.861 with the
-    // network's labels as they are; the first shipped model (random poses, bare skin) gave 0.58.
+    // The shipped model gives 0.898 here (precision 0.945, recall 0.948; 0.890 before the
+    // labels on the floor were cleared), and 0.861 with the network's labels as they are; the first shipped model (random poses, bare skin) gave 0.58.
     // For scale: a set-2 model scored 0.03 person IoU on other raw Kinect frames
     // (../shared/notes), not measured here.
     assert!(iou > 0.85, "person IoU {iou:.3}");
@@ -70,6 +70,19 @@ fn the_shipped_model_finds_the_five_people_of_a_raw_kinect_frame() {
         iou > raw_iou + 0.01,
         "people only {iou:.3}, raw {raw_iou:.3}"
     );
+
+    // The floor the split clears labels from is PCL's ground plane: within 3 cm of it under
+    // the people and across the room (PCL's plane is 1.27 m below the camera).
+    let floor =
+        pose::persons::floor::find_floor(&raw, &frame.depth, w, &k, 20.0, &Default::default())
+            .unwrap();
+    for at in [[0.0, 1.2, 2.5], [-1.0, 1.2, 4.0], [1.0, 1.2, 3.0]] {
+        let (ours, pcl) = (floor.height(at), GROUND.height(at));
+        assert!(
+            (ours - pcl).abs() < 0.03,
+            "{at:?}: {ours:.3} against PCL's {pcl:.3}"
+        );
+    }
 
     // Every person: PCL's people detector finds exactly five in this cloud; so does the pose
     // stage's split of the predicted mask, each with a head and most of its parts.

@@ -9,6 +9,8 @@
 //! from its upper arm, a head above a collar); and each person is matched to the ground-truth
 //! person it overlaps most where the file has one.
 
+/// The floor, found in the frame, and the labels on it cleared.
+pub mod floor;
 /// A fast-hashed map by 3D grid cell, and a dense grid of points for nearness queries.
 pub mod grid;
 
@@ -73,10 +75,18 @@ pub struct SplitParams {
     /// a person, for whom a skeleton is fitted. 0 keeps them ([`SplitParams::cleanup`]).
     #[serde(default = "default_core_share")]
     pub core_share: f32,
+    /// Labels on the frame's floor become background before the split ([`floor`]): the
+    /// network's spill around the feet, which touches them in 3D.
+    #[serde(default = "default_clear_floor")]
+    pub clear_floor: bool,
 }
 
 fn default_core_share() -> f32 {
     0.1
+}
+
+fn default_clear_floor() -> bool {
+    true
 }
 
 impl SplitParams {
@@ -105,6 +115,7 @@ impl Default for SplitParams {
             join_within: 0.08,
             min_share: 0.005,
             core_share: default_core_share(),
+            clear_floor: default_clear_floor(),
         }
     }
 }
@@ -138,6 +149,21 @@ pub fn by_depth(
     max_depth: f32,
     params: &SplitParams,
 ) -> Vec<Person> {
+    let without_floor;
+    let label = match params.clear_floor.then(|| {
+        let fp = floor::FloorParams::default();
+        floor::find_floor(label, depth, width, k, max_depth, &fp).map(|f| (f, fp))
+    }) {
+        Some(Some((f, fp))) => {
+            without_floor = {
+                let mut l = label.to_vec();
+                floor::clear_floor(&mut l, depth, width, k, &f, &fp);
+                l
+            };
+            &without_floor[..]
+        }
+        _ => label,
+    };
     let ground = |i: usize| {
         let p = back_project(k, i, width, depth[i]);
         DVec2::new(p.x, p.z)

@@ -382,6 +382,39 @@ fn far_reach(pts: &[DVec3], base: DVec3, axis: DVec3) -> f64 {
     *t.select_nth_unstable_by(at, f64::total_cmp).1
 }
 
+/// Farthest a lower leg's points (shin and foot) may lie from the knee, metres, for the ankle.
+pub const SHIN_REACH: f64 = 0.55;
+
+/// Farthest a forearm's points may lie from its fitted axis, metres, for the wrist.
+pub const FOREARM_RADIUS: f64 = 0.12;
+
+/// Fewer points than this within reach: the ankle or wrist uses all of the part's points.
+const MIN_LIMB_POINTS: usize = 10;
+
+/// The points of free-end part `part` (a forearm or a lower leg) that can belong to it, for
+/// its wrist or ankle: a lower leg's within [`SHIN_REACH`] of the knee `base`, a forearm's
+/// within [`FOREARM_RADIUS`] of its fitted axis (through `centre` along `axis`). Labels the
+/// network spilled onto the floor and the sensor's stray points at a limb's edge stretch the
+/// part's reach far beyond the limb. Chosen on calibration seeds (set 1 seed 4000, set 2 seed
+/// 5000, `room` seed 78000; README "Joints"), with the floor cleared: the `room` file's joint AP rose 75.4 → 77.5 %
+/// on ground-truth masks and 48.2 → 48.4 % on predicted ones, sets 1 and 2 unchanged. A
+/// radius around the shin's axis would also cut the foot, which set 1's ankles need.
+fn within_limb(
+    pts: &[DVec3],
+    base: DVec3,
+    axis: DVec3,
+    centre: Option<DVec3>,
+    part: u8,
+) -> Vec<DVec3> {
+    let centre = centre.unwrap_or(base);
+    // Classes 11 and 12 are the lower legs; 7 and 8 the forearms.
+    let keep = |p: &DVec3| match part {
+        11 | 12 => p.distance(base) <= SHIN_REACH,
+        _ => (*p - centre).reject_from_normalized(axis).length() <= FOREARM_RADIUS,
+    };
+    pts.iter().copied().filter(keep).collect()
+}
+
 /// The joints of one person from their part clouds and fitted skeleton, in [`JOINTS`] order.
 pub fn estimate_joints(clouds: &PartClouds, skel: &Skeleton) -> Vec<Joint> {
     let mut out: Vec<Joint> = Vec::with_capacity(JOINTS.len());
@@ -444,6 +477,12 @@ pub fn estimate_joints(clouds: &PartClouds, skel: &Skeleton) -> Vec<Joint> {
                 let pts = clouds.part(part);
                 match (out[from].position(), skel.part(part).axis(), pts.is_empty()) {
                     (Some(base), Some(axis), false) => {
+                        let kept = within_limb(pts, base, axis, skel.part(part).centre(), part);
+                        let pts: &[DVec3] = if kept.len() >= MIN_LIMB_POINTS {
+                            &kept
+                        } else {
+                            pts
+                        };
                         let centre = pts.iter().sum::<DVec3>() / pts.len() as f64;
                         let axis = if (centre - base).dot(axis) < 0.0 {
                             -axis
