@@ -224,6 +224,37 @@ const TORSO_TEMPLATE: [(&str, [f64; 3]); 5] = [
     ("hip_right", [-0.241, 0.100, -0.015]),
 ];
 
+/// How far a hip lies below its contact for a thigh bent forward: `HIP_FLEXION_DROP ·
+/// max(0, 1 − cos θ − HIP_FLEXION_FREE)` metres down the body, θ the angle between the thigh's
+/// fitted axis and the torso's down. The thigh's contact with the torso climbs up the groin as
+/// the hip bends: after [`BODY_OFFSET`] the hip's error up the body was about 0 for thighs
+/// within 20° of the torso's down, +15 mm at 40–60°, +22–32 mm at 60–90° and +50 mm beyond,
+/// on ground-truth and (more so) predicted masks of the calibration seeds (set 2 seed 5000,
+/// `room` seed 78000). The two constants gave the best mean AP over the five calibration rows
+/// (README "Joints").
+pub const HIP_FLEXION_DROP: f64 = 0.06;
+pub const HIP_FLEXION_FREE: f64 = 0.3;
+
+/// The drop of [`HIP_FLEXION_DROP`] for joint `name` (zero but for hips, and without a body
+/// frame or a fitted thigh), from the hip's contact `at` and its thigh's class.
+fn flexion_drop(
+    name: &str,
+    skel: &Skeleton,
+    thigh: u8,
+    at: DVec3,
+    frame: Option<[DVec3; 3]>,
+) -> DVec3 {
+    let part = skel.part(thigh);
+    let (true, Some([up, _, _]), Some(c), Some(x)) =
+        (name.starts_with("hip"), frame, part.centre(), part.axis())
+    else {
+        return DVec3::ZERO;
+    };
+    // The thigh's axis pointing away from the hip; 1 − cos θ = 1 + x·up.
+    let x = if (c - at).dot(x) < 0.0 { -x } else { x };
+    up * HIP_FLEXION_DROP * (1.0 + x.dot(up) - HIP_FLEXION_FREE).max(0.0)
+}
+
 /// Joint `name` from [`TORSO_TEMPLATE`], where it has one and both torso halves were fitted.
 fn from_torso(name: &str, skel: &Skeleton, frame: Option<[DVec3; 3]>) -> Option<DVec3> {
     let mid = (skel.part(3).centre()? + skel.part(4).centre()?) / 2.0;
@@ -470,6 +501,7 @@ pub fn estimate_joints(clouds: &PartClouds, skel: &Skeleton) -> Vec<Joint> {
                         _ => contact_at,
                     };
                     let at = body_offset(def.name, at, frame);
+                    let at = at - flexion_drop(def.name, skel, b[0], contact_at, frame);
                     (Some(at), contact.len(), agreement(contact_at, ends))
                 }
             }
@@ -597,6 +629,26 @@ mod tests {
         let spilled: Vec<DVec3> = shin.iter().step_by(4).copied().chain(band).collect();
         assert_eq!(shin_axis(&spilled, knee, DVec3::Y, 11), None);
         assert!((far_reach(&shin, knee, DVec3::Y) - 0.39).abs() < 0.01);
+    }
+
+    /// A hip moves down the body only for a thigh bent well forward: none straight down, 0.7
+    /// of the full drop at 90°.
+    #[test]
+    fn a_bent_thigh_lowers_its_hip() {
+        let at = DVec3::new(0.1, 0.0, 2.0);
+        let up = DVec3::NEG_Y;
+        let frame = Some([up, DVec3::X, DVec3::NEG_Z]);
+        let straight = skeleton(&[(9, at + DVec3::Y * 0.2, DVec3::NEG_Y, 0.2)]);
+        assert_eq!(
+            flexion_drop("hip_left", &straight, 9, at, frame),
+            DVec3::ZERO
+        );
+        let bent = skeleton(&[(9, at + DVec3::NEG_Z * 0.2, DVec3::Z, 0.2)]);
+        let d = flexion_drop("hip_left", &bent, 9, at, frame);
+        let want = up * HIP_FLEXION_DROP * (1.0 - HIP_FLEXION_FREE);
+        assert!(d.distance(want) < 1e-12, "{d} {want}");
+        assert_eq!(flexion_drop("knee_left", &bent, 9, at, frame), DVec3::ZERO);
+        assert_eq!(flexion_drop("hip_left", &bent, 9, at, None), DVec3::ZERO);
     }
 
     /// Estimates that agree rank first: a joint whose contact sits where both axis ends meet
