@@ -571,9 +571,9 @@ pub struct FrameArgs {
     /// network time, about 1 to 2 points less accurate.
     #[arg(long)]
     pub no_mirror: bool,
-    /// Keep every label the network gives. By default only people keep theirs: labelled
-    /// blobs too small to be a person (0.5 % of the frame, after joining pieces that touch in
-    /// 3D) become background.
+    /// Keep every label the network gives. By default only people keep theirs: labels on the
+    /// frame's floor (a plane found in the frame) and labelled blobs too small to be a person
+    /// (0.5 % of the frame, after joining pieces that touch in 3D) become background.
     #[arg(long)]
     pub raw_labels: bool,
 }
