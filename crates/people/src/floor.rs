@@ -39,8 +39,9 @@ pub struct FloorParams {
 }
 
 impl Default for FloorParams {
-    /// Measured on the shipped model's predictions of held-out `room` and `room-people` files
-    /// (README "People only"): person IoU +2.1 and +2.2 points, set 2 unchanged.
+    /// Measured on the shipped model's predictions of the held-out files (README "The
+    /// floor"): person IoU `room` 90.2 → 93.1 %, `room-people` 90.8 → 93.3 %, `room-tof`
+    /// 86.8 → 89.8 %, sets 1, 2 and 4 unchanged.
     fn default() -> Self {
         Self {
             tolerance_m: 0.01,
@@ -162,6 +163,22 @@ pub fn find_floor(
     (below as f64 <= params.max_below_share * labelled as f64).then_some(plane)
 }
 
+/// A copy of `label` with the labels on its floor cleared, where [`find_floor`] (with the
+/// default parameters) finds one; `None` where it does not.
+pub fn without_floor(
+    label: &[u8],
+    depth: &[f32],
+    width: usize,
+    k: &Intrinsics,
+    max_depth: f32,
+) -> Option<Vec<u8>> {
+    let params = FloorParams::default();
+    let floor = find_floor(label, depth, width, k, max_depth, &params)?;
+    let mut out = label.to_vec();
+    clear_floor(&mut out, depth, width, k, &floor, &params);
+    Some(out)
+}
+
 /// The least-squares plane `y = αx + βz + γ` through nearly level points: its up normal and
 /// a point on it.
 fn refit(pts: &[DVec3]) -> Option<(DVec3, DVec3)> {
@@ -242,10 +259,11 @@ mod tests {
         }
     }
 
-    /// A 160×120 frame: a wall 7 m away, a level unlabelled surface `surface` metres below the
-    /// camera where given (from `from` metres away out to the wall), and a "person" (a labelled box 0.4 m wide, 3.2 m
-    /// away, from 0.5 m above the camera down to `bottom` below it). Where the person stands on
-    /// the surface, the network spilled labels onto it around the feet (class 11).
+    /// A 160×120 frame: a wall 7 m away; a level unlabelled surface `surface` metres below the
+    /// camera where given, from `from` metres away out to the wall; and a "person", a labelled
+    /// box 0.4 m wide and 3.2 m away, from 0.5 m above the camera down to `bottom` below it.
+    /// Where the person stands on the surface, the network spilled labels onto it around the
+    /// feet (class 11).
     fn scene(surface: Option<f64>, from: f64, bottom: f64) -> (Vec<u8>, Vec<f32>) {
         let (w, h, k) = (160usize, 120usize, camera());
         let (mut label, mut depth) = (vec![0u8; w * h], vec![0f32; w * h]);

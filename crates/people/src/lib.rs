@@ -149,21 +149,11 @@ pub fn by_depth(
     max_depth: f32,
     params: &SplitParams,
 ) -> Vec<Person> {
-    let without_floor;
-    let label = match params.clear_floor.then(|| {
-        let fp = floor::FloorParams::default();
-        floor::find_floor(label, depth, width, k, max_depth, &fp).map(|f| (f, fp))
-    }) {
-        Some(Some((f, fp))) => {
-            without_floor = {
-                let mut l = label.to_vec();
-                floor::clear_floor(&mut l, depth, width, k, &f, &fp);
-                l
-            };
-            &without_floor[..]
-        }
-        _ => label,
-    };
+    let without_floor = params
+        .clear_floor
+        .then(|| floor::without_floor(label, depth, width, k, max_depth))
+        .flatten();
+    let label = without_floor.as_deref().unwrap_or(label);
     let ground = |i: usize| {
         let p = back_project(k, i, width, depth[i]);
         DVec2::new(p.x, p.z)

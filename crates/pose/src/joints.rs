@@ -427,9 +427,10 @@ const MIN_LIMB_POINTS: usize = 10;
 /// within [`FOREARM_RADIUS`] of its fitted axis (through `centre` along `axis`). Labels the
 /// network spilled onto the floor and the sensor's stray points at a limb's edge stretch the
 /// part's reach far beyond the limb. Chosen on calibration seeds (set 1 seed 4000, set 2 seed
-/// 5000, `room` seed 78000; README "Joints"), with the floor cleared: the `room` file's joint AP rose 75.4 → 77.5 %
-/// on ground-truth masks and 48.2 → 48.4 % on predicted ones, sets 1 and 2 unchanged. A
-/// radius around the shin's axis would also cut the foot, which set 1's ankles need.
+/// 5000, `room` seed 78000; README "Joints"), with the floor cleared: the `room` file's joint
+/// AP rose 75.4 → 77.5 % on ground-truth masks and 48.2 → 48.4 % on predicted ones, sets 1
+/// and 2 unchanged. A radius around the shin's axis would also cut the foot, which set 1's
+/// ankles need.
 fn within_limb(
     pts: &[DVec3],
     base: DVec3,
@@ -629,6 +630,26 @@ mod tests {
         let spilled: Vec<DVec3> = shin.iter().step_by(4).copied().chain(band).collect();
         assert_eq!(shin_axis(&spilled, knee, DVec3::Y, 11), None);
         assert!((far_reach(&shin, knee, DVec3::Y) - 0.39).abs() < 0.01);
+    }
+
+    /// A wrist or ankle counts only the points that can be the limb's: floor labels a metre
+    /// beyond the knee and stray points beside the forearm are left out, the foot is kept.
+    #[test]
+    fn only_the_limbs_own_points_place_its_free_end() {
+        let knee = DVec3::new(0.0, 0.0, 2.0);
+        let shin = (0..40).map(|i| knee + DVec3::Y * (i as f64 * 0.01));
+        let foot = (0..10).map(|i| knee + DVec3::new(0.0, 0.4, -(i as f64) * 0.015));
+        let floor = (0..30).map(|i| knee + DVec3::new(0.0, 0.42, 0.6 + i as f64 * 0.02));
+        let leg: Vec<DVec3> = shin.chain(foot).chain(floor).collect();
+        let kept = within_limb(&leg, knee, DVec3::Y, Some(knee + DVec3::Y * 0.2), 11);
+        assert_eq!(kept.len(), 50, "shin and foot only");
+        assert!(kept.iter().all(|p| p.distance(knee) <= SHIN_REACH));
+        let elbow = knee;
+        let forearm = (0..40).map(|i| elbow + DVec3::X * (i as f64 * 0.006));
+        let stray = (0..5).map(|i| elbow + DVec3::new(0.1, 0.0, 0.3 + i as f64 * 0.05));
+        let arm: Vec<DVec3> = forearm.chain(stray).collect();
+        let centre = Some(elbow + DVec3::X * 0.12);
+        assert_eq!(within_limb(&arm, elbow, DVec3::X, centre, 7).len(), 40);
     }
 
     /// A hip moves down the body only for a thigh bent well forward: none straight down, 0.7
