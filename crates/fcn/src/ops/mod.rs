@@ -251,8 +251,7 @@ mod tests {
             );
             let [(ya, ga), (yb, gb)] =
                 both(&[&x, &wt, &b], || conv2d_relu(&x, &wt, &b, p).unwrap());
-            // Winograd F(4×4, 3×3) rounds to about 1e-5 of the outputs' scale at 64 channels.
-            close(&ya, &yb, 5e-5);
+            close(&ya, &yb, 1e-5);
             for (a, b) in ga.iter().zip(&gb) {
                 close(a, b, 1e-4);
             }
