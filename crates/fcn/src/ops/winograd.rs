@@ -90,6 +90,35 @@ struct SyncPtr(*mut f32);
 unsafe impl Send for SyncPtr {}
 unsafe impl Sync for SyncPtr {}
 
+/// Defines `fn $name` that runs its body compiled for AVX2 + FMA where the CPU has them: the
+/// transforms are plain loops, which the default x86-64 target builds for 4-wide SSE. (The
+/// body must not hand its loops to a closure that is not inlined: that one would be built
+/// without the features.)
+macro_rules! avx2_dispatch {
+    ($(#[$m:meta])* fn $name:ident($($a:ident: $t:ty),* $(,)?) $body:block) => {
+        $(#[$m])*
+        #[allow(clippy::too_many_arguments)]
+        fn $name($($a: $t),*) {
+            #[inline(always)]
+            #[allow(clippy::too_many_arguments)]
+            fn imp($($a: $t),*) $body
+            #[cfg(target_arch = "x86_64")]
+            {
+                #[target_feature(enable = "avx2,fma")]
+                #[allow(clippy::too_many_arguments)]
+                unsafe fn avx2($($a: $t),*) {
+                    imp($($a),*)
+                }
+                if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma") {
+                    // SAFETY: the CPU has both features.
+                    return unsafe { avx2($($a),*) };
+                }
+            }
+            imp($($a),*)
+        }
+    };
+}
+
 /// Tile geometry of one convolution: output `oh`×`ow` in 2×2 tiles, `th`×`tw` of them.
 #[derive(Clone, Copy, Debug)]
 struct Tiles {
@@ -184,6 +213,7 @@ fn weight_grad_transform(x: &[f32; 16]) -> [f32; 9] {
     g
 }
 
+avx2_dispatch! {
 /// Transformed input tiles of tile rows `ty0..ty1` of image `xi` into `v [16][c][tb]` (tile
 /// `j` of the block at `(ty - ty0)·tw + tx`). `Bᵀ d B` is separable: the horizontal half runs
 /// once per input row (each serves two tile rows), the vertical half on whole transformed
@@ -192,10 +222,11 @@ fn transform_inputs(
     xi: &[f32],
     c: usize,
     g: &Tiles,
-    (ty0, ty1): (usize, usize),
+    rows: (usize, usize),
     tb: usize,
     v: &mut [f32],
 ) {
+    let (ty0, ty1) = rows;
     let (tw, w2, plane) = (g.tw, 2 * g.tw + 2, g.h * g.w);
     let rows = 2 * (ty1 - ty0) + 2;
     let mut line = vec![0f32; w2];
@@ -251,6 +282,7 @@ fn transform_inputs(
         }
     }
 }
+}
 
 /// Per ξ: `m_ξ [o, nb] = u_ξ [o, c] · v_ξ [c, nb]` (buffers of row stride `tb`).
 fn gemm_positions(
@@ -283,6 +315,69 @@ fn gemm_positions(
     }
 }
 
+avx2_dispatch! {
+/// `Aᵀ M A` of the products `m [16][o][tb]` of tile rows `rows` of one image, plus `bias`, then
+/// ReLU when `relu`, into that image's output planes at `y` (`[o, oh, ow]`). Separable like the
+/// input transform: vertical sums per column q of the tile (s[r][q]), then each output row's
+/// even and odd pixels.
+fn output_tiles(
+    m: &[f32],
+    o: usize,
+    g: &Tiles,
+    rows: (usize, usize),
+    tb: usize,
+    bias: Option<&[f32]>,
+    relu: bool,
+    y: SyncPtr,
+) {
+    let (ty0, ty1) = rows;
+    let p = g.oh * g.ow;
+    let tw = g.tw;
+    let mut s = vec![0f32; 8 * tw];
+    for oc in 0..o {
+        let bv = bias.map_or(0.0, |b| b[oc]);
+        for ty in ty0..ty1 {
+            let j0 = (ty - ty0) * tw;
+            let mk = |k: usize, q: usize| &m[((4 * k + q) * o + oc) * tb + j0..][..tw];
+            for q in 0..4 {
+                let (m0, m1, m2, m3) = (mk(0, q), mk(1, q), mk(2, q), mk(3, q));
+                let (s0, s1) = s.split_at_mut(4 * tw);
+                let (s0, s1) = (&mut s0[q * tw..][..tw], &mut s1[q * tw..][..tw]);
+                for x in 0..tw {
+                    s0[x] = m0[x] + m1[x] + m2[x];
+                    s1[x] = m1[x] - m2[x] - m3[x];
+                }
+            }
+            for r in 0..2 {
+                let yy = 2 * ty + r;
+                if yy >= g.oh {
+                    break;
+                }
+                let sr = &s[r * 4 * tw..(r + 1) * 4 * tw];
+                let (a, rest) = sr.split_at(tw);
+                let (b, rest) = rest.split_at(tw);
+                let (cc, d) = rest.split_at(tw);
+                // SAFETY: output row yy of channel oc lies in this task's tile rows alone.
+                let row = unsafe { std::slice::from_raw_parts_mut(y.0.add(oc * p + yy * g.ow), g.ow) };
+                for x in 0..tw {
+                    let even = a[x] + b[x] + cc[x] + bv;
+                    let odd = b[x] - cc[x] - d[x] + bv;
+                    let (even, odd) = if relu {
+                        (even.max(0.0), odd.max(0.0))
+                    } else {
+                        (even, odd)
+                    };
+                    row[2 * x] = even;
+                    if 2 * x + 1 < g.ow {
+                        row[2 * x + 1] = odd;
+                    }
+                }
+            }
+        }
+    }
+}
+}
+
 /// Stride-1 3×3 convolution `x [n,c,h,w] * wt [o,c,3,3]`, zero padding `pad` (0 or 1), plus
 /// `bias`, then ReLU when `relu`. Returns `(y [n,o,oh,ow], oh, ow)`, as
 /// [`super::fused::conv_fwd`] does.
@@ -311,62 +406,15 @@ pub fn conv3x3_fwd(
         with_bufs(16 * c * tb, 16 * o * tb, |v, m| {
             transform_inputs(xi, c, &g, (ty0, ty1), tb, v);
             gemm_positions(&u, v, m, (o, c), (ty1 - ty0) * g.tw, tb);
-            // Aᵀ M A, separable like the input transform: vertical sums per column q of the
-            // tile (s[r][q]), then each output row's even and odd pixels.
-            let tw = g.tw;
-            let mut s = vec![0f32; 8 * tw];
-            for oc in 0..o {
-                let bv = bias.map_or(0.0, |b| b[oc]);
-                for ty in ty0..ty1 {
-                    let j0 = (ty - ty0) * tw;
-                    let mk = |k: usize, q: usize| &m[((4 * k + q) * o + oc) * tb + j0..][..tw];
-                    for q in 0..4 {
-                        let (m0, m1, m2, m3) = (mk(0, q), mk(1, q), mk(2, q), mk(3, q));
-                        let (s0, s1) = s.split_at_mut(4 * tw);
-                        let (s0, s1) = (&mut s0[q * tw..][..tw], &mut s1[q * tw..][..tw]);
-                        for x in 0..tw {
-                            s0[x] = m0[x] + m1[x] + m2[x];
-                            s1[x] = m1[x] - m2[x] - m3[x];
-                        }
-                    }
-                    for r in 0..2 {
-                        let yy = 2 * ty + r;
-                        if yy >= g.oh {
-                            break;
-                        }
-                        let sr = &s[r * 4 * tw..(r + 1) * 4 * tw];
-                        let (a, rest) = sr.split_at(tw);
-                        let (b, rest) = rest.split_at(tw);
-                        let (cc, d) = rest.split_at(tw);
-                        // SAFETY: output row yy of channel oc of image i lies in this task's
-                        // tile rows alone.
-                        let row = unsafe {
-                            std::slice::from_raw_parts_mut(
-                                yp.0.add((i * o + oc) * p + yy * g.ow),
-                                g.ow,
-                            )
-                        };
-                        for x in 0..tw {
-                            let even = a[x] + b[x] + cc[x] + bv;
-                            let odd = b[x] - cc[x] - d[x] + bv;
-                            let (even, odd) = if relu {
-                                (even.max(0.0), odd.max(0.0))
-                            } else {
-                                (even, odd)
-                            };
-                            row[2 * x] = even;
-                            if 2 * x + 1 < g.ow {
-                                row[2 * x + 1] = odd;
-                            }
-                        }
-                    }
-                }
-            }
+            // SAFETY: image i's output planes start at i·o·p.
+            let yi = SyncPtr(unsafe { yp.0.add(i * o * p) });
+            output_tiles(m, o, &g, (ty0, ty1), tb, bias, relu, yi);
         });
     });
     (y, g.oh, g.ow)
 }
 
+avx2_dispatch! {
 /// `A dY Aᵀ` of the 2×2 output-gradient tiles of tile rows `ty0..ty1` of one image into
 /// `m [16][o][tb]`, and each channel's sum of `dY` (the bias gradient) added to `db`.
 /// Separable: rows a, b of a tile row give a, a + b, a − b, −b, then each of those its even
@@ -375,11 +423,12 @@ fn transform_output_grads(
     dyi: &[f32],
     o: usize,
     g: &Tiles,
-    (ty0, ty1): (usize, usize),
+    rows: (usize, usize),
     tb: usize,
     m: &mut [f32],
     db: &mut [f64],
 ) {
+    let (ty0, ty1) = rows;
     let (tw, p) = (g.tw, g.oh * g.ow);
     let w2 = 2 * tw;
     let mut t = vec![0f32; 4 * w2];
@@ -428,6 +477,7 @@ fn transform_output_grads(
             }
         }
     }
+}
 }
 
 /// `acc [o,c] += M_ξ [o,nb] · V_ξᵀ [nb,c]` for one position ξ of buffers of row stride `tb`.
