@@ -359,18 +359,15 @@ fn output_tiles(
                 let (cc, d) = rest.split_at(tw);
                 // SAFETY: output row yy of channel oc lies in this task's tile rows alone.
                 let row = unsafe { std::slice::from_raw_parts_mut(y.0.add(oc * p + yy * g.ow), g.ow) };
-                for x in 0..tw {
-                    let even = a[x] + b[x] + cc[x] + bv;
-                    let odd = b[x] - cc[x] - d[x] + bv;
-                    let (even, odd) = if relu {
-                        (even.max(0.0), odd.max(0.0))
-                    } else {
-                        (even, odd)
-                    };
-                    row[2 * x] = even;
-                    if 2 * x + 1 < g.ow {
-                        row[2 * x + 1] = odd;
-                    }
+                let act = |v: f32| if relu { v.max(0.0) } else { v };
+                // Whole pairs in a loop without a branch (it vectorises), then an odd last pixel.
+                for (x, pair) in row.chunks_exact_mut(2).enumerate() {
+                    pair[0] = act(a[x] + b[x] + cc[x] + bv);
+                    pair[1] = act(b[x] - cc[x] - d[x] + bv);
+                }
+                if g.ow % 2 == 1 {
+                    let x = g.ow / 2;
+                    row[g.ow - 1] = act(a[x] + b[x] + cc[x] + bv);
                 }
             }
         }
