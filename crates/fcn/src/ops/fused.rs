@@ -277,13 +277,15 @@ impl CustomOp2 for ReluMask {
         if g.len() != y.len() {
             bail!("fcn-relu-mask: sizes differ");
         }
-        // Collected, not zero-filled first: one write pass over the gradient, not two.
-        let out: Vec<f32> = g
-            .par_iter()
-            .with_min_len(1 << 14)
-            .zip(y)
-            .map(|(&g, &y)| if y > 0.0 { g } else { 0.0 })
-            .collect();
+        // Written once, not zero-filled first: one write pass over the gradient, not two.
+        const CHUNK: usize = 1 << 14;
+        let mut out = Vec::<f32>::with_capacity(g.len());
+        out.spare_capacity_mut()[..g.len()]
+            .par_chunks_mut(CHUNK)
+            .zip(g.par_chunks(CHUNK).zip(y.par_chunks(CHUNK)))
+            .for_each(|(o, (g, y))| relu_mask(g, y, o));
+        // SAFETY: every element was written above.
+        unsafe { out.set_len(g.len()) };
         Ok((CpuStorage::F32(out), l1.shape().clone()))
     }
 }
@@ -566,4 +568,13 @@ impl CustomOp2 for SoftmaxNllBwd {
         let _ = n;
         Ok((CpuStorage::F32(out), l1.shape().clone()))
     }
+}
+
+avx2_dispatch! {
+/// `out = g · (y > 0)`.
+fn relu_mask(g: &[f32], y: &[f32], out: &mut [std::mem::MaybeUninit<f32>]) {
+    for (o, (&g, &y)) in out.iter_mut().zip(g.iter().zip(y)) {
+        o.write(if y > 0.0 { g } else { 0.0 });
+    }
+}
 }

@@ -21,18 +21,7 @@ impl CustomOp1 for MaxPool2 {
         let mut y = vec![0f32; n * c * oh * ow];
         y.par_chunks_mut((oh * ow).max(1))
             .enumerate()
-            .for_each(|(p, yp)| {
-                let xp = &x[p * h * w..(p + 1) * h * w];
-                for oy in 0..oh {
-                    let (r0, r1) = (&xp[2 * oy * w..], &xp[(2 * oy + 1) * w..]);
-                    for ox in 0..ow {
-                        yp[oy * ow + ox] = r0[2 * ox]
-                            .max(r0[2 * ox + 1])
-                            .max(r1[2 * ox])
-                            .max(r1[2 * ox + 1]);
-                    }
-                }
-            });
+            .for_each(|(p, yp)| pool_plane(&x[p * h * w..(p + 1) * h * w], (h, w), yp));
         Ok((CpuStorage::F32(y), Shape::from((n, c, oh, ow))))
     }
     fn bwd(&self, arg: &Tensor, _res: &Tensor, grad: &Tensor) -> Result<Option<Tensor>> {
@@ -60,45 +49,72 @@ impl CustomOp2 for MaxPool2Bwd {
         let (oh, ow) = (h / 2, w / 2);
         let (x, dy) = (f32s(s1, l1)?, f32s(s2, l2)?);
         let mut dx = Vec::<f32>::with_capacity(n * c * h * w);
-        // Every element written once, row after row (no zero fill, no scattered stores): each
-        // window's gradient goes to its first maximum, the rest of it 0.
         dx.spare_capacity_mut()
             .par_chunks_mut(h * w)
             .enumerate()
             .for_each(|(p, dxp)| {
                 let xp = &x[p * h * w..(p + 1) * h * w];
-                let dyp = &dy[p * oh * ow..(p + 1) * oh * ow];
-                for oy in 0..oh {
-                    let (top, bottom) = dxp[2 * oy * w..(2 * oy + 2) * w].split_at_mut(w);
-                    let (r0, r1) = (&xp[2 * oy * w..][..w], &xp[(2 * oy + 1) * w..][..w]);
-                    let g = &dyp[oy * ow..][..ow];
-                    for ox in 0..ow {
-                        let (a, b, c2, d) =
-                            (r0[2 * ox], r0[2 * ox + 1], r1[2 * ox], r1[2 * ox + 1]);
-                        // The first maximum in reading order, as masks (no branches).
-                        let m = a.max(b).max(c2).max(d);
-                        let ea = a == m;
-                        let eb = !ea & (b == m);
-                        let ec = !ea & !eb & (c2 == m);
-                        let ed = !ea & !eb & !ec;
-                        let g = g[ox];
-                        top[2 * ox].write(if ea { g } else { 0.0 });
-                        top[2 * ox + 1].write(if eb { g } else { 0.0 });
-                        bottom[2 * ox].write(if ec { g } else { 0.0 });
-                        bottom[2 * ox + 1].write(if ed { g } else { 0.0 });
-                    }
-                    // An odd last column is in no window.
-                    for d in top[2 * ow..].iter_mut().chain(&mut bottom[2 * ow..]) {
-                        d.write(0.0);
-                    }
-                }
-                // So is an odd last row.
-                for d in &mut dxp[2 * oh * w..] {
-                    d.write(0.0);
-                }
+                pool_bwd_plane(xp, &dy[p * oh * ow..(p + 1) * oh * ow], (h, w), dxp);
             });
         // SAFETY: every element of the n·c planes of h·w was written above.
         unsafe { dx.set_len(n * c * h * w) };
         Ok((CpuStorage::F32(dx), Shape::from((n, c, h, w))))
     }
+}
+
+avx2_dispatch! {
+/// One plane of [`MaxPool2`]: `xp [h, w] -> yp [h/2, w/2]`.
+fn pool_plane(xp: &[f32], hw: (usize, usize), yp: &mut [f32]) {
+    let (h, w) = hw;
+    let (oh, ow) = (h / 2, w / 2);
+    for oy in 0..oh {
+        let (r0, r1) = (&xp[2 * oy * w..][..w], &xp[(2 * oy + 1) * w..][..w]);
+        for (ox, y) in yp[oy * ow..][..ow].iter_mut().enumerate() {
+            *y = r0[2 * ox].max(r0[2 * ox + 1]).max(r1[2 * ox]).max(r1[2 * ox + 1]);
+        }
+    }
+}
+}
+
+avx2_dispatch! {
+/// One plane of [`MaxPool2Bwd`]: every element of `dxp [h, w]` written once, row after row
+/// (no zero fill, no scattered stores): each window's gradient goes to its first maximum, the
+/// rest of it 0.
+fn pool_bwd_plane(
+    xp: &[f32],
+    dyp: &[f32],
+    hw: (usize, usize),
+    dxp: &mut [std::mem::MaybeUninit<f32>],
+) {
+    let (h, w) = hw;
+    let (oh, ow) = (h / 2, w / 2);
+    for oy in 0..oh {
+        let (top, bottom) = dxp[2 * oy * w..(2 * oy + 2) * w].split_at_mut(w);
+        let (r0, r1) = (&xp[2 * oy * w..][..w], &xp[(2 * oy + 1) * w..][..w]);
+        let g = &dyp[oy * ow..][..ow];
+        for ox in 0..ow {
+            let (a, b, c2, d) =
+                (r0[2 * ox], r0[2 * ox + 1], r1[2 * ox], r1[2 * ox + 1]);
+            // The first maximum in reading order, as masks (no branches).
+            let m = a.max(b).max(c2).max(d);
+            let ea = a == m;
+            let eb = !ea & (b == m);
+            let ec = !ea & !eb & (c2 == m);
+            let ed = !ea & !eb & !ec;
+            let g = g[ox];
+            top[2 * ox].write(if ea { g } else { 0.0 });
+            top[2 * ox + 1].write(if eb { g } else { 0.0 });
+            bottom[2 * ox].write(if ec { g } else { 0.0 });
+            bottom[2 * ox + 1].write(if ed { g } else { 0.0 });
+        }
+        // An odd last column is in no window.
+        for d in top[2 * ow..].iter_mut().chain(&mut bottom[2 * ow..]) {
+            d.write(0.0);
+        }
+    }
+    // So is an odd last row.
+    for d in &mut dxp[2 * oh * w..] {
+        d.write(0.0);
+    }
+}
 }

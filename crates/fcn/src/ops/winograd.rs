@@ -90,35 +90,6 @@ struct SyncPtr(*mut f32);
 unsafe impl Send for SyncPtr {}
 unsafe impl Sync for SyncPtr {}
 
-/// Defines `fn $name` that runs its body compiled for AVX2 + FMA where the CPU has them: the
-/// transforms are plain loops, which the default x86-64 target builds for 4-wide SSE. (The
-/// body must not hand its loops to a closure that is not inlined: that one would be built
-/// without the features.)
-macro_rules! avx2_dispatch {
-    ($(#[$m:meta])* fn $name:ident($($a:ident: $t:ty),* $(,)?) $body:block) => {
-        $(#[$m])*
-        #[allow(clippy::too_many_arguments)]
-        fn $name($($a: $t),*) {
-            #[inline(always)]
-            #[allow(clippy::too_many_arguments)]
-            fn imp($($a: $t),*) $body
-            #[cfg(target_arch = "x86_64")]
-            {
-                #[target_feature(enable = "avx2,fma")]
-                #[allow(clippy::too_many_arguments)]
-                unsafe fn avx2($($a: $t),*) {
-                    imp($($a),*)
-                }
-                if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma") {
-                    // SAFETY: the CPU has both features.
-                    return unsafe { avx2($($a),*) };
-                }
-            }
-            imp($($a),*)
-        }
-    };
-}
-
 /// Tile geometry of one convolution: output `oh`×`ow` in 2×2 tiles, `th`×`tw` of them.
 #[derive(Clone, Copy, Debug)]
 struct Tiles {
