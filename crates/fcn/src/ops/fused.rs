@@ -421,6 +421,29 @@ pub(crate) fn per_pixel_lse(
     }
 }
 
+/// `e^x` for `x <= 0` (a value minus its block's maximum), within 1e-7 of it, in straight-line
+/// code that vectorises (libm's `expf` is a call per value): `2^n · e^f` with `n` the nearest
+/// integer to `x·log2 e` and `e^f` by its Taylor series to degree 7 (|f| <= ln 2 / 2). Below
+/// -87 it returns about `e^-87` (1.6e-38) instead of a subnormal: softmax terms that small
+/// vanish against the maximum's 1.
+#[inline(always)]
+pub(super) fn exp_nonpositive(x: f32) -> f32 {
+    // ln 2 in two parts (Cody & Waite): n·LN2_HI is exact, so f keeps its low bits.
+    const LN2_HI: f32 = 0.693_359_4;
+    const LN2_LO: f32 = -2.121_944_4e-4;
+    let x = x.max(-87.0);
+    let n = (x * std::f32::consts::LOG2_E).round();
+    let f = (x - n * LN2_HI) - n * LN2_LO;
+    let p = 1.0
+        + f * (1.0
+            + f * (1.0 / 2.0
+                + f * (1.0 / 6.0
+                    + f * (1.0 / 24.0
+                        + f * (1.0 / 120.0 + f * (1.0 / 720.0 + f * (1.0 / 5040.0)))))));
+    f32::from_bits(((n as i32 + 127) as u32) << 23) * p
+}
+
+avx2_dispatch! {
 /// One image's loss term `Σ target · log_softmax` (returned) and its gradient factor
 /// `target - softmax · Σ_c target` (into `g`), `[C, hw]` planes. Blocks of pixels keep the C
 /// rows in L1, and each `exp` serves the sum and the softmax.
@@ -437,7 +460,7 @@ fn softmax_nll_plane(z: &[f32], t: &[f32], classes: usize, hw: usize, g: &mut [f
             let (zc, tc) = (&z[c * hw + p0..][..nb], &t[c * hw + p0..][..nb]);
             let gc = &mut g[c * hw + p0..][..nb];
             for j in 0..nb {
-                let e = (zc[j] - m[j]).exp();
+                let e = exp_nonpositive(zc[j] - m[j]);
                 gc[j] = e;
                 s[j] += e;
                 ts[j] += tc[j];
@@ -461,6 +484,7 @@ fn softmax_nll_plane(z: &[f32], t: &[f32], classes: usize, hw: usize, g: &mut [f
         acc += a[..nb].iter().map(|&v| v as f64).sum::<f64>();
     }
     acc
+}
 }
 
 impl SoftmaxNll {

@@ -8,18 +8,18 @@
 /// body must not hand its loops to a closure that is not inlined: that one would be built
 /// without the features.)
 macro_rules! avx2_dispatch {
-    ($(#[$m:meta])* fn $name:ident($($a:ident: $t:ty),* $(,)?) $body:block) => {
+    ($(#[$m:meta])* fn $name:ident($($a:ident: $t:ty),* $(,)?) $(-> $r:ty)? $body:block) => {
         $(#[$m])*
         #[allow(clippy::too_many_arguments)]
-        fn $name($($a: $t),*) {
+        fn $name($($a: $t),*) $(-> $r)? {
             #[inline(always)]
             #[allow(clippy::too_many_arguments)]
-            fn imp($($a: $t),*) $body
+            fn imp($($a: $t),*) $(-> $r)? $body
             #[cfg(target_arch = "x86_64")]
             {
                 #[target_feature(enable = "avx2,fma")]
                 #[allow(clippy::too_many_arguments)]
-                unsafe fn avx2($($a: $t),*) {
+                unsafe fn avx2($($a: $t),*) $(-> $r)? {
                     imp($($a),*)
                 }
                 if std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma") {
@@ -196,6 +196,18 @@ mod tests {
     use candle_core::{DType, Device, Var};
 
     use super::*;
+
+    #[test]
+    fn exp_nonpositive_is_within_a_few_ulp_of_exp() {
+        let mut worst = 0f64;
+        for i in 0..=200_000 {
+            let x = -87.0 * i as f32 / 200_000.0;
+            let (got, want) = (fused::exp_nonpositive(x) as f64, (x as f64).exp());
+            worst = worst.max((got - want).abs() / want);
+        }
+        // f32's epsilon is 1.2e-7.
+        assert!(worst < 2e-7, "worst relative error {worst:e}");
+    }
 
     fn close(a: &Tensor, b: &Tensor, tol: f32) {
         assert_eq!(a.dims(), b.dims());
