@@ -39,19 +39,6 @@ fn per_image(n: usize, out: &mut [f32], chunk: usize, f: impl Fn(usize, &mut [f3
     }
 }
 
-/// Sum over images of per-image products `f(image, out, threads)` (each overwriting `out`).
-fn sum_over_images(n: usize, len: usize, f: impl Fn(usize, &mut [f32], usize) + Sync) -> Vec<f32> {
-    let mut parts = vec![0f32; n * len];
-    per_image(n, &mut parts, len, f);
-    let mut out = parts[..len].to_vec();
-    for p in parts[len..].chunks(len) {
-        for (o, v) in out.iter_mut().zip(p) {
-            *o += *v;
-        }
-    }
-    out
-}
-
 /// `conv_transpose2d(x [n,ci,h,w], w [ci,co,k,k])`: output `(h-1)·stride - 2·pad + k`, no bias.
 #[derive(Debug, Clone, Copy)]
 pub struct ConvTranspose2d {
@@ -212,25 +199,26 @@ impl CustomOp2 for ConvTranspose2d {
         grad: &Tensor,
     ) -> Result<(Option<Tensor>, Option<Tensor>)> {
         let grad = grad.contiguous()?;
-        let gx = super::profile::timed("deconv bwd input", || {
-            grad.apply_op2_no_bwd(w, &DeconvBwdInput { op: *self })
+        // Both gradients in one op: they share the im2col of dy, the larger part of the work.
+        let both = super::profile::timed("deconv bwd", || {
+            grad.apply_op3_no_bwd(w, &x.contiguous()?, &DeconvBwd { op: *self })
         })?;
-        let k = w.dim(2)?;
-        let gw = super::profile::timed("deconv bwd weight", || {
-            x.apply_op2_no_bwd(&grad, &DeconvBwdWeight { op: *self, k })
-        })?;
+        let (nx, nw) = (x.elem_count(), w.elem_count());
+        let gx = both.narrow(0, 0, nx)?.reshape(x.shape())?;
+        let gw = both.narrow(0, nx, nw)?.reshape(w.shape())?;
         Ok((Some(gx), Some(gw)))
     }
 }
 
-/// `(dy [n,co,OH,OW], w [ci,co,k,k]) -> dx [n,ci,h,w]`: a strided convolution of dy.
-struct DeconvBwdInput {
+/// `(dy [n,co,OH,OW], w [ci,co,k,k], x [n,ci,h,w]) -> [dx, dw]` flattened: `dx` is a strided
+/// convolution of dy, `dw` the product of x with the same im2col of dy.
+struct DeconvBwd {
     op: ConvTranspose2d,
 }
 
-impl CustomOp2 for DeconvBwdInput {
+impl CustomOp3 for DeconvBwd {
     fn name(&self) -> &'static str {
-        "fcn-conv-transpose2d-bwd-input"
+        "fcn-conv-transpose2d-bwd"
     }
     fn cpu_fwd(
         &self,
@@ -238,15 +226,29 @@ impl CustomOp2 for DeconvBwdInput {
         l1: &Layout,
         s2: &CpuStorage,
         l2: &Layout,
+        s3: &CpuStorage,
+        l3: &Layout,
     ) -> Result<(CpuStorage, Shape)> {
         let (n, co, oh, ow) = l1.shape().dims4()?;
         let (ci, _, k, _) = l2.shape().dims4()?;
+        let (_, _, h, w) = l3.shape().dims4()?;
         let g = Geom::conv(co, oh, ow, k, self.op.stride, self.op.pad);
-        let (dy, wt) = (f32s(s1, l1)?, f32s(s2, l2)?);
-        let mut dx = vec![0f32; n * ci * g.cols()];
-        per_image(n, &mut dx, ci * g.cols(), |i, dxi, t| {
+        if (g.oh, g.ow) != (h, w) {
+            bail!(
+                "fcn-conv-transpose2d-bwd: {h}×{w} input for a {}×{} gradient",
+                g.oh,
+                g.ow
+            );
+        }
+        let (dy, wt, x) = (f32s(s1, l1)?, f32s(s2, l2)?, f32s(s3, l3)?);
+        let (px, wlen) = (ci * g.cols(), ci * g.rows());
+        // Per image: its dx, then its share of dw (summed over images in order below).
+        let mut parts = vec![0f32; n * (px + wlen)];
+        per_image(n, &mut parts, px + wlen, |i, out, t| {
+            let (dxi, dwi) = out.split_at_mut(px);
             let mut cols = vec![0f32; g.rows() * g.cols()];
             im2col(&dy[i * co * oh * ow..(i + 1) * co * oh * ow], &g, &mut cols);
+            let xi = &x[i * ci * h * w..(i + 1) * ci * h * w];
             matmul(
                 ci,
                 g.cols(),
@@ -257,36 +259,6 @@ impl CustomOp2 for DeconvBwdInput {
                 false,
                 t,
             );
-        });
-        Ok((CpuStorage::F32(dx), Shape::from((n, ci, g.oh, g.ow))))
-    }
-}
-
-/// `(x [n,ci,h,w], dy [n,co,OH,OW]) -> dw [ci,co,k,k]`.
-struct DeconvBwdWeight {
-    op: ConvTranspose2d,
-    k: usize,
-}
-
-impl CustomOp2 for DeconvBwdWeight {
-    fn name(&self) -> &'static str {
-        "fcn-conv-transpose2d-bwd-weight"
-    }
-    fn cpu_fwd(
-        &self,
-        s1: &CpuStorage,
-        l1: &Layout,
-        s2: &CpuStorage,
-        l2: &Layout,
-    ) -> Result<(CpuStorage, Shape)> {
-        let (n, ci, h, w) = l1.shape().dims4()?;
-        let (_, co, oh, ow) = l2.shape().dims4()?;
-        let g = Geom::conv(co, oh, ow, self.k, self.op.stride, self.op.pad);
-        let (x, dy) = (f32s(s1, l1)?, f32s(s2, l2)?);
-        let dw = sum_over_images(n, ci * g.rows(), |i, dwi, t| {
-            let mut cols = vec![0f32; g.rows() * g.cols()];
-            im2col(&dy[i * co * oh * ow..(i + 1) * co * oh * ow], &g, &mut cols);
-            let xi = &x[i * ci * h * w..(i + 1) * ci * h * w];
             matmul(
                 ci,
                 g.rows(),
@@ -298,6 +270,16 @@ impl CustomOp2 for DeconvBwdWeight {
                 t,
             );
         });
-        Ok((CpuStorage::F32(dw), Shape::from((ci, co, self.k, self.k))))
+        let mut out = Vec::with_capacity(n * px + wlen);
+        for p in parts.chunks(px + wlen) {
+            out.extend_from_slice(&p[..px]);
+        }
+        let mut dw = parts[px..px + wlen].to_vec();
+        for p in parts.chunks(px + wlen).skip(1) {
+            dw.iter_mut().zip(&p[px..]).for_each(|(s, v)| *s += v);
+        }
+        out.extend_from_slice(&dw);
+        let len = out.len();
+        Ok((CpuStorage::F32(out), Shape::from(len)))
     }
 }
