@@ -11,6 +11,7 @@ use candle_core::{
 };
 use rayon::prelude::*;
 
+use super::fused::with_cols;
 use super::gemm::{matmul, Mat};
 use super::im2col::{col2im, im2col, Geom};
 
@@ -154,18 +155,19 @@ impl ConvTranspose2d {
         let mut y = vec![0f32; n * co * opx];
         per_image(n, &mut y, co * opx, |i, yi, t| {
             let xi = &x[i * ci * h * w..(i + 1) * ci * h * w];
-            let mut cols = vec![0f32; g.rows() * g.cols()];
-            matmul(
-                g.rows(),
-                g.cols(),
-                ci,
-                &mut cols,
-                Mat::t(wt, g.rows()),
-                Mat::new(xi, g.cols()),
-                false,
-                t,
-            );
-            col2im(&cols, &g, yi);
+            with_cols(g.rows() * g.cols(), |cols| {
+                matmul(
+                    g.rows(),
+                    g.cols(),
+                    ci,
+                    cols,
+                    Mat::t(wt, g.rows()),
+                    Mat::new(xi, g.cols()),
+                    false,
+                    t,
+                );
+                col2im(cols, &g, yi);
+            });
             if let Some(b) = bias {
                 for (plane, &bv) in yi.chunks_mut(opx).zip(b) {
                     plane.iter_mut().for_each(|v| *v += bv);
@@ -246,29 +248,30 @@ impl CustomOp3 for DeconvBwd {
         let mut parts = vec![0f32; n * (px + wlen)];
         per_image(n, &mut parts, px + wlen, |i, out, t| {
             let (dxi, dwi) = out.split_at_mut(px);
-            let mut cols = vec![0f32; g.rows() * g.cols()];
-            im2col(&dy[i * co * oh * ow..(i + 1) * co * oh * ow], &g, &mut cols);
-            let xi = &x[i * ci * h * w..(i + 1) * ci * h * w];
-            matmul(
-                ci,
-                g.cols(),
-                g.rows(),
-                dxi,
-                Mat::new(wt, g.rows()),
-                Mat::new(&cols, g.cols()),
-                false,
-                t,
-            );
-            matmul(
-                ci,
-                g.rows(),
-                g.cols(),
-                dwi,
-                Mat::new(xi, g.cols()),
-                Mat::t(&cols, g.cols()),
-                false,
-                t,
-            );
+            with_cols(g.rows() * g.cols(), |cols| {
+                im2col(&dy[i * co * oh * ow..(i + 1) * co * oh * ow], &g, cols);
+                let xi = &x[i * ci * h * w..(i + 1) * ci * h * w];
+                matmul(
+                    ci,
+                    g.cols(),
+                    g.rows(),
+                    dxi,
+                    Mat::new(wt, g.rows()),
+                    Mat::new(cols, g.cols()),
+                    false,
+                    t,
+                );
+                matmul(
+                    ci,
+                    g.rows(),
+                    g.cols(),
+                    dwi,
+                    Mat::new(xi, g.cols()),
+                    Mat::t(cols, g.cols()),
+                    false,
+                    t,
+                );
+            });
         });
         let mut out = Vec::with_capacity(n * px + wlen);
         for p in parts.chunks(px + wlen) {

@@ -24,7 +24,10 @@ thread_local! {
     static COLS: RefCell<Vec<f32>> = const { RefCell::new(Vec::new()) };
 }
 
-fn with_cols<R>(len: usize, f: impl FnOnce(&mut [f32]) -> R) -> R {
+/// A column buffer of `len` floats kept by the calling thread: its contents are whatever the
+/// last user left (im2col and the gemms overwrite it; zeroing a fresh one each call cost as
+/// much as a pass over the data).
+pub(crate) fn with_cols<R>(len: usize, f: impl FnOnce(&mut [f32]) -> R) -> R {
     COLS.with(|c| {
         let mut c = c.borrow_mut();
         if c.len() < len {
@@ -67,7 +70,8 @@ pub fn conv_fwd(
     }
     let g = Geom::conv(c, h, w, k, 1, pad);
     let p = g.cols();
-    let mut y = vec![0f32; n * o * p];
+    // Written by the gemms (which do not read it), not zero-filled first.
+    let mut y = Vec::<f32>::with_capacity(n * o * p);
     let direct = k == 1 && pad == 0;
     let tr = band_rows(if direct { c } else { g.rows() }, g.ow, g.oh, n);
     let bands = g.oh.div_ceil(tr);
@@ -111,6 +115,9 @@ pub fn conv_fwd(
             }
         }
     });
+    // SAFETY: the bands cover every output row of every image, and each band's gemm wrote
+    // its columns of all o channels.
+    unsafe { y.set_len(n * o * p) };
     (y, g.oh, g.ow)
 }
 

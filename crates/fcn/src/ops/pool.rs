@@ -18,10 +18,14 @@ impl CustomOp1 for MaxPool2 {
         let (n, c, h, w) = l.shape().dims4()?;
         let (oh, ow) = (h / 2, w / 2);
         let x = f32s(s, l)?;
-        let mut y = vec![0f32; n * c * oh * ow];
-        y.par_chunks_mut((oh * ow).max(1))
+        let len = n * c * oh * ow;
+        let mut y = Vec::<f32>::with_capacity(len);
+        y.spare_capacity_mut()[..len]
+            .par_chunks_mut((oh * ow).max(1))
             .enumerate()
             .for_each(|(p, yp)| pool_plane(&x[p * h * w..(p + 1) * h * w], (h, w), yp));
+        // SAFETY: each of the n·c planes of oh·ow was written above.
+        unsafe { y.set_len(len) };
         Ok((CpuStorage::F32(y), Shape::from((n, c, oh, ow))))
     }
     fn bwd(&self, arg: &Tensor, _res: &Tensor, grad: &Tensor) -> Result<Option<Tensor>> {
@@ -63,14 +67,14 @@ impl CustomOp2 for MaxPool2Bwd {
 }
 
 avx2_dispatch! {
-/// One plane of [`MaxPool2`]: `xp [h, w] -> yp [h/2, w/2]`.
-fn pool_plane(xp: &[f32], hw: (usize, usize), yp: &mut [f32]) {
+/// One plane of [`MaxPool2`]: `xp [h, w] -> yp [h/2, w/2]`, every element written.
+fn pool_plane(xp: &[f32], hw: (usize, usize), yp: &mut [std::mem::MaybeUninit<f32>]) {
     let (h, w) = hw;
     let (oh, ow) = (h / 2, w / 2);
     for oy in 0..oh {
         let (r0, r1) = (&xp[2 * oy * w..][..w], &xp[(2 * oy + 1) * w..][..w]);
         for (ox, y) in yp[oy * ow..][..ow].iter_mut().enumerate() {
-            *y = r0[2 * ox].max(r0[2 * ox + 1]).max(r1[2 * ox]).max(r1[2 * ox + 1]);
+            y.write(r0[2 * ox].max(r0[2 * ox + 1]).max(r1[2 * ox]).max(r1[2 * ox + 1]));
         }
     }
 }

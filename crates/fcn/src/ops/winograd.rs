@@ -16,6 +16,7 @@
 //! candle's reference kernels).
 
 use std::cell::RefCell;
+use std::mem::MaybeUninit;
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use rayon::prelude::*;
@@ -81,6 +82,26 @@ fn with_bufs<R>(a: usize, b: usize, f: impl FnOnce(&mut [f32], &mut [f32]) -> R)
             y.resize(b, 0.0);
         }
         f(&mut x[..a], &mut y[..b])
+    })
+}
+
+thread_local! {
+    static SCRATCH: RefCell<Vec<f32>> = const { RefCell::new(Vec::new()) };
+}
+
+/// A scratch buffer of `len` floats kept by the calling thread from call to call: zeroing a
+/// fresh one cost 1.2–1.7 ms a deep layer's weight gradient (10–20 MiB). Its contents are
+/// whatever the last user left. (A call nested in one, as rayon's work stealing could make
+/// it, gets a fresh buffer.)
+fn with_scratch<R>(len: usize, f: impl FnOnce(&mut [f32]) -> R) -> R {
+    SCRATCH.with(|s| match s.try_borrow_mut() {
+        Ok(mut s) => {
+            if s.len() < len {
+                s.resize(len, 0.0);
+            }
+            f(&mut s[..len])
+        }
+        Err(_) => f(&mut vec![0f32; len]),
     })
 }
 
@@ -328,17 +349,23 @@ fn output_tiles(
                 let (a, rest) = sr.split_at(tw);
                 let (b, rest) = rest.split_at(tw);
                 let (cc, d) = rest.split_at(tw);
-                // SAFETY: output row yy of channel oc lies in this task's tile rows alone.
-                let row = unsafe { std::slice::from_raw_parts_mut(y.0.add(oc * p + yy * g.ow), g.ow) };
+                // SAFETY: output row yy of channel oc lies in this task's tile rows alone (it
+                // may be uninitialised: it is only written).
+                let row = unsafe {
+                    std::slice::from_raw_parts_mut(
+                        y.0.add(oc * p + yy * g.ow).cast::<MaybeUninit<f32>>(),
+                        g.ow,
+                    )
+                };
                 let act = |v: f32| if relu { v.max(0.0) } else { v };
                 // Whole pairs in a loop without a branch (it vectorises), then an odd last pixel.
                 for (x, pair) in row.chunks_exact_mut(2).enumerate() {
-                    pair[0] = act(a[x] + b[x] + cc[x] + bv);
-                    pair[1] = act(b[x] - cc[x] - d[x] + bv);
+                    pair[0].write(act(a[x] + b[x] + cc[x] + bv));
+                    pair[1].write(act(b[x] - cc[x] - d[x] + bv));
                 }
                 if g.ow % 2 == 1 {
                     let x = g.ow / 2;
-                    row[g.ow - 1] = act(a[x] + b[x] + cc[x] + bv);
+                    row[g.ow - 1].write(act(a[x] + b[x] + cc[x] + bv));
                 }
             }
         }
@@ -364,7 +391,9 @@ pub fn conv3x3_fwd(
     let p = g.oh * g.ow;
     let rb = g.block_rows(16 * (c + o), n);
     let (blocks, tb) = (g.th.div_ceil(rb), rb * g.tw);
-    let mut y = vec![0f32; n * o * p];
+    // Written once by the output transform, not zero-filled first (a full-resolution layer's
+    // output is 20 MiB at batch 8).
+    let mut y = Vec::<f32>::with_capacity(n * o * p);
     let yp = SyncPtr(y.as_mut_ptr());
     (0..n * blocks).into_par_iter().for_each(|task| {
         let yp = yp;
@@ -379,6 +408,9 @@ pub fn conv3x3_fwd(
             output_tiles(m, o, &g, (ty0, ty1), tb, bias, relu, yi);
         });
     });
+    // SAFETY: the tasks cover every tile row of every image, and `output_tiles` writes every
+    // pixel of each of their output rows, for every channel.
+    unsafe { y.set_len(n * o * p) };
     (y, g.oh, g.ow)
 }
 
@@ -509,17 +541,15 @@ pub fn conv3x3_bwd_weight(
             &dy[i * o * p..(i + 1) * o * p],
         )
     };
-    // Transformed kernel gradients [16][o][c] and bias sums [o].
-    let (acc, db): (Vec<f32>, Vec<f64>) =
-        if 16 * o * c > DW_ACC_FLOATS && tasks * (pv + pm) <= DW_ALL_TILES_FLOATS {
-            // Deep layers (many channels, few tiles): every task's transforms first, then per
-            // position ξ, in parallel, its gemms over the tasks in order, so that its [o, c]
-            // accumulator stays in cache for all of them. Task by task, the 16 gemms (k = 40
-            // tiles for a 16×20 image) re-read and re-wrote all 16 accumulators, 4 MiB at 256
-            // channels, from memory.
-            let mut vs = vec![0f32; tasks * pv];
-            let mut ms = vec![0f32; tasks * pm];
-            let mut dbs = vec![0f64; tasks * o];
+    if 16 * o * c > DW_ACC_FLOATS && tasks * (pv + pm) <= DW_ALL_TILES_FLOATS {
+        // Deep layers (many channels, few tiles): every task's transforms first, then per
+        // position ξ, in parallel, its gemms over the tasks in order, so that its [o, c]
+        // accumulator stays in cache for all of them. Task by task, the 16 gemms (k = 40
+        // tiles for a 16×20 image) re-read and re-wrote all 16 accumulators, 4 MiB at 256
+        // channels, from memory.
+        let mut dbs = vec![0f64; tasks * o];
+        let per: Vec<Vec<f32>> = with_scratch(tasks * (pv + pm), |buf| {
+            let (vs, ms) = buf.split_at_mut(tasks * pv);
             vs.par_chunks_mut(pv)
                 .zip(ms.par_chunks_mut(pm))
                 .zip(dbs.par_chunks_mut(o))
@@ -529,7 +559,8 @@ pub fn conv3x3_bwd_weight(
                     transform_inputs(xi, c, &g, block(task), tb, v);
                     transform_output_grads(dyi, o, &g, block(task), tb, m, db);
                 });
-            let per: Vec<Vec<f32>> = (0..16)
+            let (vs, ms) = (&*vs, &*ms);
+            (0..16)
                 .into_par_iter()
                 .map(|xi_| {
                     let mut a = vec![0f32; o * c];
@@ -541,52 +572,65 @@ pub fn conv3x3_bwd_weight(
                     }
                     a
                 })
-                .collect();
-            let db = (0..o)
-                .map(|oc| (0..tasks).map(|t| dbs[t * o + oc]).sum::<f64>())
-                .collect();
-            (per.concat(), db)
-        } else {
-            // Per chunk of tasks, summed over the chunks in order below.
-            let chunks = rayon::current_num_threads().clamp(1, tasks.max(1));
-            let parts: Vec<(Vec<f32>, Vec<f64>)> = (0..chunks)
-                .into_par_iter()
-                .map(|ch| {
-                    let mut acc = vec![0f32; 16 * o * c];
-                    let mut db = vec![0f64; o];
-                    for task in ch * tasks / chunks..(ch + 1) * tasks / chunks {
-                        let (ty0, ty1) = block(task);
-                        let (xi, dyi) = image(task);
-                        with_bufs(pv, pm, |v, m| {
-                            transform_inputs(xi, c, &g, (ty0, ty1), tb, v);
-                            transform_output_grads(dyi, o, &g, (ty0, ty1), tb, m, &mut db);
-                            for xi_ in 0..16 {
-                                let a = &mut acc[xi_ * o * c..][..o * c];
-                                let (vx, mx) = (&v[xi_ * c * tb..], &m[xi_ * o * tb..]);
-                                weight_grad_gemm(a, mx, vx, (o, c), (ty1 - ty0) * g.tw, tb);
-                            }
-                        });
-                    }
-                    (acc, db)
+                .collect()
+        });
+        let db: Vec<f64> = (0..o)
+            .map(|oc| (0..tasks).map(|t| dbs[t * o + oc]).sum::<f64>())
+            .collect();
+        kernel_grads((o, c), &db, |xi_, j| per[xi_][j])
+    } else {
+        // Per chunk of tasks, summed over the chunks in order at the end.
+        let chunks = rayon::current_num_threads().clamp(1, tasks.max(1));
+        let parts: Vec<(Vec<f32>, Vec<f64>)> = (0..chunks)
+            .into_par_iter()
+            .map(|ch| {
+                let mut acc = vec![0f32; 16 * o * c];
+                let mut db = vec![0f64; o];
+                for task in ch * tasks / chunks..(ch + 1) * tasks / chunks {
+                    let (ty0, ty1) = block(task);
+                    let (xi, dyi) = image(task);
+                    with_bufs(pv, pm, |v, m| {
+                        transform_inputs(xi, c, &g, (ty0, ty1), tb, v);
+                        transform_output_grads(dyi, o, &g, (ty0, ty1), tb, m, &mut db);
+                        for xi_ in 0..16 {
+                            let a = &mut acc[xi_ * o * c..][..o * c];
+                            let (vx, mx) = (&v[xi_ * c * tb..], &m[xi_ * o * tb..]);
+                            weight_grad_gemm(a, mx, vx, (o, c), (ty1 - ty0) * g.tw, tb);
+                        }
+                    });
+                }
+                (acc, db)
+            })
+            .collect();
+        let db: Vec<f64> = (0..o)
+            .map(|oc| parts.iter().map(|(_, d)| d[oc]).sum::<f64>())
+            .collect();
+        kernel_grads((o, c), &db, |xi_, j| {
+            parts[1..]
+                .iter()
+                .fold(parts[0].0[xi_ * o * c + j], |s, (a, _)| {
+                    s + a[xi_ * o * c + j]
                 })
-                .collect();
-            let mut acc = vec![0f32; 16 * o * c];
-            let mut db = vec![0f64; o];
-            for (a, d) in &parts {
-                acc.iter_mut().zip(a).for_each(|(s, v)| *s += v);
-                db.iter_mut().zip(d).for_each(|(s, v)| *s += v);
-            }
-            (acc, db)
-        };
+        })
+    }
+}
+
+/// `[o, c·9 + 1]` from the transformed kernel gradients (`acc(ξ, oc·c + ci)`) and the bias
+/// sums, output channels in parallel.
+fn kernel_grads(
+    (o, c): (usize, usize),
+    db: &[f64],
+    acc: impl Fn(usize, usize) -> f32 + Sync,
+) -> Vec<f32> {
     let r = c * 9;
     let mut out = vec![0f32; o * (r + 1)];
-    for oc in 0..o {
+    out.par_chunks_mut(r + 1).enumerate().for_each(|(oc, row)| {
         for ci in 0..c {
-            let x16: [f32; 16] = std::array::from_fn(|xi_| acc[(xi_ * o + oc) * c + ci]);
-            out[oc * (r + 1) + ci * 9..][..9].copy_from_slice(&weight_grad_transform(&x16));
+            let x16: [f32; 16] = std::array::from_fn(|xi_| acc(xi_, oc * c + ci));
+            row[ci * 9..][..9].copy_from_slice(&weight_grad_transform(&x16));
         }
-        out[oc * (r + 1) + r] = db[oc] as f32;
-    }
+        row[r] = db[oc] as f32;
+    });
     out
 }
 
@@ -719,6 +763,8 @@ mod timing {
     #[ignore]
     fn winograd_layer_times() {
         use std::time::Instant;
+        // Freed buffers reused, not mapped afresh, as the CLI runs.
+        crate::ops::tune_allocator();
         let layers = &ENCODER_LAYERS[1..];
         for n in [1, 8] {
             for &(c, o, h, w) in layers {
@@ -762,6 +808,8 @@ mod timing {
     #[ignore]
     fn training_layer_times() {
         use std::time::Instant;
+        // Freed buffers reused, not mapped afresh, as the CLI runs.
+        crate::ops::tune_allocator();
         let n = 8;
         let layers = &ENCODER_LAYERS;
         let mut total = [0f64; 3];
