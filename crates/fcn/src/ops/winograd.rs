@@ -30,8 +30,11 @@ pub const MIN_CHANNELS: usize = 32;
 /// 16×20 stage of a single 160×120 frame ran 0.6× as fast as im2col).
 pub const MIN_TILES: usize = 256;
 
-/// Target floats of one task's transformed tiles (input plus output side): ~1.5 MiB.
-const BLOCK_FLOATS: usize = 384 * 1024;
+/// Target floats of one task's transformed tiles (input plus output side): 3 MiB. Against
+/// 1.5 MiB, per layer at 160×120 batch 8 (AVX-512 host of 2026-12-20, alternating in one
+/// process): the deep layers' blocks hold a whole image (80 tiles, not 40–60), forward and
+/// input gradient of the encoder 5 % faster, weight gradient 1–2 %; 6 MiB was slower.
+const BLOCK_FLOATS: usize = 768 * 1024;
 
 /// The weight gradient's accumulators (`16·o·c` floats) above this (1 MiB) no longer stay in
 /// L2 while a task's 16 gemms cycle through them: [`conv3x3_bwd_weight`] then runs the gemms
