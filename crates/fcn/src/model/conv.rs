@@ -34,4 +34,9 @@ impl Conv {
     pub fn forward_relu(&self, x: &Tensor) -> Result<Tensor> {
         ops::conv2d_relu(x, &self.weight, &self.bias, self.padding)
     }
+
+    /// Convolution, ReLU, then a 2×2 max pool (whose backward applies the ReLU's mask).
+    pub fn forward_relu_pool2(&self, x: &Tensor) -> Result<Tensor> {
+        ops::conv2d_relu_pool2(x, &self.weight, &self.bias, self.padding)
+    }
 }

@@ -6,7 +6,6 @@ use candle_nn::VarBuilder;
 
 use crate::error::Result;
 use crate::model::conv::Conv;
-use crate::ops;
 
 /// Feature planes of each stage.
 pub const STAGES: [usize; 4] = [32, 64, 128, 256];
@@ -37,7 +36,7 @@ impl Encoder {
         let mut x = x.clone();
         let mut out = Vec::with_capacity(self.stages.len());
         for [a, b] in &self.stages {
-            x = ops::max_pool2(&b.forward_relu(&a.forward_relu(&x)?)?)?;
+            x = b.forward_relu_pool2(&a.forward_relu(&x)?)?;
             out.push(x.clone());
         }
         Ok(out)

@@ -200,6 +200,9 @@ pub(crate) fn conv_bwd_weight(
 pub struct ConvBiasAct {
     pub pad: usize,
     pub relu: bool,
+    /// The output feeds only a [`super::pool::MaxPool2`] with `relu_input`, whose backward
+    /// already zeroes the gradient where the ReLU cut: skip the mask.
+    pub masked_by_pool: bool,
 }
 
 impl CustomOp3 for ConvBiasAct {
@@ -238,7 +241,7 @@ impl CustomOp3 for ConvBiasAct {
         grad: &Tensor,
     ) -> Result<(Option<Tensor>, Option<Tensor>, Option<Tensor>)> {
         let grad = grad.contiguous()?;
-        let g = if self.relu {
+        let g = if self.relu && !self.masked_by_pool {
             super::profile::timed("relu mask", || grad.apply_op2_no_bwd(res, &ReluMask))?
         } else {
             grad

@@ -74,13 +74,41 @@ pub fn conv2d_relu(x: &Tensor, w: &Tensor, b: &Tensor, padding: usize) -> Result
     conv2d_act(x, w, b, padding, true)
 }
 
+/// `max_pool2(conv2d_relu(x, w, b, padding))`. On CPU the pool's backward applies the ReLU's
+/// mask as it routes the gradient (a window's maximum is positive or the whole window was cut
+/// off), so the convolution's backward skips its own pass over the full-size gradient.
+pub fn conv2d_relu_pool2(x: &Tensor, w: &Tensor, b: &Tensor, padding: usize) -> Result<Tensor> {
+    if fast(x) {
+        let y = profile::timed("conv", || {
+            x.contiguous()?.apply_op3(
+                &w.contiguous()?,
+                &b.contiguous()?,
+                fused::ConvBiasAct {
+                    pad: padding,
+                    relu: true,
+                    masked_by_pool: true,
+                },
+            )
+        })?;
+        Ok(profile::timed("max pool", || {
+            y.apply_op1(pool::MaxPool2 { relu_input: true })
+        })?)
+    } else {
+        max_pool2(&conv2d_relu(x, w, b, padding)?)
+    }
+}
+
 fn conv2d_act(x: &Tensor, w: &Tensor, b: &Tensor, padding: usize, relu: bool) -> Result<Tensor> {
     if fast(x) {
         Ok(profile::timed("conv", || {
             x.contiguous()?.apply_op3(
                 &w.contiguous()?,
                 &b.contiguous()?,
-                fused::ConvBiasAct { pad: padding, relu },
+                fused::ConvBiasAct {
+                    pad: padding,
+                    relu,
+                    masked_by_pool: false,
+                },
             )
         })?)
     } else {
@@ -137,7 +165,8 @@ pub fn conv_transpose2d(
 pub fn max_pool2(x: &Tensor) -> Result<Tensor> {
     if fast(x) {
         Ok(profile::timed("max pool", || {
-            x.contiguous()?.apply_op1(pool::MaxPool2)
+            x.contiguous()?
+                .apply_op1(pool::MaxPool2 { relu_input: false })
         })?)
     } else {
         max_pool2_generic(x)
@@ -265,6 +294,23 @@ mod tests {
                 var(&[o], 0.3),
             );
             let [(ya, ga), (yb, gb)] = both(&[&x, &wt, &b], || conv2d(&x, &wt, &b, p).unwrap());
+            close(&ya, &yb, 1e-5);
+            for (a, b) in ga.iter().zip(&gb) {
+                close(a, b, 1e-4);
+            }
+        }
+    }
+
+    #[test]
+    fn conv_relu_pool_with_the_mask_in_the_pool_matches_candle() {
+        // Many windows cut off entirely by the ReLU (bias < 0), odd sizes, both conv paths.
+        for (n, c, o, h, w) in [(2, 3, 4, 9, 7), (1, 32, 32, 18, 21)] {
+            let (x, wt) = (var(&[n, c, h, w], 0.1), var(&[o, c, 3, 3], 0.7));
+            let b = Var::from_tensor(&Tensor::full(-0.3f32, o, &Device::Cpu).unwrap()).unwrap();
+            let [(ya, ga), (yb, gb)] = both(&[&x, &wt, &b], || {
+                conv2d_relu_pool2(&x, &wt, &b, 1).unwrap()
+            });
+            assert_eq!(ya.dims(), &[n, o, h / 2, w / 2]);
             close(&ya, &yb, 1e-5);
             for (a, b) in ga.iter().zip(&gb) {
                 close(a, b, 1e-4);

@@ -8,7 +8,11 @@ use super::deconv::f32s;
 
 /// `[n,c,h,w] -> [n,c,h/2,w/2]`.
 #[derive(Debug, Clone, Copy)]
-pub struct MaxPool2;
+pub struct MaxPool2 {
+    /// The input is a ReLU's output: the backward also applies the ReLU's mask (no gradient
+    /// where the window's maximum is 0, the whole window cut off by the ReLU).
+    pub relu_input: bool,
+}
 
 impl CustomOp1 for MaxPool2 {
     fn name(&self) -> &'static str {
@@ -30,13 +34,20 @@ impl CustomOp1 for MaxPool2 {
     }
     fn bwd(&self, arg: &Tensor, _res: &Tensor, grad: &Tensor) -> Result<Option<Tensor>> {
         Ok(Some(super::profile::timed("max pool bwd", || {
-            arg.apply_op2_no_bwd(&grad.contiguous()?, &MaxPool2Bwd)
+            arg.apply_op2_no_bwd(
+                &grad.contiguous()?,
+                &MaxPool2Bwd {
+                    relu_input: self.relu_input,
+                },
+            )
         })?))
     }
 }
 
 /// `(x [n,c,h,w], dy [n,c,h/2,w/2]) -> dx [n,c,h,w]`.
-struct MaxPool2Bwd;
+struct MaxPool2Bwd {
+    relu_input: bool,
+}
 
 impl CustomOp2 for MaxPool2Bwd {
     fn name(&self) -> &'static str {
@@ -58,7 +69,8 @@ impl CustomOp2 for MaxPool2Bwd {
             .enumerate()
             .for_each(|(p, dxp)| {
                 let xp = &x[p * h * w..(p + 1) * h * w];
-                pool_bwd_plane(xp, &dy[p * oh * ow..(p + 1) * oh * ow], (h, w), dxp);
+                let dyp = &dy[p * oh * ow..(p + 1) * oh * ow];
+                pool_bwd_plane(xp, dyp, (h, w), self.relu_input, dxp);
             });
         // SAFETY: every element of the n·c planes of h·w was written above.
         unsafe { dx.set_len(n * c * h * w) };
@@ -83,11 +95,12 @@ fn pool_plane(xp: &[f32], hw: (usize, usize), yp: &mut [std::mem::MaybeUninit<f3
 avx2_dispatch! {
 /// One plane of [`MaxPool2Bwd`]: every element of `dxp [h, w]` written once, row after row
 /// (no zero fill, no scattered stores): each window's gradient goes to its first maximum, the
-/// rest of it 0.
+/// rest of it 0; with `relu_input`, none where that maximum is not positive.
 fn pool_bwd_plane(
     xp: &[f32],
     dyp: &[f32],
     hw: (usize, usize),
+    relu_input: bool,
     dxp: &mut [std::mem::MaybeUninit<f32>],
 ) {
     let (h, w) = hw;
@@ -105,7 +118,7 @@ fn pool_bwd_plane(
             let eb = !ea & (b == m);
             let ec = !ea & !eb & (c2 == m);
             let ed = !ea & !eb & !ec;
-            let g = g[ox];
+            let g = if relu_input && m <= 0.0 { 0.0 } else { g[ox] };
             top[2 * ox].write(if ea { g } else { 0.0 });
             top[2 * ox + 1].write(if eb { g } else { 0.0 });
             bottom[2 * ox].write(if ec { g } else { 0.0 });
