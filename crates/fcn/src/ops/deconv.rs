@@ -295,4 +295,3 @@ impl CustomOp3 for DeconvBwd {
         Ok((CpuStorage::F32(out), Shape::from(len)))
     }
 }
-

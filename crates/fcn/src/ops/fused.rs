@@ -24,17 +24,9 @@ thread_local! {
     static COLS: RefCell<Vec<f32>> = const { RefCell::new(Vec::new()) };
 }
 
-/// A column buffer of `len` floats kept by the calling thread: its contents are whatever the
-/// last user left (im2col and the gemms overwrite it; zeroing a fresh one each call cost as
-/// much as a pass over the data).
+/// The calling thread's column buffer ([`super::with_kept`]): im2col and the gemms overwrite it.
 pub(crate) fn with_cols<R>(len: usize, f: impl FnOnce(&mut [f32]) -> R) -> R {
-    COLS.with(|c| {
-        let mut c = c.borrow_mut();
-        if c.len() < len {
-            c.resize(len, 0.0);
-        }
-        f(&mut c[..len])
-    })
+    super::with_kept(&COLS, len, f)
 }
 
 #[derive(Clone, Copy)]

@@ -40,7 +40,8 @@ pub mod pool;
 pub mod profile;
 pub mod winograd;
 
-use std::cell::Cell;
+use std::cell::{Cell, RefCell};
+use std::thread::LocalKey;
 
 use candle_core::{Module, Tensor};
 
@@ -48,6 +49,26 @@ use crate::error::Result;
 
 thread_local! {
     static FAST_CPU: Cell<bool> = const { Cell::new(true) };
+}
+
+/// A buffer of `len` floats kept in the calling thread's `key` from call to call, grown on
+/// demand: its contents are whatever the last user left (zeroing a fresh one each call cost as
+/// much as a pass over the data). A call nested in one on the same thread, as rayon's work
+/// stealing could make it, gets a fresh buffer.
+pub(crate) fn with_kept<R>(
+    key: &'static LocalKey<RefCell<Vec<f32>>>,
+    len: usize,
+    f: impl FnOnce(&mut [f32]) -> R,
+) -> R {
+    key.with(|b| match b.try_borrow_mut() {
+        Ok(mut b) => {
+            if b.len() < len {
+                b.resize(len, 0.0);
+            }
+            f(&mut b[..len])
+        }
+        Err(_) => f(&mut vec![0f32; len]),
+    })
 }
 
 /// Chooses between this module's CPU kernels (default) and candle's, for the calling thread.
@@ -79,38 +100,40 @@ pub fn conv2d_relu(x: &Tensor, w: &Tensor, b: &Tensor, padding: usize) -> Result
 /// off), so the convolution's backward skips its own pass over the full-size gradient.
 pub fn conv2d_relu_pool2(x: &Tensor, w: &Tensor, b: &Tensor, padding: usize) -> Result<Tensor> {
     if fast(x) {
-        let y = profile::timed("conv", || {
-            x.contiguous()?.apply_op3(
-                &w.contiguous()?,
-                &b.contiguous()?,
-                fused::ConvBiasAct {
-                    pad: padding,
-                    relu: true,
-                    masked_by_pool: true,
-                },
-            )
-        })?;
-        Ok(profile::timed("max pool", || {
-            y.apply_op1(pool::MaxPool2 { relu_input: true })
-        })?)
+        let op = fused::ConvBiasAct {
+            pad: padding,
+            relu: true,
+            masked_by_pool: true,
+        };
+        pool_op(&conv_op(x, w, b, op)?, true)
     } else {
         max_pool2(&conv2d_relu(x, w, b, padding)?)
     }
 }
 
+/// The fused convolution on CPU.
+fn conv_op(x: &Tensor, w: &Tensor, b: &Tensor, op: fused::ConvBiasAct) -> Result<Tensor> {
+    Ok(profile::timed("conv", || {
+        x.contiguous()?
+            .apply_op3(&w.contiguous()?, &b.contiguous()?, op)
+    })?)
+}
+
+/// The fused max pool on CPU.
+fn pool_op(x: &Tensor, relu_input: bool) -> Result<Tensor> {
+    Ok(profile::timed("max pool", || {
+        x.contiguous()?.apply_op1(pool::MaxPool2 { relu_input })
+    })?)
+}
+
 fn conv2d_act(x: &Tensor, w: &Tensor, b: &Tensor, padding: usize, relu: bool) -> Result<Tensor> {
     if fast(x) {
-        Ok(profile::timed("conv", || {
-            x.contiguous()?.apply_op3(
-                &w.contiguous()?,
-                &b.contiguous()?,
-                fused::ConvBiasAct {
-                    pad: padding,
-                    relu,
-                    masked_by_pool: false,
-                },
-            )
-        })?)
+        let op = fused::ConvBiasAct {
+            pad: padding,
+            relu,
+            masked_by_pool: false,
+        };
+        conv_op(x, w, b, op)
     } else {
         let y = add_bias(x.conv2d(w, padding, 1, 1, 1)?, b)?;
         if relu {
@@ -164,10 +187,7 @@ pub fn conv_transpose2d(
 /// 2×2 max pooling, stride 2 (odd trailing rows/columns are dropped).
 pub fn max_pool2(x: &Tensor) -> Result<Tensor> {
     if fast(x) {
-        Ok(profile::timed("max pool", || {
-            x.contiguous()?
-                .apply_op1(pool::MaxPool2 { relu_input: false })
-        })?)
+        pool_op(x, false)
     } else {
         max_pool2_generic(x)
     }
@@ -303,8 +323,9 @@ mod tests {
 
     #[test]
     fn conv_relu_pool_with_the_mask_in_the_pool_matches_candle() {
-        // Many windows cut off entirely by the ReLU (bias < 0), odd sizes, both conv paths.
-        for (n, c, o, h, w) in [(2, 3, 4, 9, 7), (1, 32, 32, 18, 21)] {
+        // Many windows cut off entirely by the ReLU (bias < 0), odd sizes, both conv paths
+        // (im2col, then Winograd: 32 channels and 2·15·17 tiles).
+        for (n, c, o, h, w) in [(2, 3, 4, 9, 7), (2, 32, 32, 29, 34)] {
             let (x, wt) = (var(&[n, c, h, w], 0.1), var(&[o, c, 3, 3], 0.7));
             let b = Var::from_tensor(&Tensor::full(-0.3f32, o, &Device::Cpu).unwrap()).unwrap();
             let [(ya, ga), (yb, gb)] = both(&[&x, &wt, &b], || {

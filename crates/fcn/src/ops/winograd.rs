@@ -92,20 +92,10 @@ thread_local! {
     static SCRATCH: RefCell<Vec<f32>> = const { RefCell::new(Vec::new()) };
 }
 
-/// A scratch buffer of `len` floats kept by the calling thread from call to call: zeroing a
-/// fresh one cost 1.2–1.7 ms a deep layer's weight gradient (10–20 MiB). Its contents are
-/// whatever the last user left. (A call nested in one, as rayon's work stealing could make
-/// it, gets a fresh buffer.)
+/// The calling thread's scratch buffer ([`super::with_kept`]): zeroing a fresh one cost
+/// 1.2–1.7 ms a deep layer's weight gradient (10–20 MiB).
 fn with_scratch<R>(len: usize, f: impl FnOnce(&mut [f32]) -> R) -> R {
-    SCRATCH.with(|s| match s.try_borrow_mut() {
-        Ok(mut s) => {
-            if s.len() < len {
-                s.resize(len, 0.0);
-            }
-            f(&mut s[..len])
-        }
-        Err(_) => f(&mut vec![0f32; len]),
-    })
+    super::with_kept(&SCRATCH, len, f)
 }
 
 #[derive(Clone, Copy)]
