@@ -425,6 +425,16 @@ fn guessed_between(skel: &Skeleton, a: u8, b: u8, base: Option<DVec3>) -> Option
     end(a, true).or_else(|| end(b, false))
 }
 
+/// The class of a joint rule's part list with the most points (the first on a tie).
+fn fullest(classes: &[u8], clouds: &PartClouds) -> u8 {
+    classes
+        .iter()
+        .copied()
+        .rev()
+        .max_by_key(|&c| clouds.part(c).len())
+        .expect("a joint's part list is not empty")
+}
+
 /// The index in [`JOINTS`] of the joint between the torso and limb part `class`.
 fn joint_above(class: u8) -> Option<usize> {
     JOINTS
@@ -644,8 +654,12 @@ pub fn estimate_joints(clouds: &PartClouds, skel: &Skeleton) -> Vec<Joint> {
                     }
                 } else {
                     let m = contact.iter().sum::<DVec3>() / contact.len() as f64;
-                    // Into the thinner of the two parts (the joint sits inside both).
-                    let (ca, cb) = (a[0], b[0]);
+                    // Into the thinner of the two parts (the joint sits inside both). Of the
+                    // neck's head and torso halves, the fuller of each pair: the far half of a
+                    // person seen side-on is a sliver, often not fitted at all, and the left
+                    // halves' missing fits had left the neck unmoved (22 mm nearer the camera
+                    // than with the right side far, README "Joints").
+                    let (ca, cb) = (fullest(a, clouds), fullest(b, clouds));
                     let (da, db) = (inward(skel, ca, m), inward(skel, cb, m));
                     let d = if da.length() < db.length() { da } else { db };
                     let contact_at = m + d;
@@ -977,6 +991,55 @@ mod tests {
             "{guess}"
         );
         assert_eq!(unseen[hl].confidence, GUESS_CONFIDENCE);
+    }
+
+    /// A person seen with only their left head and torso halves, and the same scene mirrored
+    /// left to right with only the right halves: the necks are mirror images. Until the
+    /// fifteenth session the neck's move into the body looked at the left halves' fits alone,
+    /// so the right-only neck stayed on the visible surface.
+    #[test]
+    fn a_neck_seen_from_either_side_is_placed_alike() {
+        // Head half above the torso half, 2 m away, left of the image's middle; each a
+        // vertical strip of points, touching at y = -0.3.
+        let strip = |x: f64, y0: f64, y1: f64| -> Vec<DVec3> {
+            (0..=40)
+                .flat_map(|i| {
+                    let y = y0 + (y1 - y0) * i as f64 / 40.0;
+                    (0..5).map(move |k| DVec3::new(x + 0.01 * k as f64, y, 2.0))
+                })
+                .collect()
+        };
+        let neck_of = |mirror: bool| {
+            let m = |p: DVec3| {
+                if mirror {
+                    p * DVec3::new(-1.0, 1.0, 1.0)
+                } else {
+                    p
+                }
+            };
+            let (head, torso) = if mirror { (2u8, 4u8) } else { (1, 3) };
+            let mut c = PartClouds {
+                parts: vec![vec![]; dataset::NUM_PARTS],
+                ..Default::default()
+            };
+            c.parts[head as usize - 1] = strip(0.1, -0.5, -0.3).into_iter().map(m).collect();
+            c.parts[torso as usize - 1] = strip(0.1, -0.29, 0.2).into_iter().map(m).collect();
+            let mut s = skeleton(&[
+                (head, m(DVec3::new(0.12, -0.4, 2.0)), DVec3::Y, 0.1),
+                (torso, m(DVec3::new(0.12, -0.05, 2.0)), DVec3::Y, 0.25),
+            ]);
+            for (class, n) in [(head, 205), (torso, 205)] {
+                let p = &mut s.parts[class as usize - 1];
+                (p.points, p.eigenvalues) = (n, Some([0.01, 0.0004, 0.0001]));
+            }
+            let out = estimate_joints(&c, &s);
+            out[joint_index("neck").unwrap()].position().unwrap()
+        };
+        let (left, right) = (neck_of(false), neck_of(true));
+        let mirrored = right * DVec3::new(-1.0, 1.0, 1.0);
+        assert!(left.distance(mirrored) < 1e-9, "{left} against {mirrored}");
+        // Moved off the visible surface (z = 2) into the body.
+        assert!(left.z > 2.02, "{left}");
     }
 
     /// The neck moves halfway to a point NECK_BELOW_HEAD under the head's centre, along up;
