@@ -228,5 +228,8 @@ fn run(cli: Cli) -> anyhow::Result<()> {
 }
 
 fn main() -> ExitCode {
+    // The network's buffers come and go every frame: keep freed memory instead of faulting
+    // fresh pages in again, as `fcn` does.
+    fcn::ops::tune_allocator();
     dataset::exit::finish::<pose::Error>(run(Cli::parse()))
 }
