@@ -11,7 +11,7 @@ use rayon::prelude::*;
 use crate::cloud::{part_clouds_of, CloudParams, Frame};
 use crate::error::{Error, Result};
 use crate::fit::{fit_parts, FitParams};
-use crate::joints::estimate_joints;
+use crate::joints::{centres_from_joints, estimate_joints};
 use crate::persons::{self, SplitParams};
 
 /// Medians in milliseconds.
@@ -130,17 +130,21 @@ pub fn frame_latency(
             })
             .collect::<Result<_>>()?;
         let t3 = Instant::now();
-        let fitted: Vec<_> = clouds
+        let mut fitted: Vec<_> = clouds
             .par_iter()
             .map(|c| fit_parts(c, &FitParams::default()))
             .collect();
         let t4 = Instant::now();
         let joints: Vec<_> = clouds
             .par_iter()
-            .zip(&fitted)
-            .map(|(c, skel)| estimate_joints(c, skel))
+            .zip(&mut fitted)
+            .map(|(c, skel)| {
+                let joints = estimate_joints(c, skel);
+                centres_from_joints(skel, &joints);
+                joints
+            })
             .collect();
-        std::hint::black_box(joints);
+        std::hint::black_box((joints, fitted));
         let t5 = Instant::now();
         people = found.len();
         let ms = |a: Instant, b: Instant| (b - a).as_secs_f64() * 1e3;

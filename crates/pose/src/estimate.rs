@@ -7,8 +7,8 @@ use serde::{Deserialize, Serialize};
 
 use crate::cloud::CloudParams;
 use crate::error::{Error, Result};
-use crate::fit::{fit_parts, FitParams, PartPose, Skeleton};
-use crate::joints::{estimate_joints, Joint};
+use crate::fit::{fit_parts, FitParams, Method, PartPose, Skeleton};
+use crate::joints::{centres_from_joints, estimate_joints, Joint};
 use crate::persons::{Person, SplitParams};
 use crate::source::{shown, Loaded, Source};
 
@@ -78,9 +78,13 @@ pub fn people_of(src: &Source, fr: &Loaded, opts: &Options) -> Result<Vec<Found>
     .into_par_iter()
     .map(|person| {
         let clouds = fr.person_clouds(meta, &person, &opts.cloud)?;
-        let skeleton = fit_parts(&clouds, &opts.fit);
+        let mut skeleton = fit_parts(&clouds, &opts.fit);
+        let joints = estimate_joints(&clouds, &skeleton);
+        if opts.fit.method == Method::Surface {
+            centres_from_joints(&mut skeleton, &joints);
+        }
         Ok(Found {
-            joints: estimate_joints(&clouds, &skeleton),
+            joints,
             skeleton,
             person,
         })

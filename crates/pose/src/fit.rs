@@ -29,7 +29,8 @@ pub enum Method {
     Plain,
     /// Robust, then the centre moved from the visible surface onto the part's axis: the
     /// camera sees only the near half of a limb, so its points' centroid lies nearer the camera
-    /// than the limb's centre (see [`surface_offset`]).
+    /// than the limb's centre (see [`surface_offset`]). Once the joints are placed, limb and
+    /// torso centres lean on them too (`joints::centres_from_joints`).
     #[default]
     Surface,
 }

@@ -741,6 +741,101 @@ pub fn estimate_joints(clouds: &PartClouds, skel: &Skeleton) -> Vec<Joint> {
     out
 }
 
+/// Each limb part's centre blended with the place its two joints imply: `share` of the way
+/// from the joint above to the joint below (where the generator's part centroid lies between
+/// its bones' heads, a median over the four calibration files' ground truth), taking `weight`
+/// of it. A limb's visible points miss what furniture, the image's edge or the body itself
+/// hides, and a lower leg's take in the foot, while its joints come from contacts, axis ends
+/// and far reaches. The weights are the best of 0–1 (steps of 0.125–0.25) for the median
+/// centre error over the calibration rows, ground-truth and predicted masks (README "Part
+/// centres"): lower legs 52.3 → 37.3 mm (ground truth) and 71.7 → 58.2 mm (predicted).
+pub const LIMB_CENTRES: [LimbCentre; 4] = [
+    LimbCentre {
+        classes: [5, 6],
+        joints: ["shoulder", "elbow"],
+        share: 0.42,
+        weight: 0.25,
+    },
+    LimbCentre {
+        classes: [7, 8],
+        joints: ["elbow", "wrist"],
+        share: 0.865,
+        weight: 0.5,
+    },
+    LimbCentre {
+        classes: [9, 10],
+        joints: ["hip", "knee"],
+        share: 0.515,
+        weight: 0.25,
+    },
+    LimbCentre {
+        classes: [11, 12],
+        joints: ["knee", "ankle"],
+        share: 0.695,
+        weight: 0.75,
+    },
+];
+
+/// A limb's left and right classes, the joints above and below it, and how its centre leans
+/// on them (see [`LIMB_CENTRES`]).
+#[derive(Debug, Clone, Copy)]
+pub struct LimbCentre {
+    pub classes: [u8; 2],
+    pub joints: [&'static str; 2],
+    pub share: f64,
+    pub weight: f64,
+}
+
+/// Where a torso half's centroid lies as a weighted mean of the shoulders and hips: its own
+/// side's shoulder and hip, then the other side's (least squares on the ground-truth joints of
+/// the four calibration files, 2,250 halves; median residual 15.5 mm). A torso half takes
+/// [`TORSO_CENTRE_WEIGHT`] of that place: the torso's boundaries with arms, thighs and the
+/// other half run anywhere clothes and the view put them, and one seen side-on is a sliver.
+pub const TORSO_HALF_FROM_JOINTS: [f64; 4] = [0.43, 0.40, 0.10, 0.07];
+
+/// The best of 0–1 (steps of 0.125–0.25) over the calibration rows (README "Part centres"):
+/// torso halves on the `room` seed's ground-truth masks 49.7 → 36.4 mm median, predicted
+/// 70.8 → 54.0 mm.
+pub const TORSO_CENTRE_WEIGHT: f64 = 0.75;
+
+/// Moves every fitted limb centre of `skel` toward the place its joints imply, as
+/// [`LIMB_CENTRES`] says, and each torso half's as [`TORSO_HALF_FROM_JOINTS`] says (the
+/// surface fit's last step; parts without all their joints stay).
+pub fn centres_from_joints(skel: &mut Skeleton, joints: &[Joint]) {
+    let at = |name: String| joints.iter().find(|j| j.name == name)?.position();
+    let mut lean = |class: u8, to: DVec3, weight: f64| {
+        let part = &mut skel.parts[class as usize - 1];
+        if let Some(c) = part.centre() {
+            part.centre = Some(c.lerp(to, weight).to_array());
+        }
+    };
+    for limb in &LIMB_CENTRES {
+        for (class, side) in limb.classes.into_iter().zip(["left", "right"]) {
+            if let [Some(a), Some(b)] = limb.joints.map(|j| at(format!("{j}_{side}"))) {
+                lean(class, a.lerp(b, limb.share), limb.weight);
+            }
+        }
+    }
+    // Classes 3 and 4 are the torso's left and right halves.
+    for (class, [side, other]) in [(3, ["left", "right"]), (4, ["right", "left"])] {
+        let named = [
+            ("shoulder", side),
+            ("hip", side),
+            ("shoulder", other),
+            ("hip", other),
+        ];
+        let found: Option<Vec<DVec3>> = named.iter().map(|(j, s)| at(format!("{j}_{s}"))).collect();
+        if let Some(found) = found {
+            let to = found
+                .iter()
+                .zip(TORSO_HALF_FROM_JOINTS)
+                .map(|(p, w)| *p * w)
+                .sum();
+            lean(class, to, TORSO_CENTRE_WEIGHT);
+        }
+    }
+}
+
 /// A wrist or ankle on the limb's points `pts`, from `base` (the elbow or knee) along `axis`
 /// (pointing down the limb): `share` of the way to the points' far reach, or `from_far` metres
 /// back from it where the base was only guessed; then pulled toward the far end's centroid
@@ -991,6 +1086,46 @@ mod tests {
             "{guess}"
         );
         assert_eq!(unseen[hl].confidence, GUESS_CONFIDENCE);
+    }
+
+    /// A lower leg's centre leans on its knee and ankle, a torso half's on the shoulders and
+    /// hips; a forearm without its wrist stays where its fit put it.
+    #[test]
+    fn part_centres_lean_on_their_joints() {
+        let fitted = DVec3::new(0.3, 0.4, 3.0);
+        let mut s = skeleton(&[
+            (11, fitted, DVec3::Y, 0.2),
+            (7, fitted, DVec3::Y, 0.12),
+            (3, fitted, DVec3::Y, 0.25),
+        ]);
+        let (knee, ankle) = (DVec3::new(0.2, 0.3, 3.1), DVec3::new(0.2, 0.7, 3.1));
+        let sl = DVec3::new(0.1, -0.4, 3.0);
+        let (hl, sr, hr) = (
+            sl + DVec3::Y * 0.5,
+            sl - DVec3::X * 0.3,
+            sl + DVec3::new(-0.2, 0.5, 0.0),
+        );
+        let joints: Vec<Joint> = [
+            ("knee_left", knee),
+            ("ankle_left", ankle),
+            ("elbow_left", knee),
+            ("shoulder_left", sl),
+            ("hip_left", hl),
+            ("shoulder_right", sr),
+            ("hip_right", hr),
+        ]
+        .iter()
+        .map(|&(n, at)| joint_at(n, at))
+        .collect();
+        centres_from_joints(&mut s, &joints);
+        let shin = LIMB_CENTRES[3];
+        let want = fitted.lerp(knee.lerp(ankle, shin.share), shin.weight);
+        assert!(s.part(11).centre().unwrap().distance(want) < 1e-12);
+        assert_eq!(s.part(7).centre(), Some(fitted));
+        let [a, b, c, d] = TORSO_HALF_FROM_JOINTS;
+        let to = sl * a + hl * b + sr * c + hr * d;
+        let want = fitted.lerp(to, TORSO_CENTRE_WEIGHT);
+        assert!(s.part(3).centre().unwrap().distance(want) < 1e-12);
     }
 
     /// A person seen with only their left head and torso halves, and the same scene mirrored

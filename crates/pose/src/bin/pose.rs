@@ -40,7 +40,7 @@ struct Common {
     #[command(flatten)]
     frames: fcn::infer::FrameArgs,
     /// Centre/axis estimator: surface (robust, then each centre moved from the visible surface
-    /// onto the part's axis), robust (reweighted MCD of the visible points) or plain (the
+    /// onto the part's axis, and limb and torso centres leaned on their joints), robust (reweighted MCD of the visible points) or plain (the
     /// thesis' mean and PCA).
     #[arg(long, default_value = "surface")]
     method: Method,
