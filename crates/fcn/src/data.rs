@@ -152,6 +152,56 @@ pub fn upsample_nearest<T: Copy>(
     out
 }
 
+/// How far (metres) a pixel's reading may lie from its block's nearest surface and still take
+/// that block's label when a prediction is upsampled by depth (see [`depth_guided_sources`]).
+pub const GUIDE_DEPTH_M: f32 = 0.1;
+
+/// For every pixel of a `width×height` depth image, the index of the `w×h` network cell whose
+/// label and scores it takes when a prediction made on [`Prep::image`]'s `k×k` blocks (the
+/// network's `labels`, one per cell) is brought back to full size
+/// ([`crate::resample::guided_cells`]: its own block, unless the labels around differ and its
+/// reading lies more than [`GUIDE_DEPTH_M`] from that block's nearest surface).
+pub fn depth_guided_sources(
+    depth: &[f32],
+    labels: &[u8],
+    w: usize,
+    h: usize,
+    k: usize,
+    width: usize,
+    height: usize,
+) -> Vec<u32> {
+    let cells = |n: usize, m: usize| -> Vec<usize> { (0..n).map(|u| (u / k).min(m - 1)).collect() };
+    let (cx, cy) = (cells(width, w), cells(height, h));
+    // Each block's nearest reading (0: none), as `Prep::image` picks it.
+    let mut near = vec![f32::INFINITY; w * h];
+    for (r, row) in depth.chunks_exact(width).take(h * k).enumerate() {
+        let near_row = &mut near[(r / k) * w..(r / k + 1) * w];
+        for (b, block) in near_row.iter_mut().zip(row.chunks_exact(k)) {
+            let m = block
+                .iter()
+                .fold(f32::INFINITY, |m, &d| if d > 0.0 { m.min(d) } else { m });
+            *b = b.min(m);
+        }
+    }
+    for b in &mut near {
+        if b.is_infinite() {
+            *b = 0.0;
+        }
+    }
+    crate::resample::guided_cells(depth, &cx, &cy, &near, labels, w)
+}
+
+/// `planes` planes of a `cells`-cell map gathered at `sources` (one cell index per output
+/// pixel, from [`depth_guided_sources`]).
+pub fn gather_cells<T: Copy>(v: &[T], planes: usize, cells: usize, sources: &[u32]) -> Vec<T> {
+    let mut out = Vec::with_capacity(planes * sources.len());
+    for p in 0..planes {
+        let plane = &v[p * cells..(p + 1) * cells];
+        out.extend(sources.iter().map(|&s| plane[s as usize]));
+    }
+    out
+}
+
 /// Parses an index range with the grammar every stage shares (`dataset::stats::parse_range`).
 pub fn parse_range(s: &str) -> Result<Range<usize>> {
     dataset::stats::parse_range(s).map_err(Error::Invalid)
@@ -555,6 +605,33 @@ impl Drop for Loader {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A person's edge inside a 4×4 block: the wall pixels of the block behind it take the
+    /// wall's cell beside it, the person's pixels and a pixel without a reading keep their own.
+    #[test]
+    fn depth_guided_upsampling_keeps_the_wall_behind_an_outline_off_the_person() {
+        // 12×8 pixels, 3×2 cells: the person (2 m) fills columns 0–5, the wall (5 m) the rest.
+        let (width, height, k) = (12, 8, 4);
+        let mut depth: Vec<f32> = (0..width * height)
+            .map(|i| if i % width < 6 { 2.0 } else { 5.0 })
+            .collect();
+        depth[6] = 0.0;
+        // Labels (person 3, wall 0) of the 3×2 cells.
+        let cells = [3u8, 3, 0, 3, 3, 0];
+        let src = depth_guided_sources(&depth, &cells, 3, 2, k, width, height);
+        let nearest = |i: usize| ((i / width) / k) * 3 + (i % width) / k;
+        for (i, &s) in src.iter().enumerate() {
+            let want = if i % width >= 6 && depth[i] > 0.0 {
+                // Columns 6 and 7 lie in the person's cell; the wall's is the next one over.
+                ((i / width) / k) * 3 + 2
+            } else {
+                nearest(i)
+            };
+            assert_eq!(s as usize, want, "pixel {i}");
+        }
+        let labels = gather_cells(&cells, 1, 6, &src);
+        assert_eq!(&labels[..width], &[3, 3, 3, 3, 3, 3, 3, 0, 0, 0, 0, 0]);
+    }
 
     #[test]
     fn no_reading_is_its_own_input_value_never_wins_a_block_and_weighs_nothing() {

@@ -11,7 +11,7 @@ use dataset::{
 };
 
 use crate::checkpoint::Checkpoint;
-use crate::data::{upsample_nearest, Prep};
+use crate::data::{depth_guided_sources, gather_cells, Prep};
 use crate::error::{Error, Result};
 use crate::model::Model;
 use crate::resample::Resampler;
@@ -163,7 +163,8 @@ impl Predictor {
     }
 
     /// Segments `n` depth images of `width`×`height` (raw metres, row-major, concatenated; 0 =
-    /// no reading). The model runs at its training scale; results are upsampled (nearest) to
+    /// no reading). The model runs at its training scale; results are upsampled by depth (each
+    /// pixel from the network cell of its own surface, [`depth_guided_sources`]) to
     /// full size, and pixels without a reading are labelled 0. This assumes the images come
     /// from the model's training camera; see [`Predictor::predict_camera`] for any camera.
     pub fn predict(
@@ -191,19 +192,19 @@ impl Predictor {
             );
         }
         let (small, q) = self.run(input, n, w, h, with_prob)?;
+        // Each pixel takes the cell of its own depth (see `depth_guided_sources`).
+        let sources: Vec<Vec<u32>> = (0..n)
+            .map(|i| {
+                let frame = &depth[i * px..(i + 1) * px];
+                let cells = &small[i * w * h..(i + 1) * w * h];
+                depth_guided_sources(frame, cells, w, h, prep.factor, width, height)
+            })
+            .collect();
         let up = |v: &[u8], planes: usize| {
             let per = planes * w * h;
             let mut out = Vec::with_capacity(n * planes * px);
-            for i in 0..n {
-                out.extend(upsample_nearest(
-                    &v[i * per..(i + 1) * per],
-                    planes,
-                    w,
-                    h,
-                    prep.factor,
-                    width,
-                    height,
-                ));
+            for (i, src) in sources.iter().enumerate() {
+                out.extend(gather_cells(&v[i * per..(i + 1) * per], planes, w * h, src));
             }
             out
         };
@@ -330,16 +331,27 @@ impl Predictor {
             ..self.checkpoint.config.prep()
         };
         let mut input = Vec::with_capacity(n * w * h);
+        let mut grids = Vec::with_capacity(n);
         for i in 0..n {
             let d = r.depth(&depth[i * px..(i + 1) * px]);
             input.extend(prep.image(&d, None, w, h).0);
+            grids.push(d);
         }
         let (small, q) = self.run(input, n, w, h, with_prob)?;
+        // Each pixel takes the cell of its own surface, as in `predict`.
+        let sources: Vec<Vec<u32>> = grids
+            .iter()
+            .enumerate()
+            .map(|(i, d)| {
+                let cells = &small[i * w * h..(i + 1) * w * h];
+                r.back_sources(&depth[i * px..(i + 1) * px], d, cells)
+            })
+            .collect();
         let back = |v: &[u8], planes: usize| {
             let per = planes * w * h;
             let mut out = Vec::with_capacity(n * planes * px);
-            for i in 0..n {
-                out.extend(r.back(&v[i * per..(i + 1) * per], planes));
+            for (i, src) in sources.iter().enumerate() {
+                out.extend(gather_cells(&v[i * per..(i + 1) * per], planes, w * h, src));
             }
             out
         };
