@@ -750,31 +750,20 @@ pub fn estimate_joints(clouds: &PartClouds, skel: &Skeleton) -> Vec<Joint> {
 /// centre error over the calibration rows, ground-truth and predicted masks (README "Part
 /// centres"): lower legs 52.3 → 37.3 mm (ground truth) and 71.7 → 58.2 mm (predicted).
 pub const LIMB_CENTRES: [LimbCentre; 4] = [
-    LimbCentre {
-        classes: [5, 6],
-        joints: ["shoulder", "elbow"],
-        share: 0.42,
-        weight: 0.25,
-    },
-    LimbCentre {
-        classes: [7, 8],
-        joints: ["elbow", "wrist"],
-        share: 0.865,
-        weight: 0.5,
-    },
-    LimbCentre {
-        classes: [9, 10],
-        joints: ["hip", "knee"],
-        share: 0.515,
-        weight: 0.25,
-    },
-    LimbCentre {
-        classes: [11, 12],
-        joints: ["knee", "ankle"],
-        share: 0.695,
-        weight: 0.75,
-    },
+    limb([5, 6], ["shoulder", "elbow"], 0.42, 0.25),
+    limb([7, 8], ["elbow", "wrist"], 0.865, 0.5),
+    limb([9, 10], ["hip", "knee"], 0.515, 0.25),
+    limb([11, 12], ["knee", "ankle"], 0.695, 0.75),
 ];
+
+const fn limb(classes: [u8; 2], joints: [&'static str; 2], share: f64, weight: f64) -> LimbCentre {
+    LimbCentre {
+        classes,
+        joints,
+        share,
+        weight,
+    }
+}
 
 /// A limb's left and right classes, the joints above and below it, and how its centre leans
 /// on them (see [`LIMB_CENTRES`]).
