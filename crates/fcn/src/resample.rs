@@ -13,7 +13,9 @@
 //!   a 0 = no-reading pixel never wins over a reading; 0 only where none of them reads); a cell
 //!   no frame pixel falls in (the frame is coarser than the network) takes the frame pixel under
 //!   its centre;
-//! * label of a frame pixel = the label of its cell.
+//! * label of a frame pixel = the label of its cell, or, where the cells around carry other
+//!   labels and the pixel's reading lies far from its cell's depth, of the neighbouring cell
+//!   nearest that reading ([`guided_cells`]).
 //!
 //! For the model's own camera at factor k this is exactly the k×k blocks of [`crate::data::Prep`]
 //! (with min-of-valid instead of plain block-min).
