@@ -89,6 +89,31 @@ impl Prep {
         (width / self.factor, height / self.factor)
     }
 
+    /// Per `k×k` block (row-major, `w/k × h/k`), the index in `depth` of its nearest reading:
+    /// the pixel the network sees for the block, and whose label it learns. A hole (0) never
+    /// wins over a reading; a block with none gives its first pixel.
+    pub fn nearest_in_blocks(&self, depth: &[f32], width: usize, height: usize) -> Vec<usize> {
+        let k = self.factor;
+        let (w, h) = self.size(width, height);
+        let mut out = Vec::with_capacity(w * h);
+        for r in 0..h {
+            for c in 0..w {
+                let mut best = (f32::INFINITY, (r * k) * width + c * k);
+                for dy in 0..k {
+                    let row = (r * k + dy) * width + c * k;
+                    for dx in 0..k {
+                        let d = depth[row + dx];
+                        if d > 0.0 && d < best.0 {
+                            best = (d, row + dx);
+                        }
+                    }
+                }
+                out.push(best.1);
+            }
+        }
+        out
+    }
+
     /// Downscales one image (the nearest reading of each block and the label of that pixel; a
     /// block with no reading at all stays 0, "no reading") and normalises the depth.
     /// Returns the normalised input and the labels, both `w/k × h/k`.
@@ -99,29 +124,9 @@ impl Prep {
         width: usize,
         height: usize,
     ) -> (Vec<f32>, Vec<u8>) {
-        let k = self.factor;
-        let (w, h) = self.size(width, height);
-        let mut x = Vec::with_capacity(w * h);
-        let mut y = Vec::with_capacity(if label.is_some() { w * h } else { 0 });
-        for r in 0..h {
-            for c in 0..w {
-                let mut best = (f32::INFINITY, (r * k) * width + c * k);
-                for dy in 0..k {
-                    let row = (r * k + dy) * width + c * k;
-                    for dx in 0..k {
-                        let d = depth[row + dx];
-                        // A hole (0) never wins over a reading.
-                        if d > 0.0 && d < best.0 {
-                            best = (d, row + dx);
-                        }
-                    }
-                }
-                x.push(self.norm.apply(depth[best.1]));
-                if let Some(l) = label {
-                    y.push(l[best.1]);
-                }
-            }
-        }
+        let nearest = self.nearest_in_blocks(depth, width, height);
+        let x = nearest.iter().map(|&i| self.norm.apply(depth[i])).collect();
+        let y = label.map_or_else(Vec::new, |l| nearest.iter().map(|&i| l[i]).collect());
         (x, y)
     }
 }
@@ -157,12 +162,15 @@ pub fn upsample_nearest<T: Copy>(
 pub const GUIDE_DEPTH_M: f32 = 0.1;
 
 /// For every pixel of a `width×height` depth image, the index of the `w×h` network cell whose
-/// label and scores it takes when a prediction made on [`Prep::image`]'s `k×k` blocks (the
-/// network's `labels`, one per cell) is brought back to full size
-/// ([`crate::resample::guided_cells`]: its own block, unless the labels around differ and its
-/// reading lies more than [`GUIDE_DEPTH_M`] from that block's nearest surface).
+/// label and scores it takes when a prediction made on `k×k` blocks (the network's `labels`,
+/// one per cell; `nearest`, each block's pixel from [`Prep::nearest_in_blocks`]) is brought
+/// back to full size ([`crate::resample::guided_cells`]: its own block, unless the labels
+/// around differ and its reading lies more than [`GUIDE_DEPTH_M`] from that block's nearest
+/// surface).
+#[allow(clippy::too_many_arguments)]
 pub fn depth_guided_sources(
     depth: &[f32],
+    nearest: &[usize],
     labels: &[u8],
     w: usize,
     h: usize,
@@ -172,22 +180,11 @@ pub fn depth_guided_sources(
 ) -> Vec<u32> {
     let cells = |n: usize, m: usize| -> Vec<usize> { (0..n).map(|u| (u / k).min(m - 1)).collect() };
     let (cx, cy) = (cells(width, w), cells(height, h));
-    // Each block's nearest reading (0: none), as `Prep::image` picks it.
-    let mut near = vec![f32::INFINITY; w * h];
-    for (r, row) in depth.chunks_exact(width).take(h * k).enumerate() {
-        let near_row = &mut near[(r / k) * w..(r / k + 1) * w];
-        for (b, block) in near_row.iter_mut().zip(row.chunks_exact(k)) {
-            let m = block
-                .iter()
-                .fold(f32::INFINITY, |m, &d| if d > 0.0 { m.min(d) } else { m });
-            *b = b.min(m);
-        }
-    }
-    for b in &mut near {
-        if b.is_infinite() {
-            *b = 0.0;
-        }
-    }
+    // Each block's nearest reading (0: none).
+    let near: Vec<f32> = nearest
+        .iter()
+        .map(|&i| if depth[i] > 0.0 { depth[i] } else { 0.0 })
+        .collect();
     crate::resample::guided_cells(depth, &cx, &cy, &near, labels, w)
 }
 
@@ -618,7 +615,12 @@ mod tests {
         depth[6] = 0.0;
         // Labels (person 3, wall 0) of the 3×2 cells.
         let cells = [3u8, 3, 0, 3, 3, 0];
-        let src = depth_guided_sources(&depth, &cells, 3, 2, k, width, height);
+        let prep = Prep {
+            factor: k,
+            norm: Normalisation::from_max_depth(10.0),
+        };
+        let nearest = prep.nearest_in_blocks(&depth, width, height);
+        let src = depth_guided_sources(&depth, &nearest, &cells, 3, 2, k, width, height);
         let nearest = |i: usize| ((i / width) / k) * 3 + (i % width) / k;
         for (i, &s) in src.iter().enumerate() {
             let want = if i % width >= 6 && depth[i] > 0.0 {

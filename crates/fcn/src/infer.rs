@@ -185,19 +185,22 @@ impl Predictor {
         }
         let px = width * height;
         let mut input = Vec::with_capacity(n * w * h);
-        for i in 0..n {
-            input.extend(
-                prep.image(&depth[i * px..(i + 1) * px], None, width, height)
-                    .0,
-            );
+        let mut nearest = Vec::with_capacity(n);
+        for frame in depth.chunks_exact(px).take(n) {
+            // As `Prep::image`, keeping each block's pixel for the way back.
+            let idx = prep.nearest_in_blocks(frame, width, height);
+            input.extend(idx.iter().map(|&j| prep.norm.apply(frame[j])));
+            nearest.push(idx);
         }
         let (small, q) = self.run(input, n, w, h, with_prob)?;
         // Each pixel takes the cell of its own depth (see `depth_guided_sources`).
-        let sources: Vec<Vec<u32>> = (0..n)
-            .map(|i| {
+        let sources: Vec<Vec<u32>> = nearest
+            .iter()
+            .enumerate()
+            .map(|(i, idx)| {
                 let frame = &depth[i * px..(i + 1) * px];
                 let cells = &small[i * w * h..(i + 1) * w * h];
-                depth_guided_sources(frame, cells, w, h, prep.factor, width, height)
+                depth_guided_sources(frame, idx, cells, w, h, prep.factor, width, height)
             })
             .collect();
         let up = |v: &[u8], planes: usize| {

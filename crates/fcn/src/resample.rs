@@ -172,27 +172,6 @@ impl Resampler {
         )
     }
 
-    /// Network-grid maps (`planes` planes, e.g. labels or probabilities) back at the frame's
-    /// pixels: each pixel takes its cell's value (no depth guide; see
-    /// [`Resampler::back_sources`]).
-    pub fn back<T: Copy>(&self, net: &[T], planes: usize) -> Vec<T> {
-        let np = self.net_width * self.net_height;
-        assert_eq!(
-            net.len(),
-            planes * np,
-            "one value per network pixel and plane"
-        );
-        let mut out = Vec::with_capacity(planes * self.width * self.height);
-        for p in 0..planes {
-            let plane = &net[p * np..(p + 1) * np];
-            for &cy in &self.y.cell {
-                let row = &plane[cy * self.net_width..(cy + 1) * self.net_width];
-                out.extend(self.x.cell.iter().map(|&cx| row[cx]));
-            }
-        }
-        out
-    }
-
     /// One line for the user: what happens to frames of this size.
     pub fn describe(&self) -> String {
         format!(
@@ -320,8 +299,10 @@ mod tests {
         // Non-integer ratio and a coarser frame: every frame pixel's label is its cell's.
         for (w, fx, nfx) in [(50usize, 30.0, 17.0), (20, 10.0, 25.0)] {
             let r = Resampler::new(w, w, &k(fx, w, w), nfx, nfx).unwrap();
-            let labels: Vec<u32> = (0..r.net_width * r.net_height).map(|i| i as u32).collect();
-            let back = r.back(&labels, 1);
+            // One label everywhere: no depth guide, every pixel keeps the cell it fed.
+            let labels = vec![0u8; r.net_width * r.net_height];
+            let d = vec![2.0f32; w * w];
+            let back = r.back_sources(&d, &r.depth(&d), &labels);
             for v in 0..w {
                 for u in 0..w {
                     let c = back[v * w + u] as usize;
