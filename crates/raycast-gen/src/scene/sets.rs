@@ -502,11 +502,43 @@ impl SetDef {
     pub fn to_json(&self) -> String {
         serde_json::to_string(self).expect("plain data")
     }
+
+    /// The set as TOML, in the form `--config` reads: a preset written out to start a custom
+    /// set from. Goes through JSON so that f32 fields print as written (0.7, not
+    /// 0.699999988079071); fields left unset are left out.
+    pub fn to_toml(&self) -> String {
+        fn drop_nulls(v: &mut serde_json::Value) {
+            if let serde_json::Value::Object(m) = v {
+                m.retain(|_, x| !x.is_null());
+                m.values_mut().for_each(drop_nulls);
+            }
+        }
+        let mut v: serde_json::Value = serde_json::from_str(&self.to_json()).expect("plain data");
+        drop_nulls(&mut v);
+        toml::to_string(&v).expect("a set is a table of numbers, strings and tables")
+    }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn every_preset_written_as_toml_reads_back_unchanged() {
+        for name in ["1", "2", "3", "4", "room", "room-tof", "room-people"] {
+            let set = SetDef::preset_named(name).unwrap();
+            let text = set.to_toml();
+            let back: SetDef =
+                toml::from_str(&text).unwrap_or_else(|e| panic!("{name}: {e}\n{text}"));
+            assert_eq!(back, set, "{name}");
+            // f32 fields print as written, not as their f64 widening (0.699999988079071).
+            let longest_fraction = text
+                .split(|c: char| !(c.is_ascii_digit() || c == '.'))
+                .filter_map(|t| t.split_once('.').map(|(_, f)| f.len()))
+                .max();
+            assert!(longest_fraction <= Some(4), "{name}: f32 noise in\n{text}");
+        }
+    }
 
     #[test]
     fn every_preset_is_valid_and_round_trips_through_json() {

@@ -148,6 +148,10 @@ pub struct GenerateArgs {
     /// Worker threads (default: all cores).
     #[arg(long)]
     pub threads: Option<usize>,
+    /// Print the set definition (the preset or --config, after --sensor, --width and
+    /// --height) as TOML and exit: a starting point for a custom set's --config.
+    #[arg(long)]
+    pub print_config: bool,
     /// Overwrite an existing output file.
     #[arg(long)]
     pub force: bool,

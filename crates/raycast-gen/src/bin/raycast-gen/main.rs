@@ -34,6 +34,10 @@ fn bar(total: usize, what: &str) -> ProgressBar {
 
 fn generate(a: GenerateArgs) -> Result<()> {
     let set = SetDef::resolve(&a.set, a.config.as_deref(), a.sensor, a.width, a.height)?;
+    if a.print_config {
+        print!("{}", set.to_toml());
+        return Ok(());
+    }
     let shard = match &a.shard {
         Some(s) => s.parse::<Shard>()?,
         None => Shard::from_env()?,
