@@ -10,7 +10,7 @@ use super::model::HumanModel;
 
 /// Thickness ranges per region, metres: a shirt or jacket on the torso and upper arms,
 /// trousers or a skirt on the legs, sleeves on the forearms, shoes on the feet (part of the
-/// lower legs), nothing on the head. Our choice, from the look of ordinary clothes.
+/// lower legs), nothing on the head or the hands. Our choice, from the look of ordinary clothes.
 const TORSO: (f32, f32) = (0.005, 0.05);
 const UPPER_ARM: (f32, f32) = (0.0, 0.035);
 const LOWER_ARM: (f32, f32) = (0.0, 0.02);
@@ -42,8 +42,12 @@ impl Clothing {
         Self { thickness_m: t }
     }
 
-    /// Pushes each vertex out along its area-weighted normal by its part's thickness.
+    /// Pushes each vertex out along its area-weighted normal by its part's thickness, less the
+    /// share of its skinning on the hands' bones: sleeves end at the wrist. (A forearm's
+    /// thickness once swelled the hand and fingers too, into mittens up to 4 cm thicker than
+    /// the hand, which real frames do not show.)
     pub fn apply(&self, model: &HumanModel, vertices: &mut [Vec3]) {
+        let on_hand: Vec<bool> = model.joint_names.iter().map(|n| is_hand_bone(n)).collect();
         let mut normals = vec![Vec3::ZERO; vertices.len()];
         for t in &model.triangles {
             let [a, b, c] = t.map(|i| vertices[i as usize]);
@@ -53,9 +57,69 @@ impl Clothing {
                 normals[i as usize] += n;
             }
         }
-        for ((v, n), &part) in vertices.iter_mut().zip(&normals).zip(&model.vertex_part) {
-            let d = self.thickness_m[(part as usize).min(dataset::NUM_CLASSES - 1)];
+        for (i, (v, n)) in vertices.iter_mut().zip(&normals).enumerate() {
+            let part = model.vertex_part[i] as usize;
+            let hand: f32 = (model.joints4[i].iter().zip(&model.weights4[i]))
+                .filter(|(j, _)| on_hand.get(**j as usize).copied().unwrap_or(false))
+                .map(|(_, w)| *w)
+                .sum();
+            let d =
+                self.thickness_m[part.min(dataset::NUM_CLASSES - 1)] * (1.0 - hand.clamp(0.0, 1.0));
             *v += n.normalize_or_zero() * d;
         }
+    }
+}
+
+/// The hand's bones in MakeHuman's `game_engine` rig: the hand and the fingers' three bones.
+fn is_hand_bone(name: &str) -> bool {
+    name.starts_with("hand_")
+        || ["thumb_", "index_", "middle_", "ring_", "pinky_"]
+            .iter()
+            .any(|f| name.starts_with(f))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sleeves_end_at_the_wrist_and_hands_stay_bare() {
+        let model = HumanModel::default_human().unwrap();
+        let mut cloth = Clothing {
+            thickness_m: [0.0; dataset::NUM_CLASSES],
+        };
+        cloth.thickness_m[7] = 0.02;
+        cloth.thickness_m[8] = 0.02;
+        let mut v = model.positions.clone();
+        cloth.apply(&model, &mut v);
+        let hand_share = |i: usize| -> f32 {
+            (model.joints4[i].iter().zip(&model.weights4[i]))
+                .filter(|(j, _)| is_hand_bone(&model.joint_names[**j as usize]))
+                .map(|(_, w)| *w)
+                .sum()
+        };
+        let (mut hands, mut sleeves) = (0, 0);
+        for (i, (a, b)) in model.positions.iter().zip(&v).enumerate() {
+            let moved = a.distance(*b);
+            let part = model.vertex_part[i];
+            let share = hand_share(i).clamp(0.0, 1.0);
+            // Only the forearm class is dressed here, less its hand share.
+            let want = if part == 7 || part == 8 {
+                0.02 * (1.0 - share)
+            } else {
+                0.0
+            };
+            assert!(
+                (moved - want).abs() < 1e-5,
+                "vertex {i} of part {part} (hand {share}) moved {moved} m"
+            );
+            hands += usize::from(share > 0.999);
+            sleeves += usize::from((part == 7 || part == 8) && share < 1e-3);
+        }
+        // Both hands and both forearms are well represented in the mesh.
+        assert!(
+            hands > 500 && sleeves > 100,
+            "{hands} hand, {sleeves} sleeve vertices"
+        );
     }
 }
