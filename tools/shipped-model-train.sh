@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Trains the shipped model (assets/models/room-skip) on the data of tools/shipped-model-data.sh.
-# Usage: tools/shipped-model-train.sh DATA_DIR OUT_DIR [1|2|3|4|5 EPOCH|6 EPOCH|7 EPOCH]
+# Usage: tools/shipped-model-train.sh DATA_DIR OUT_DIR [1|2|3|4|5 EPOCH|6 EPOCH|7 EPOCH|8 EPOCH]
 #   stage 1: 5 epochs from scratch on the stage-1 data (65 min on 2 CPU cores).
 #   stage 2: continues OUT_DIR (the stage-1 checkpoint) on the stage-2 data plus sets 1–4 at
 #            half the learning rate, keeping every epoch in OUT_DIR/epoch-N (epochs 6–7).
@@ -15,8 +15,14 @@
 #   stage 7 E: one epoch (E = 24, 25, ...) like stage 5 (fresh data of
 #            `shipped-model-data.sh DIR 5 E`, mirrored) at 5e-5, continuing epoch E-1
 #            (the first continues stage 5's epoch 23).
+#   stage 8 E: one epoch (E = 24, 25, 26) at 5e-5 on the fresh data of
+#            `shipped-model-data.sh DIR 5 $((E + 4))` (seeds no epoch saw before), made by the
+#            generator with bare hands (sixteenth session), mirrored, validated on the stage-3
+#            validation files made by that generator; continuing epoch E-1, the first from a
+#            copy of the epoch-23 model directory (no optimiser state: AdamW's moments start
+#            afresh). The shipped weights are epoch 26.
 set -euo pipefail
-usage="usage: tools/shipped-model-train.sh DATA_DIR OUT_DIR [1|2|3|4|5 EPOCH|6 EPOCH|7 EPOCH]"
+usage="usage: tools/shipped-model-train.sh DATA_DIR OUT_DIR [1|2|3|4|5 EPOCH|6 EPOCH|7 EPOCH|8 EPOCH]"
 data=${1:?$usage}
 out=${2:?$usage}
 stage=${3:-3}
@@ -40,6 +46,13 @@ elif [ "$stage" = 5 ] || [ "$stage" = 7 ]; then
   [ "$stage" = 7 ] && lr=5e-5
   d="$data/train5-e$e"
   "$fcn" train --resume --keep-epochs --mirror --epochs "$e" --lr $lr \
+    --data "$d"-room-people.h5 "$d"-room.h5 "$d"-room-tof.h5 "$d"-1.h5 "$d"-2.h5 "$d"-3.h5 "$d"-4.h5 \
+    --val-data "$data"/val3-room.h5 "$data"/val3-room-people.h5 \
+    --arch skip --out "$out"
+elif [ "$stage" = 8 ]; then
+  e=${4:?stage 8 needs the epoch}
+  d="$data/train5-e$((e + 4))"
+  "$fcn" train --resume --keep-epochs --mirror --epochs "$e" --lr 5e-5 \
     --data "$d"-room-people.h5 "$d"-room.h5 "$d"-room-tof.h5 "$d"-1.h5 "$d"-2.h5 "$d"-3.h5 "$d"-4.h5 \
     --val-data "$data"/val3-room.h5 "$data"/val3-room-people.h5 \
     --arch skip --out "$out"
