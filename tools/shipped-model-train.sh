@@ -39,20 +39,15 @@ elif [ "$stage" = 2 ]; then
     --data "$data"/train2-room-people.h5 "$data"/train2-room.h5 "$data"/train2-room-tof.h5 "${thesis[@]}" \
     --val-data "$data"/val2-room.h5 "$data"/val2-room-people.h5 \
     --arch skip --out "$out"
-elif [ "$stage" = 5 ] || [ "$stage" = 7 ]; then
+elif [ "$stage" = 5 ] || [ "$stage" = 7 ] || [ "$stage" = 8 ]; then
   e=${4:?stage $stage needs the epoch}
   lr=2e-4
   [ "$e" -gt 18 ] && lr=1e-4
-  [ "$stage" = 7 ] && lr=5e-5
+  [ "$stage" != 5 ] && lr=5e-5
   d="$data/train5-e$e"
+  # Stage 8 branches from epoch 23 again, on the data of epochs no run has used.
+  [ "$stage" = 8 ] && d="$data/train5-e$((e + 4))"
   "$fcn" train --resume --keep-epochs --mirror --epochs "$e" --lr $lr \
-    --data "$d"-room-people.h5 "$d"-room.h5 "$d"-room-tof.h5 "$d"-1.h5 "$d"-2.h5 "$d"-3.h5 "$d"-4.h5 \
-    --val-data "$data"/val3-room.h5 "$data"/val3-room-people.h5 \
-    --arch skip --out "$out"
-elif [ "$stage" = 8 ]; then
-  e=${4:?stage 8 needs the epoch}
-  d="$data/train5-e$((e + 4))"
-  "$fcn" train --resume --keep-epochs --mirror --epochs "$e" --lr 5e-5 \
     --data "$d"-room-people.h5 "$d"-room.h5 "$d"-room-tof.h5 "$d"-1.h5 "$d"-2.h5 "$d"-3.h5 "$d"-4.h5 \
     --val-data "$data"/val3-room.h5 "$data"/val3-room-people.h5 \
     --arch skip --out "$out"

@@ -47,7 +47,7 @@ impl Clothing {
     /// thickness once swelled the hand and fingers too, into mittens up to 4 cm thicker than
     /// the hand, which real frames do not show.)
     pub fn apply(&self, model: &HumanModel, vertices: &mut [Vec3]) {
-        let on_hand: Vec<bool> = model.joint_names.iter().map(|n| is_hand_bone(n)).collect();
+        let hand = hand_shares(model);
         let mut normals = vec![Vec3::ZERO; vertices.len()];
         for t in &model.triangles {
             let [a, b, c] = t.map(|i| vertices[i as usize]);
@@ -57,17 +57,35 @@ impl Clothing {
                 normals[i as usize] += n;
             }
         }
-        for (i, (v, n)) in vertices.iter_mut().zip(&normals).enumerate() {
-            let part = model.vertex_part[i] as usize;
-            let hand: f32 = (model.joints4[i].iter().zip(&model.weights4[i]))
-                .filter(|(j, _)| on_hand.get(**j as usize).copied().unwrap_or(false))
-                .map(|(_, w)| *w)
-                .sum();
-            let d =
-                self.thickness_m[part.min(dataset::NUM_CLASSES - 1)] * (1.0 - hand.clamp(0.0, 1.0));
+        for (((v, n), &part), h) in vertices
+            .iter_mut()
+            .zip(&normals)
+            .zip(&model.vertex_part)
+            .zip(hand)
+        {
+            let d = self.thickness_m[(part as usize).min(dataset::NUM_CLASSES - 1)] * (1.0 - h);
             *v += n.normalize_or_zero() * d;
         }
     }
+}
+
+/// Each vertex's skinning share on the hand's bones, 0–1.
+fn hand_shares(model: &HumanModel) -> Vec<f32> {
+    let on_hand: Vec<bool> = model.joint_names.iter().map(|n| is_hand_bone(n)).collect();
+    model
+        .joints4
+        .iter()
+        .zip(&model.weights4)
+        .map(|(js, ws)| {
+            let share: f32 = js
+                .iter()
+                .zip(ws)
+                .filter(|(j, _)| on_hand.get(**j as usize).copied().unwrap_or(false))
+                .map(|(_, w)| *w)
+                .sum();
+            share.clamp(0.0, 1.0)
+        })
+        .collect()
 }
 
 /// The hand's bones in MakeHuman's `game_engine` rig: the hand and the fingers' three bones.
@@ -92,17 +110,12 @@ mod tests {
         cloth.thickness_m[8] = 0.02;
         let mut v = model.positions.clone();
         cloth.apply(&model, &mut v);
-        let hand_share = |i: usize| -> f32 {
-            (model.joints4[i].iter().zip(&model.weights4[i]))
-                .filter(|(j, _)| is_hand_bone(&model.joint_names[**j as usize]))
-                .map(|(_, w)| *w)
-                .sum()
-        };
+        let shares = hand_shares(&model);
         let (mut hands, mut sleeves) = (0, 0);
         for (i, (a, b)) in model.positions.iter().zip(&v).enumerate() {
             let moved = a.distance(*b);
             let part = model.vertex_part[i];
-            let share = hand_share(i).clamp(0.0, 1.0);
+            let share = shares[i];
             // Only the forearm class is dressed here, less its hand share.
             let want = if part == 7 || part == 8 {
                 0.02 * (1.0 - share)
