@@ -11,7 +11,7 @@ use rayon::prelude::*;
 use crate::cloud::{part_clouds_of, CloudParams, Frame};
 use crate::error::{Error, Result};
 use crate::fit::{fit_parts, FitParams};
-use crate::joints::{centres_from_joints, estimate_joints};
+use crate::joints::{estimate_joints, surface_centres};
 use crate::persons::{self, SplitParams};
 
 /// Medians in milliseconds.
@@ -140,7 +140,7 @@ pub fn frame_latency(
             .zip(&mut fitted)
             .map(|(c, skel)| {
                 let joints = estimate_joints(c, skel);
-                centres_from_joints(skel, &joints);
+                surface_centres(skel, &joints);
                 joints
             })
             .collect();

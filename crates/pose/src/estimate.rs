@@ -8,7 +8,7 @@ use serde::{Deserialize, Serialize};
 use crate::cloud::CloudParams;
 use crate::error::{Error, Result};
 use crate::fit::{fit_parts, FitParams, Method, PartPose, Skeleton};
-use crate::joints::{centres_from_joints, estimate_joints, Joint};
+use crate::joints::{estimate_joints, surface_centres, Joint};
 use crate::persons::{Person, SplitParams};
 use crate::source::{shown, Loaded, Source};
 
@@ -81,7 +81,7 @@ pub fn people_of(src: &Source, fr: &Loaded, opts: &Options) -> Result<Vec<Found>
         let mut skeleton = fit_parts(&clouds, &opts.fit);
         let joints = estimate_joints(&clouds, &skeleton);
         if opts.fit.method == Method::Surface {
-            centres_from_joints(&mut skeleton, &joints);
+            surface_centres(&mut skeleton, &joints);
         }
         Ok(Found {
             joints,

@@ -30,7 +30,8 @@ pub enum Method {
     /// Robust, then the centre moved from the visible surface onto the part's axis: the
     /// camera sees only the near half of a limb, so its points' centroid lies nearer the camera
     /// than the limb's centre (see [`surface_offset`]). Once the joints are placed, limb and
-    /// torso centres lean on them too (`joints::centres_from_joints`).
+    /// torso centres lean on them too, and every centre moves by the error that was left on
+    /// generated data (`joints::surface_centres`).
     #[default]
     Surface,
 }
@@ -419,8 +420,8 @@ pub enum Depth {
 pub const PART_DEPTH: [Depth; NUM_PARTS] = {
     use Depth::{Metres, PerRadius};
     [
-        Metres(0.052),
-        Metres(0.052),
+        Metres(HEAD_DEPTH),
+        Metres(HEAD_DEPTH),
         Metres(0.086),
         Metres(0.086),
         PerRadius(0.70),
@@ -433,6 +434,11 @@ pub const PART_DEPTH: [Depth; NUM_PARTS] = {
         Metres(0.033),
     ]
 };
+
+/// The surface fit's depth for head halves, metres ([`PART_DEPTH`]); once the joints are
+/// placed, each half's centre moves on by its share of the head's points
+/// (`joints::HEAD_DEPTH_BY_SHARE`).
+pub const HEAD_DEPTH: f64 = 0.052;
 
 /// Part `k`'s (0-based) surface-fit shift for a fit `f` at `at` whose spread across the image
 /// has variance `across_var`.

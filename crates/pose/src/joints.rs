@@ -787,9 +787,63 @@ pub const TORSO_HALF_FROM_JOINTS: [f64; 4] = [0.43, 0.40, 0.10, 0.07];
 /// 70.8 → 54.0 mm.
 pub const TORSO_CENTRE_WEIGHT: f64 = 0.75;
 
+/// [`residual_offsets`]' tables by share (at 0.05, 0.15, …, 0.95 of the pair's points; see
+/// [`by_share`]), metres. Head halves along the view ray, in place of the surface fit's fixed
+/// [`fit::HEAD_DEPTH`]: seen side-on, the near half shows its whole side, whose centroid lies
+/// little in front of the half's, and the far half a sliver at the silhouette's edge, far in
+/// front of its own; a head seen from the front splits evenly. (Joints are placed with the
+/// fixed depth: the head joint is the halves' mean, and where the far half is a sliver or
+/// missing the head's centre lies behind the near half's.) Head halves out to their side: a
+/// far half's sliver lay 21–25 mm too far out, a near half showing most of the head 8–12 mm
+/// too far in. Torso halves along the view ray (a half showing a third of the torso lay 16–20
+/// mm too near, one showing nearly all of it 13–24 mm too far) and out to their side (halves
+/// showing over half of the torso 12–18 mm too far in).
+pub const HEAD_DEPTH_BY_SHARE: [f64; 10] = [
+    0.076, 0.079, 0.075, 0.072, 0.066, 0.056, 0.050, 0.043, 0.036, 0.026,
+];
+/// See [`HEAD_DEPTH_BY_SHARE`].
+pub const HEAD_OUT_BY_SHARE: [f64; 10] = [
+    -0.025, -0.021, -0.012, -0.004, 0.003, 0.008, 0.011, 0.012, 0.012, 0.007,
+];
+/// See [`HEAD_DEPTH_BY_SHARE`].
+pub const TORSO_DEPTH_BY_SHARE: [f64; 10] = [
+    -0.012, -0.007, 0.018, 0.025, 0.017, 0.013, 0.011, 0.004, -0.001, -0.018,
+];
+/// See [`HEAD_DEPTH_BY_SHARE`]: upper arms along the view ray, after [`UPPER_ARM_BACK`] (an arm
+/// showing nearly all of the two arms' points, the other hidden behind the body, lay 5–32 mm
+/// too far on every row; a far arm's sliver 8–88 mm too near).
+pub const UPPER_ARM_DEPTH_BY_SHARE: [f64; 10] = [
+    0.038, 0.015, 0.003, 0.0, -0.002, -0.005, -0.005, -0.008, -0.011, -0.016,
+];
+/// See [`HEAD_DEPTH_BY_SHARE`].
+pub const TORSO_OUT_BY_SHARE: [f64; 10] = [
+    0.012, 0.015, -0.004, -0.011, -0.001, 0.012, 0.018, 0.018, 0.013, 0.006,
+];
+
+/// [`residual_offsets`]' tables by slant (|cos| of the fitted axis and the view ray, at 0.0625,
+/// 0.1875, …, 0.9375), metres along the view ray. A limb pointing at the camera shows its near
+/// end most, and its points' spread across the image no longer gives its radius: forearms lay
+/// 11–19 mm too near from a slant of 0.6 up, thighs 12–25 mm; thighs seen side-on 4–14 mm too
+/// far.
+pub const FOREARM_DEPTH_BY_SLANT: [f64; 8] =
+    [0.001, 0.002, 0.003, 0.004, 0.007, 0.011, 0.016, 0.019];
+/// See [`FOREARM_DEPTH_BY_SLANT`].
+pub const THIGH_DEPTH_BY_SLANT: [f64; 8] =
+    [-0.010, -0.010, -0.006, -0.004, -0.003, 0.002, 0.012, 0.025];
+
+/// [`residual_offsets`]' fixed moves, metres: upper arms and lower legs back, square to their
+/// axis (pooled medians 10.6–11.0 and 12.7–13.0 mm too near; 7–15 mm on each row), head halves
+/// down the body (the camera does not see under the chin and jaw: 7.3–8.6 mm too high, 5–14
+/// on each row).
+pub const UPPER_ARM_BACK: f64 = 0.011;
+/// See [`UPPER_ARM_BACK`].
+pub const LOWER_LEG_BACK: f64 = 0.013;
+/// See [`UPPER_ARM_BACK`].
+pub const HEAD_DOWN: f64 = 0.008;
+
 /// Moves every fitted limb centre of `skel` toward the place its joints imply, as
-/// [`LIMB_CENTRES`] says, and each torso half's as [`TORSO_HALF_FROM_JOINTS`] says (the
-/// surface fit's last step; parts without all their joints stay).
+/// [`LIMB_CENTRES`] says, and each torso half's as [`TORSO_HALF_FROM_JOINTS`] says (parts
+/// without all their joints stay).
 pub fn centres_from_joints(skel: &mut Skeleton, joints: &[Joint]) {
     let at = |name: String| joints.iter().find(|j| j.name == name)?.position();
     let mut lean = |class: u8, to: DVec3, weight: f64| {
@@ -822,6 +876,76 @@ pub fn centres_from_joints(skel: &mut Skeleton, joints: &[Joint]) {
                 .sum();
             lean(class, to, TORSO_CENTRE_WEIGHT);
         }
+    }
+}
+
+/// A table of n values at the middles of n even bins of 0–1 (for ten, 0.05, 0.15, …, 0.95),
+/// read at `x`: linear between, level beyond.
+fn by_share(table: &[f64], x: f64) -> f64 {
+    let n = table.len();
+    let t = (x * n as f64 - 0.5).clamp(0.0, (n - 1) as f64);
+    let i = (t.floor() as usize).min(n - 2);
+    let f = t - i as f64;
+    table[i] * (1.0 - f) + table[i + 1] * f
+}
+
+/// The surface fit's last steps, once the joints are placed: [`centres_from_joints`], then
+/// [`residual_offsets`].
+pub fn surface_centres(skel: &mut Skeleton, joints: &[Joint]) {
+    centres_from_joints(skel, joints);
+    residual_offsets(skel);
+}
+
+/// The surface fit's last step: each part's centre moves by the median error that remained
+/// for centres like it on the seven calibration rows (ground-truth masks of set 1 seed 4000,
+/// set 2 seed 5000, `room` seed 78000 and `room-people` seed 88000, and the shipped model's
+/// masks of the last three; seventeenth session), where every row agreed on its sign: by the
+/// share of its pair's points for head and torso halves, by its axis' slant to the view ray for
+/// forearms and thighs, by a fixed distance for upper arms and lower legs. Directions: the view
+/// ray, the person's `out` to the part's side and down the body (the body frame, where one was
+/// found), and the view ray's part square to the fitted axis, where a limb's unseen far side
+/// lies.
+pub fn residual_offsets(skel: &mut Skeleton) {
+    let frame = body_frame(skel);
+    let share = |k: usize| {
+        let pair = k & !1;
+        let n = (skel.parts[pair].points + skel.parts[pair + 1].points).max(1);
+        skel.parts[k].points as f64 / n as f64
+    };
+    let shares: Vec<f64> = (0..6).map(share).collect();
+    for (k, part) in skel.parts.iter_mut().enumerate() {
+        let (Some(c), Some(axis)) = (part.centre(), part.axis()) else {
+            continue;
+        };
+        let ray = c.normalize_or_zero();
+        // Even indices (odd classes) are the person's left parts.
+        let out = frame.map_or(
+            DVec3::ZERO,
+            |[_, left, _]| if k % 2 == 0 { left } else { -left },
+        );
+        let down = frame.map_or(DVec3::Y, |[up, _, _]| -up);
+        let back = ray
+            .reject_from_normalized(axis)
+            .try_normalize()
+            .unwrap_or(DVec3::ZERO);
+        let slant = axis.dot(ray).abs();
+        let by = by_share;
+        let delta = match k {
+            0 | 1 => {
+                ray * (by(&HEAD_DEPTH_BY_SHARE, shares[k]) - fit::HEAD_DEPTH)
+                    + down * HEAD_DOWN
+                    + out * by(&HEAD_OUT_BY_SHARE, shares[k])
+            }
+            2 | 3 => {
+                ray * by(&TORSO_DEPTH_BY_SHARE, shares[k])
+                    + out * by(&TORSO_OUT_BY_SHARE, shares[k])
+            }
+            4 | 5 => back * UPPER_ARM_BACK + ray * by(&UPPER_ARM_DEPTH_BY_SHARE, shares[k]),
+            6 | 7 => ray * by(&FOREARM_DEPTH_BY_SLANT, slant),
+            8 | 9 => ray * by(&THIGH_DEPTH_BY_SLANT, slant),
+            _ => back * LOWER_LEG_BACK,
+        };
+        part.centre = Some((c + delta).to_array());
     }
 }
 
@@ -1115,6 +1239,42 @@ mod tests {
         let to = sl * a + hl * b + sr * c + hr * d;
         let want = fitted.lerp(to, TORSO_CENTRE_WEIGHT);
         assert!(s.part(3).centre().unwrap().distance(want) < 1e-12);
+    }
+
+    /// A person facing the camera whose head shows its left half nearly whole and its right
+    /// as a sliver: the near half moves toward the camera and out, the sliver away from it
+    /// and in toward the head's middle, both down the body; an upper arm seen side-on moves
+    /// away from the camera.
+    #[test]
+    fn residual_offsets_move_slivers_in_and_unseen_sides_back() {
+        let (_, l, r, _) = facing_torso();
+        let (hl, hr) = (DVec3::new(0.08, -0.45, 2.0), DVec3::new(-0.08, -0.45, 2.0));
+        let arm = DVec3::new(0.2, -0.2, 2.0);
+        let mut s = skeleton(&[
+            (3, l, DVec3::Y, 0.25),
+            (4, r, DVec3::Y, 0.25),
+            (1, hl, DVec3::Y, 0.1),
+            (2, hr, DVec3::Y, 0.1),
+            (5, arm, DVec3::Y, 0.15),
+        ]);
+        for (class, n) in [(1, 950), (2, 50), (3, 500), (4, 500), (5, 300), (6, 300)] {
+            s.parts[class - 1].points = n;
+        }
+        residual_offsets(&mut s);
+        let moved = |class: u8, from: DVec3| s.part(class).centre().unwrap() - from;
+        // The person's left is the camera's +x, down is +y. The near half moves toward the
+        // camera, the sliver away, and across the view ray both move down.
+        let (near, far) = (moved(1, hl), moved(2, hr));
+        assert!(near.z < -0.02 && far.z > 0.02, "{near} {far}");
+        assert!(
+            far.x > 0.02 && near.x > 0.0 && near.x < 0.01,
+            "{near} {far}"
+        );
+        for (d, at) in [(near, hl), (far, hr)] {
+            let ray = at.normalize();
+            assert!((d - ray * d.dot(ray)).y > 0.005, "{d}");
+        }
+        assert!(moved(5, arm).z > 0.005, "{}", moved(5, arm));
     }
 
     /// A person seen with only their left head and torso halves, and the same scene mirrored
