@@ -11,7 +11,7 @@ use rayon::prelude::*;
 use crate::cloud::{part_clouds_of, CloudParams, Frame};
 use crate::error::{Error, Result};
 use crate::fit::{fit_parts, FitParams};
-use crate::joints::{estimate_joints, surface_centres};
+use crate::joints::{estimate_joints, finish_surface_fit};
 use crate::persons::{self, SplitParams};
 
 /// Medians in milliseconds.
@@ -139,8 +139,8 @@ pub fn frame_latency(
             .par_iter()
             .zip(&mut fitted)
             .map(|(c, skel)| {
-                let joints = estimate_joints(c, skel);
-                surface_centres(skel, &joints);
+                let mut joints = estimate_joints(c, skel);
+                finish_surface_fit(skel, &mut joints);
                 joints
             })
             .collect();

@@ -8,7 +8,7 @@ use serde::{Deserialize, Serialize};
 use crate::cloud::CloudParams;
 use crate::error::{Error, Result};
 use crate::fit::{fit_parts, FitParams, Method, PartPose, Skeleton};
-use crate::joints::{estimate_joints, surface_centres, Joint};
+use crate::joints::{estimate_joints, finish_surface_fit, Joint};
 use crate::persons::{Person, SplitParams};
 use crate::source::{shown, Loaded, Source};
 
@@ -79,9 +79,9 @@ pub fn people_of(src: &Source, fr: &Loaded, opts: &Options) -> Result<Vec<Found>
     .map(|person| {
         let clouds = fr.person_clouds(meta, &person, &opts.cloud)?;
         let mut skeleton = fit_parts(&clouds, &opts.fit);
-        let joints = estimate_joints(&clouds, &skeleton);
+        let mut joints = estimate_joints(&clouds, &skeleton);
         if opts.fit.method == Method::Surface {
-            surface_centres(&mut skeleton, &joints);
+            finish_surface_fit(&mut skeleton, &mut joints);
         }
         Ok(Found {
             joints,

@@ -31,7 +31,7 @@ pub enum Method {
     /// camera sees only the near half of a limb, so its points' centroid lies nearer the camera
     /// than the limb's centre (see [`surface_offset`]). Once the joints are placed, limb and
     /// torso centres lean on them too, and every centre moves by the error that was left on
-    /// generated data (`joints::surface_centres`).
+    /// generated data (`joints::finish_surface_fit`).
     #[default]
     Surface,
 }

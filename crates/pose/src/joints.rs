@@ -741,6 +741,43 @@ pub fn estimate_joints(clouds: &PartClouds, skel: &Skeleton) -> Vec<Joint> {
     out
 }
 
+/// How far a shoulder of a surface fit moves, after every other rule, toward its upper arm's top end (the
+/// fitted centre half the part's length along its axis, toward the neck; seventeenth
+/// session). Where the network mixes torso and upper-arm labels down the side of the body
+/// (arms hanging at the sides), the contact runs down the arm and its mean lies low and in
+/// toward the midline (on the calibration rows' predicted masks, shoulders on the side facing
+/// the camera of people seen side-on lay a median 38–46 mm low and 61–78 mm in), while the
+/// arm's fitted axis still ends near the shoulder. The best of 0–0.4 over the seven
+/// calibration rows of [`HEAD_DEPTH_BY_SHARE`]: mean AP 83.13 → 83.41 % (`room` predicted
+/// 64.32 → 65.12 %, `room-people` predicted 55.85 → 56.50, set 2 predicted 81.36 → 81.76;
+/// `room` ground truth 93.76 → 93.64).
+pub const SHOULDER_ARM_TOP_SHARE: f64 = 0.3;
+
+/// Each shoulder moved [`SHOULDER_ARM_TOP_SHARE`] of the way to its upper arm's top end,
+/// where the arm and the neck were placed.
+fn shoulders_toward_arm_tops(out: &mut [Joint], skel: &Skeleton) {
+    let Some(neck) = joint_index("neck").and_then(|n| out[n].position()) else {
+        return;
+    };
+    for (name, class) in [("shoulder_left", 5u8), ("shoulder_right", 6)] {
+        let Some(j) = joint_index(name) else {
+            continue;
+        };
+        let p = skel.part(class);
+        let (Some(at), Some(c), Some(axis), Some(h)) =
+            (out[j].position(), p.centre(), p.axis(), p.half_length)
+        else {
+            continue;
+        };
+        let up = if (neck - c).dot(axis) < 0.0 {
+            -axis
+        } else {
+            axis
+        };
+        out[j].position = Some(at.lerp(c + up * h, SHOULDER_ARM_TOP_SHARE).to_array());
+    }
+}
+
 /// Each limb part's centre blended with the place its two joints imply: `share` of the way
 /// from the joint above to the joint below (where the generator's part centroid lies between
 /// its bones' heads, a median over the four calibration files' ground truth), taking `weight`
@@ -889,9 +926,14 @@ fn by_share(table: &[f64], x: f64) -> f64 {
     table[i] * (1.0 - f) + table[i + 1] * f
 }
 
-/// The surface fit's last steps, once the joints are placed: [`centres_from_joints`], then
-/// [`residual_offsets`].
-pub fn surface_centres(skel: &mut Skeleton, joints: &[Joint]) {
+/// The surface fit's last steps, once the joints are placed: the shoulders move toward the
+/// upper arms' top ends ([`SHOULDER_ARM_TOP_SHARE`]), the centres lean on the joints
+/// ([`centres_from_joints`]) and then move by what was left ([`residual_offsets`]). Only the
+/// surface fit's upper arms lie on their axis; a plain fit's lie on the visible surface, and
+/// there the shoulders' move cost the plain joints 3.6–3.8 points of mean AP on the room files'
+/// ground-truth masks.
+pub fn finish_surface_fit(skel: &mut Skeleton, joints: &mut [Joint]) {
+    shoulders_toward_arm_tops(joints, skel);
     centres_from_joints(skel, joints);
     residual_offsets(skel);
 }
@@ -1275,6 +1317,31 @@ mod tests {
             assert!((d - ray * d.dot(ray)).y > 0.005, "{d}");
         }
         assert!(moved(5, arm).z > 0.005, "{}", moved(5, arm));
+    }
+
+    /// A shoulder placed low on the side of the body moves up toward its upper arm's top end,
+    /// whichever way the arm's axis points; without a fitted arm it stays.
+    #[test]
+    fn shoulders_move_toward_their_upper_arms_top() {
+        let neck = DVec3::new(0.0, -0.5, 2.0);
+        let low = DVec3::new(0.2, -0.3, 2.0);
+        let top = DVec3::new(0.2, -0.4, 2.0);
+        for axis in [DVec3::Y, DVec3::NEG_Y] {
+            let s = skeleton(&[(5, top + DVec3::Y * 0.15, axis, 0.15)]);
+            let mut out: Vec<Joint> = JOINTS
+                .iter()
+                .map(|d| joint_at(d.name, DVec3::ZERO))
+                .collect();
+            let [n, l, r] =
+                ["neck", "shoulder_left", "shoulder_right"].map(|n| joint_index(n).unwrap());
+            out[n] = joint_at("neck", neck);
+            out[l] = joint_at("shoulder_left", low);
+            out[r] = joint_at("shoulder_right", low);
+            shoulders_toward_arm_tops(&mut out, &s);
+            let want = low.lerp(top, SHOULDER_ARM_TOP_SHARE);
+            assert!(out[l].position().unwrap().distance(want) < 1e-12, "{axis}");
+            assert_eq!(out[r].position(), Some(low));
+        }
     }
 
     /// A person seen with only their left head and torso halves, and the same scene mirrored
