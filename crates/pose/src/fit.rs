@@ -625,6 +625,11 @@ pub(crate) fn toward_head(skel: &Skeleton, from: DVec3, axis: DVec3) -> DVec3 {
     } else {
         heads.iter().sum::<DVec3>() / heads.len() as f64 - from
     };
+    facing(axis, toward)
+}
+
+/// `axis` or its opposite, whichever points along `toward` (an axis' sign is arbitrary).
+pub(crate) fn facing(axis: DVec3, toward: DVec3) -> DVec3 {
     if axis.dot(toward) < 0.0 {
         -axis
     } else {

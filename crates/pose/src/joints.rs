@@ -708,11 +708,7 @@ pub fn estimate_joints(clouds: &PartClouds, skel: &Skeleton) -> Vec<Joint> {
                             pts
                         };
                         let centre = pts.iter().sum::<DVec3>() / pts.len() as f64;
-                        let axis = if (centre - base).dot(axis) < 0.0 {
-                            -axis
-                        } else {
-                            axis
-                        };
+                        let axis = fit::facing(axis, centre - base);
                         let axis = shin_axis(pts, base, axis, part).unwrap_or(axis);
                         // As sure as the joint it starts from and the part's axis, and surer
                         // the more of the limb was seen.
@@ -769,12 +765,8 @@ fn shoulders_toward_arm_tops(out: &mut [Joint], skel: &Skeleton) {
         else {
             continue;
         };
-        let up = if (neck - c).dot(axis) < 0.0 {
-            -axis
-        } else {
-            axis
-        };
-        out[j].position = Some(at.lerp(c + up * h, SHOULDER_ARM_TOP_SHARE).to_array());
+        let top = c + fit::facing(axis, neck - c) * h;
+        out[j].position = Some(at.lerp(top, SHOULDER_ARM_TOP_SHARE).to_array());
     }
 }
 
@@ -825,7 +817,7 @@ pub const TORSO_HALF_FROM_JOINTS: [f64; 4] = [0.43, 0.40, 0.10, 0.07];
 pub const TORSO_CENTRE_WEIGHT: f64 = 0.75;
 
 /// [`residual_offsets`]' tables by share (at 0.05, 0.15, …, 0.95 of the pair's points; see
-/// [`by_share`]), metres. Head halves along the view ray, in place of the surface fit's fixed
+/// [`read_bins`]), metres. Head halves along the view ray, in place of the surface fit's fixed
 /// [`fit::HEAD_DEPTH`]: seen side-on, the near half shows its whole side, whose centroid lies
 /// little in front of the half's, and the far half a sliver at the silhouette's edge, far in
 /// front of its own; a head seen from the front splits evenly. (Joints are placed with the
@@ -918,7 +910,7 @@ pub fn centres_from_joints(skel: &mut Skeleton, joints: &[Joint]) {
 
 /// A table of n values at the middles of n even bins of 0–1 (for ten, 0.05, 0.15, …, 0.95),
 /// read at `x`: linear between, level beyond.
-fn by_share(table: &[f64], x: f64) -> f64 {
+fn read_bins(table: &[f64], x: f64) -> f64 {
     let n = table.len();
     let t = (x * n as f64 - 0.5).clamp(0.0, (n - 1) as f64);
     let i = (t.floor() as usize).min(n - 2);
@@ -949,29 +941,26 @@ pub fn finish_surface_fit(skel: &mut Skeleton, joints: &mut [Joint]) {
 /// lies.
 pub fn residual_offsets(skel: &mut Skeleton) {
     let frame = body_frame(skel);
-    let share = |k: usize| {
+    let (left, down) = frame.map_or((DVec3::ZERO, DVec3::Y), |[up, left, _]| (left, -up));
+    // Each part's share of its pair's points (heads, torso halves, upper arms).
+    let shares: [f64; 6] = std::array::from_fn(|k| {
         let pair = k & !1;
         let n = (skel.parts[pair].points + skel.parts[pair + 1].points).max(1);
         skel.parts[k].points as f64 / n as f64
-    };
-    let shares: Vec<f64> = (0..6).map(share).collect();
+    });
     for (k, part) in skel.parts.iter_mut().enumerate() {
         let (Some(c), Some(axis)) = (part.centre(), part.axis()) else {
             continue;
         };
         let ray = c.normalize_or_zero();
         // Even indices (odd classes) are the person's left parts.
-        let out = frame.map_or(
-            DVec3::ZERO,
-            |[_, left, _]| if k % 2 == 0 { left } else { -left },
-        );
-        let down = frame.map_or(DVec3::Y, |[up, _, _]| -up);
+        let out = if k % 2 == 0 { left } else { -left };
         let back = ray
             .reject_from_normalized(axis)
             .try_normalize()
             .unwrap_or(DVec3::ZERO);
         let slant = axis.dot(ray).abs();
-        let by = by_share;
+        let by = read_bins;
         let delta = match k {
             0 | 1 => {
                 ray * (by(&HEAD_DEPTH_BY_SHARE, shares[k]) - fit::HEAD_DEPTH)
