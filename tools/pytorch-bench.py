@@ -3,7 +3,7 @@
 
 `fcn bench` cannot call PyTorch, so it compares with the figures this script printed, kept in
 crates/fcn/baselines/pytorch-cpu.toml (dated, with the machine and versions). Re-measure on your
-own machine, in the same session as `fcn bench`, before quoting a ratio:
+own machine, alternating with `fcn bench`, before quoting a ratio:
 
     python3 -m venv venv && venv/bin/pip install torch numpy
     venv/bin/python tools/pytorch-bench.py --threads 2 > pytorch-cpu.toml

@@ -17,7 +17,7 @@
 #            (the first continues stage 5's epoch 23).
 #   stage 8 E: one epoch (E = 24, 25, 26) at 5e-5 on the fresh data of
 #            `shipped-model-data.sh DIR 5 $((E + 4))` (seeds no epoch saw before), made by the
-#            generator with bare hands (sixteenth session), mirrored, validated on the stage-3
+#            generator with bare hands (commit 3e9943f), mirrored, validated on the stage-3
 #            validation files made by that generator; continuing epoch E-1, the first from a
 #            copy of the epoch-23 model directory (no optimiser state: AdamW's moments start
 #            afresh). The shipped weights are epoch 26.
