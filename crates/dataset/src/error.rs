@@ -28,7 +28,9 @@ pub enum Error {
         dataset: String,
         why: String,
     },
-    /// A depth frame (PNG, PCD, HDF5 input of `fcn predict`) that cannot be read as one.
+    /// A depth frame (PNG, PCD, HDF5 input of `fcn predict`) that cannot be read as one, or a
+    /// frame file that cannot be written; `why` says what failed (the I/O or codec error's
+    /// text where one failed).
     #[error("{path}: {why}")]
     Frame { path: PathBuf, why: String },
     /// A setting that names no known thing (e.g. an unknown camera preset).
