@@ -3,6 +3,7 @@
 //! cut at byte offsets) and every reader (dataset, fcn, pose, preview) must return an error
 //! that names the file.
 
+use crate::common;
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::path::{Path, PathBuf};
 
@@ -101,6 +102,7 @@ fn copy_of(valid: &Path, dir: &Path, tag: &str) -> PathBuf {
 
 #[test]
 fn no_mutated_file_makes_a_reader_panic() {
+    let _hdf5 = common::hdf5_in_process();
     hdf5::silence_errors(true);
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();

@@ -1,6 +1,7 @@
 //! The whole pipeline at a small size: generate -> train briefly -> predict -> estimate -> score,
 //! with real bounds at each step. Everything is seeded and runs on the CPU.
 
+use crate::common;
 use std::path::Path;
 
 use dataset::{Compression, Reader};
@@ -32,6 +33,7 @@ fn generate(model: &HumanModel, out: &Path, n: usize, seed: u64) {
 
 #[test]
 fn generate_train_predict_estimate_score() {
+    let _hdf5 = common::hdf5_in_process();
     let dir = tempfile::tempdir().unwrap();
     let (train_h5, test_h5) = (dir.path().join("train.h5"), dir.path().join("test.h5"));
     let model = HumanModel::default_human().unwrap();
@@ -70,7 +72,7 @@ fn generate_train_predict_estimate_score() {
     cfg.batch = 8;
     cfg.seed = 3;
     cfg.val_data = vec![test_h5.clone()];
-    cfg.progress = false;
+    cfg.progress = None;
     let dev = fcn::device(fcn::DeviceKind::Cpu).unwrap();
     let report = train(&cfg, &dev).unwrap();
     let (before, after) = (report.baseline.unwrap(), report.last.unwrap());

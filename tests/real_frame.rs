@@ -3,7 +3,7 @@
 //! without labels. People are where the cloud stands above PCL's own ground plane within the
 //! people's depth band; heads are above feet; no reading gets no label.
 
-use std::path::Path;
+use crate::common;
 
 /// PCL's ground plane for this cloud (ax + by + cz + d = 0, camera frame), from its people
 /// detector test.
@@ -12,14 +12,8 @@ const GROUND: dataset::GroundPlane =
 
 #[test]
 fn the_shipped_model_finds_the_five_people_of_a_raw_kinect_frame() {
-    let path = Path::new(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../shared/real/five_people.pcd"
-    ));
-    if !path.exists() {
-        eprintln!("{} is absent: nothing to check", path.display());
-        return;
-    }
+    let _hdf5 = common::hdf5_in_process();
+    let path = &dataset::test_util::shared_real("five_people.pcd");
     let frame = dataset::frames::read_frame(path).unwrap();
     let k = frame
         .intrinsics

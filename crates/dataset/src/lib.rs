@@ -41,7 +41,6 @@ mod camera;
 pub mod classes;
 mod digest;
 mod error;
-pub mod exit;
 pub mod frames;
 mod merge;
 mod meta;

@@ -150,3 +150,17 @@ pub fn assert_same_samples(a: &Path, b: &Path) {
         assert_eq!(ra.truth(i).unwrap(), rb.truth(i).unwrap(), "sample {i}");
     }
 }
+
+/// `name` in the real frames kept beside the repository, ../shared/real/ (CI has them). A test
+/// that needs one fails, saying where it looked, when the file is missing: it never passes
+/// without having checked.
+pub fn shared_real(name: &str) -> std::path::PathBuf {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/real");
+    let p = dir.join(name);
+    assert!(
+        p.exists(),
+        "{} is missing: this test needs the real frames of ../shared/real/ beside the repository",
+        p.display()
+    );
+    p
+}

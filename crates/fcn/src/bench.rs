@@ -276,7 +276,7 @@ pub fn online_vs_file(
         online: online.then(|| set.clone()),
         gen_threads,
         force: true,
-        progress: false,
+        progress: None,
         ..train::TrainConfig::thesis(
             if online {
                 Vec::new()

@@ -66,14 +66,3 @@ impl Error {
         move |source| Error::Io { path, source }
     }
 }
-
-impl dataset::exit::Coded for Error {
-    /// A tensor error is a failure while working; everything else is refused input (files,
-    /// checkpoints, settings).
-    fn exit_code(&self) -> u8 {
-        match self {
-            Error::Candle(_) => dataset::exit::FAILURE,
-            _ => dataset::exit::USAGE,
-        }
-    }
-}

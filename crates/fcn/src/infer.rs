@@ -568,62 +568,6 @@ pub struct FramesConfig {
     pub people_only: bool,
 }
 
-/// The flags that say how to read real frames, shared by `fcn predict --input` and `pose
-/// estimate --input`.
-#[derive(Debug, Clone, clap::Args)]
-pub struct FrameArgs {
-    /// Camera of frames whose file holds no intrinsics (PNGs): kinect-v1, kinect-v2,
-    /// azure-kinect, realsense-d435 (nominal values; a calibrated camera: --intrinsics).
-    #[arg(long, conflicts_with = "intrinsics")]
-    pub camera: Option<String>,
-    /// fx,fy,cx,cy in pixels, for frames whose file holds no intrinsics.
-    #[arg(long)]
-    pub intrinsics: Option<String>,
-    /// Units per metre of 16-bit depth PNGs (1000: millimetres; the TUM RGB-D set: 5000).
-    #[arg(long, default_value_t = 1000.0)]
-    pub png_units_per_metre: f32,
-    /// One network pass per frame instead of averaging it with its mirror image: half the
-    /// network time, about 1 to 2 points less accurate.
-    #[arg(long)]
-    pub no_mirror: bool,
-    /// Keep every label the network gives. By default only people keep theirs: labels on the
-    /// frame's floor (a plane found in the frame) and labelled blobs too small to be a person
-    /// (0.5 % of the frame, after joining pieces that touch in 3D) become background.
-    #[arg(long)]
-    pub raw_labels: bool,
-}
-
-impl FrameArgs {
-    /// The camera hint the flags give, if any.
-    pub fn camera_hint(&self) -> Result<Option<CameraHint>> {
-        Ok(match (&self.camera, &self.intrinsics) {
-            (Some(name), _) => Some(CameraHint::preset(name)?),
-            (None, Some(k)) => Some(CameraHint::parse_intrinsics(k)?),
-            (None, None) => None,
-        })
-    }
-
-    /// The run of [`predict_frames`] these flags describe.
-    pub fn config(
-        &self,
-        model: Option<PathBuf>,
-        inputs: Vec<PathBuf>,
-        out: PathBuf,
-        force: bool,
-    ) -> Result<FramesConfig> {
-        Ok(FramesConfig {
-            model,
-            inputs,
-            out,
-            camera: self.camera_hint()?,
-            png_units_per_metre: self.png_units_per_metre,
-            force,
-            mirror: !self.no_mirror,
-            people_only: !self.raw_labels,
-        })
-    }
-}
-
 /// What [`predict_frames`] did.
 #[derive(Debug, Clone)]
 pub struct FramesReport {

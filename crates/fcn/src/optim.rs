@@ -34,6 +34,17 @@ pub enum Optimiser {
 }
 
 impl Optimiser {
+    /// The optimiser called `name`: `sgd` ([`Optimiser::thesis`]) or `adamw`.
+    pub fn named(name: &str) -> Result<Self> {
+        match name {
+            "sgd" => Ok(Self::thesis()),
+            "adamw" => Ok(Self::adamw()),
+            o => Err(Error::Invalid(format!(
+                "--optimiser {o}: expected sgd or adamw"
+            ))),
+        }
+    }
+
     /// §4.1: SGD, lr 0.1, lr decay 0.001, weight decay 1e-4, momentum 0.5 (Torch7 dampening).
     pub fn thesis() -> Self {
         Optimiser::Sgd {

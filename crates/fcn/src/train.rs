@@ -3,11 +3,11 @@
 
 use std::ops::Range;
 use std::path::PathBuf;
+use std::sync::Arc;
 use std::time::Instant;
 
 use candle_core::Device;
 use dataset::NUM_CLASSES;
-use indicatif::{ProgressBar, ProgressStyle};
 
 use crate::checkpoint::{self, Checkpoint};
 use crate::config::{EpochReport, ModelConfig, Settings};
@@ -54,7 +54,22 @@ pub struct TrainConfig {
     pub gen_threads: usize,
     /// Overwrite an existing checkpoint in `out`.
     pub force: bool,
-    pub progress: bool,
+    /// Told of every step and epoch as the run goes (the `fcn` binary draws a progress bar);
+    /// `None`: a quiet run.
+    pub progress: Option<Arc<dyn Progress>>,
+}
+
+/// What a training run reports while it works. The library says where it stands; how that is
+/// shown (a progress bar, a log line) is the caller's choice.
+pub trait Progress: Send + Sync + std::fmt::Debug {
+    /// Epoch `epoch` (from 0) of `epochs` begins, `steps` batches long.
+    fn epoch_started(&self, epoch: usize, epochs: usize, steps: usize);
+    /// One more batch is done; `status` gives the running loss, images/s and learning rate.
+    fn stepped(&self, status: &str);
+    /// The epoch's batches are done (its validation follows).
+    fn steps_done(&self);
+    /// The epoch is validated; `summary` is one line on how it went.
+    fn epoch_ended(&self, summary: &str);
 }
 
 impl TrainConfig {
@@ -82,7 +97,7 @@ impl TrainConfig {
             online: None,
             gen_threads: 1,
             force: false,
-            progress: true,
+            progress: None,
         }
     }
 }
@@ -345,17 +360,10 @@ pub fn train(cfg: &TrainConfig, device: &Device) -> Result<TrainReport> {
             )?,
             None => Loader::spawn_mirrored(&set, order, batch, prep, 3, mirror),
         };
-        let bar = if cfg.progress {
-            ProgressBar::new(loader.len() as u64)
-        } else {
-            ProgressBar::hidden()
-        };
-        bar.set_style(
-            ProgressStyle::with_template("{prefix} [{bar:30}] {pos}/{len} {msg} ETA {eta}")
-                .unwrap()
-                .progress_chars("=> "),
-        );
-        bar.set_prefix(format!("epoch {}/{}", epoch + 1, config.training.epochs));
+        let progress = cfg.progress.as_deref();
+        if let Some(p) = progress {
+            p.epoch_started(epoch, config.training.epochs, loader.len());
+        }
         let start = Instant::now();
         let (mut loss_sum, mut images) = (0f64, 0usize);
         let mut recent = 0f64;
@@ -380,14 +388,17 @@ pub fn train(cfg: &TrainConfig, device: &Device) -> Result<TrainReport> {
             } else {
                 0.9 * recent + 0.1 * loss as f64
             };
-            bar.set_message(format!(
-                "loss {recent:.4} {:.1} img/s lr {:.4}",
-                images as f64 / start.elapsed().as_secs_f64(),
-                opt.current_lr()
-            ));
-            bar.inc(1);
+            if let Some(p) = progress {
+                p.stepped(&format!(
+                    "loss {recent:.4} {:.1} img/s lr {:.4}",
+                    images as f64 / start.elapsed().as_secs_f64(),
+                    opt.current_lr()
+                ));
+            }
         }
-        bar.finish_and_clear();
+        if let Some(p) = progress {
+            p.steps_done();
+        }
         let secs = start.elapsed().as_secs_f64();
         let val = validate_now(&model)?;
         let e = EpochReport {
@@ -405,7 +416,7 @@ pub fn train(cfg: &TrainConfig, device: &Device) -> Result<TrainReport> {
             generation_s: online.as_ref().map(|_| gen_time.seconds()),
             data_wait_s: online.as_ref().map(|_| waited),
         };
-        if cfg.progress {
+        if let Some(p) = progress {
             let v = match &val {
                 Some(m) => format!(
                     ", validation: pixel accuracy {:.2} %, mean class accuracy {:.2} %, mean IoU {:.2} %, person IoU {:.2} %",
@@ -422,10 +433,10 @@ pub fn train(cfg: &TrainConfig, device: &Device) -> Result<TrainReport> {
                 ),
                 _ => String::new(),
             };
-            eprintln!(
+            p.epoch_ended(&format!(
                 "epoch {}: loss {:.4}, {:.1} img/s{g}{v}",
                 e.epoch, e.train_loss, e.images_per_s
-            );
+            ));
         }
         config.epochs_done = epoch + 1;
         config.steps_done = opt.step;

@@ -32,7 +32,7 @@ fn run(out: &Path, seed: u64, epochs: usize, gen_threads: usize) -> TrainConfig 
         seed: 3,
         optimiser: Optimiser::adamw(),
         warmup_steps: 4,
-        progress: false,
+        progress: None,
         ..TrainConfig::thesis(Vec::new(), out.to_path_buf())
     }
 }

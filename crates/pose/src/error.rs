@@ -33,7 +33,7 @@ pub enum Error {
 pub type Result<T, E = Error> = std::result::Result<T, E>;
 
 impl Error {
-    pub(crate) fn input(context: impl Into<String>, why: impl Into<String>) -> Self {
+    pub fn input(context: impl Into<String>, why: impl Into<String>) -> Self {
         Error::Input {
             context: context.into(),
             why: why.into(),
@@ -43,12 +43,5 @@ impl Error {
     pub(crate) fn io(path: impl Into<PathBuf>) -> impl FnOnce(std::io::Error) -> Self {
         let path = path.into();
         move |source| Error::Io { path, source }
-    }
-}
-
-impl dataset::exit::Coded for Error {
-    /// Every pose error is refused input.
-    fn exit_code(&self) -> u8 {
-        dataset::exit::USAGE
     }
 }

@@ -12,8 +12,6 @@
 //! # Ok::<(), pose::Error>(())
 //! ```
 
-/// Per-frame latency of network, split, fits and joints on one real frame (`pose bench`).
-pub mod bench;
 /// Back-projection of a labelled depth image into per-part clouds (eqs 5.1–5.2, §5.1 trim).
 pub mod cloud;
 /// One error enum whose messages name the file and sample.

@@ -26,15 +26,3 @@ pub enum Error {
 }
 
 pub type Result<T, E = Error> = std::result::Result<T, E>;
-
-impl dataset::exit::Coded for Error {
-    /// No valid pose is a failure while working; everything else is refused input (a set, a
-    /// human, a file).
-    fn exit_code(&self) -> u8 {
-        match self {
-            Error::NoValidPose { .. } => dataset::exit::FAILURE,
-            Error::Dataset(e) => e.exit_code(),
-            _ => dataset::exit::USAGE,
-        }
-    }
-}

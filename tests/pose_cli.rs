@@ -1,10 +1,7 @@
 //! The `pose` binary end to end on tiny contract files.
-//!
-//! Kept apart from tests/pose.rs on purpose: libhdf5 opens files without close-on-exec, so a
-//! child spawned while another test thread holds an HDF5 file open for writing inherits its
-//! lock, and that thread's next open fails with "unable to lock file" (seen here). Test binaries
-//! run one at a time, so spawning only from this one avoids the race.
+//! (Children are forked only while no other test holds an HDF5 file open: crate::common.)
 
+use crate::common::Alone;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
@@ -24,7 +21,7 @@ fn fixture(dir: &Path) -> PathBuf {
 fn cli(args: &[&str]) -> std::process::Output {
     Command::new(env!("CARGO_BIN_EXE_pose"))
         .args(args)
-        .output()
+        .output_alone()
         .unwrap()
 }
 

@@ -1,8 +1,9 @@
 //! Cross-module and CLI tests of the fcn crate: it learns, it is reproducible, checkpoints
 //! round-trip, predictions files follow the contract, bad input fails clearly.
 
+use crate::common::fcn_cli;
+use crate::common;
 use std::path::{Path, PathBuf};
-use std::process::Command;
 
 use candle_core::Device;
 use dataset::{test_util, Compression, Kind, Reader, Sample, Writer};
@@ -59,13 +60,14 @@ fn write_rects(path: &Path, n: usize, w: usize, h: usize, seed: u64) -> PathBuf 
 
 fn quiet(cfg: TrainConfig) -> TrainConfig {
     TrainConfig {
-        progress: false,
+        progress: None,
         ..cfg
     }
 }
 
 #[test]
 fn skip_net_learns_rectangles_and_beats_the_untrained_baseline() {
+    let _hdf5 = common::hdf5_in_process();
     let dir = tempfile::tempdir().unwrap();
     let tr = write_rects(&dir.path().join("train.h5"), 96, 80, 60, 1);
     let te = write_rects(&dir.path().join("test.h5"), 16, 80, 60, 2);
@@ -133,6 +135,7 @@ fn tiny_run(dir: &Path, name: &str, data: &Path, arch: Arch) -> TrainConfig {
 
 #[test]
 fn training_is_reproducible_and_checkpoints_round_trip() {
+    let _hdf5 = common::hdf5_in_process();
     let dir = tempfile::tempdir().unwrap();
     let data = write_rects(&dir.path().join("d.h5"), 8, 40, 30, 5);
     let (a, b) = (
@@ -198,6 +201,7 @@ fn training_is_reproducible_and_checkpoints_round_trip() {
 
 #[test]
 fn bad_input_gets_clear_errors() {
+    let _hdf5 = common::hdf5_in_process();
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     let data = write_rects(&d.join("d.h5"), 4, 40, 30, 5);
@@ -266,12 +270,6 @@ fn bad_input_gets_clear_errors() {
     assert!(matches!(e, fcn::Error::CheckpointExists { .. }), "{e}");
 }
 
-fn fcn_cli(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_fcn"))
-        .args(args)
-        .output()
-        .unwrap()
-}
 
 #[test]
 fn cli_trains_evaluates_and_predicts_into_a_contract_file() {

@@ -1,8 +1,9 @@
 //! `fcn predict` on real depth frames: the camera a model was trained for, resampling frames of
 //! other cameras to its pixel size, `--input` folders of 16-bit PNGs, and clear errors.
 
+use crate::common::{fcn_cli, s, stderr};
+use crate::common;
 use std::path::{Path, PathBuf};
-use std::process::Command;
 
 use candle_core::Device;
 use dataset::frames::{write_pcd, write_png16, PcdData};
@@ -51,7 +52,7 @@ fn tiny_model(dir: &Path, data: &Path, scale: f32) -> PathBuf {
         arch: Arch::Thesis,
         warmup_steps: 2,
         optimiser: Optimiser::thesis(),
-        progress: false,
+        progress: None,
         ..TrainConfig::thesis(vec![data.to_path_buf()], dir.join("model"))
     };
     train(&cfg, &Device::Cpu).unwrap();
@@ -65,6 +66,7 @@ fn twice<T: Copy>(v: &[T], w: usize, h: usize) -> Vec<T> {
 
 #[test]
 fn checkpoints_record_their_camera_and_old_ones_default_to_kinect_v1() {
+    let _hdf5 = common::hdf5_in_process();
     let dir = tempfile::tempdir().unwrap();
     let data = write_rects(&dir.path().join("d.h5"), 8, 40, 30, 5);
     let model = tiny_model(dir.path(), &data, 0.5);
@@ -93,6 +95,7 @@ fn checkpoints_record_their_camera_and_old_ones_default_to_kinect_v1() {
 
 #[test]
 fn a_frame_at_twice_the_resolution_gets_the_same_labels_upsampled() {
+    let _hdf5 = common::hdf5_in_process();
     let dir = tempfile::tempdir().unwrap();
     let data = write_rects(&dir.path().join("d.h5"), 8, 40, 30, 5);
     // The network's labels as they are: the resampling is what is checked here.
@@ -142,20 +145,8 @@ fn a_frame_at_twice_the_resolution_gets_the_same_labels_upsampled() {
     assert!(e.contains("field of view") && e.contains("at least"), "{e}");
 }
 
-fn fcn_cli(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_fcn"))
-        .args(args)
-        .output()
-        .unwrap()
-}
 
-fn s(p: &Path) -> String {
-    p.to_str().unwrap().to_string()
-}
 
-fn stderr(o: &std::process::Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
 
 #[test]
 fn cli_predicts_a_folder_of_png16_frames_and_refuses_bad_input_clearly() {

@@ -1,0 +1,3 @@
+//! Integration tests of the network crate, in one harness.
+
+mod online;

@@ -1,0 +1,3 @@
+//! Integration tests of the pose stage, in one harness.
+
+mod fits;

@@ -1,0 +1,235 @@
+//! `pose`: estimate, score and export pose skeletons from a samples file (and predicted masks).
+
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+use anyhow::Context;
+use clap::{Args, Parser, Subcommand};
+use pose::cloud::CloudParams;
+use pose::export::PlyFormat;
+use pose::source::Source;
+use pose::{FitParams, Method, Options};
+
+#[derive(Parser)]
+#[command(
+    version,
+    about = "Body-part masks + depth -> labelled point clouds -> pose skeleton (thesis ch. 5)"
+)]
+struct Cli {
+    #[command(subcommand)]
+    cmd: Cmd,
+}
+
+#[derive(Args)]
+struct Common {
+    /// Samples file (depth and ground truth).
+    #[arg(long, required_unless_present = "input", conflicts_with = "input")]
+    data: Option<PathBuf>,
+    /// Real depth frames instead (16-bit PNGs in millimetres, organised PCDs, HDF5; files,
+    /// folders, globs): segmented with --model, or read with the masks of --pred.
+    #[arg(long, num_args = 1..)]
+    input: Vec<PathBuf>,
+    /// Predictions file (fcn output) whose labels replace the ground-truth masks; with
+    /// --input, the one `fcn predict --input` wrote for the same inputs.
+    #[arg(long)]
+    pred: Option<PathBuf>,
+    /// With --input and no --pred: the fcn checkpoint that segments the frames (default: the
+    /// shipped model, assets/models/room-skip).
+    #[arg(long, conflicts_with = "pred")]
+    model: Option<PathBuf>,
+    #[command(flatten)]
+    frames: depthseg::cli::FrameArgs,
+    /// Centre/axis estimator: surface (robust, then each centre moved from the visible surface
+    /// onto the part's axis, and limb and torso centres leaned on their joints), robust (reweighted MCD of the visible points) or plain (the
+    /// thesis' mean and PCA).
+    #[arg(long, default_value = "surface")]
+    method: Method,
+    /// Parts with fewer points are reported missing.
+    #[arg(long, default_value_t = FitParams::robust().min_points)]
+    min_points: usize,
+    /// Drop points within this many metres of the file's max_depth (§5.1).
+    #[arg(long, default_value_t = CloudParams::default().trim_margin)]
+    trim_margin: f32,
+    /// Visit at most this many samples.
+    #[arg(long)]
+    limit: Option<usize>,
+}
+
+impl Common {
+    /// The frames to fit: a samples file (with --pred's masks when given), or real frames with
+    /// their predictions, segmenting them into `masks` first when no --pred names them.
+    fn source(&self, masks: &Path) -> anyhow::Result<Source> {
+        let Some(data) = &self.data else {
+            let pred = match &self.pred {
+                Some(p) => p.clone(),
+                None => {
+                    let cfg = self.frames.config(
+                        self.model.clone(),
+                        self.input.clone(),
+                        masks.to_path_buf(),
+                        true,
+                    )?;
+                    let r = fcn::infer::predict_frames(&cfg, &fcn::device(fcn::DeviceKind::Cpu)?)?;
+                    eprintln!(
+                        "segmented {} frames -> {}",
+                        r.frames,
+                        r.predictions.display()
+                    );
+                    r.predictions
+                }
+            };
+            return Ok(Source::frames(
+                &self.input,
+                &pred,
+                self.frames.png_units_per_metre,
+            )?);
+        };
+        Ok(Source::open(data, self.pred.as_deref())?)
+    }
+
+    /// Raw flags to the library's validated options.
+    fn options(&self) -> anyhow::Result<Options> {
+        anyhow::ensure!(self.min_points >= 1, "--min-points must be at least 1");
+        anyhow::ensure!(
+            self.trim_margin >= 0.0,
+            "--trim-margin must not be negative"
+        );
+        let fit = FitParams {
+            min_points: self.min_points,
+            ..FitParams::with_method(self.method)
+        };
+        let cloud = CloudParams {
+            trim_margin: self.trim_margin,
+            ..CloudParams::default()
+        };
+        Ok(Options {
+            cloud,
+            fit,
+            limit: self.limit,
+            ..Options::default()
+        })
+    }
+}
+
+#[derive(Subcommand)]
+enum Cmd {
+    /// Fit every sample's skeleton and write them as JSON.
+    Estimate {
+        #[command(flatten)]
+        common: Common,
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Score skeletons against ground truth: per-part centre and axis errors, and per-joint
+    /// average precision at 0.1 m as Kinect's joints are scored (hidden joints are not misses;
+    /// the last column and line count them as misses too).
+    Score {
+        #[command(flatten)]
+        common: Common,
+        /// Print the report as JSON instead of a table.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Release-mode latency of one frame through the network and the pose stage (per-stage
+    /// medians; a camera delivers a frame every 33 ms).
+    Bench {
+        /// A real frame (PCD or HDF5 with intrinsics).
+        #[arg(long, default_value = "../shared/real/five_people.pcd")]
+        input: PathBuf,
+        /// Model directory (default: the shipped model).
+        #[arg(long)]
+        model: Option<PathBuf>,
+        #[arg(long, default_value_t = 20)]
+        repeat: usize,
+        /// One network pass per frame (the live, camera-rate setting) instead of averaging it
+        /// with its mirror image, as `pose estimate` does by default.
+        #[arg(long)]
+        no_mirror: bool,
+    },
+    /// Write one sample's cloud (PLY, PCD), skeleton (PLY, JSON) and pictures (PNG: the parts' axes over the labels, the joints over the depth)
+    Export {
+        #[command(flatten)]
+        common: Common,
+        /// Position of the sample in the data file (0-based).
+        #[arg(long, default_value_t = 0)]
+        index: usize,
+        /// Output directory.
+        #[arg(long)]
+        out: PathBuf,
+        /// Write PLY as ASCII instead of binary little-endian.
+        #[arg(long)]
+        ascii: bool,
+    },
+}
+
+fn run(cli: Cli) -> anyhow::Result<()> {
+    match cli.cmd {
+        Cmd::Estimate { common, out } => {
+            let src = common.source(&out.with_extension("masks"))?;
+            let poses = pose::estimate::estimate_source(&src, &common.options()?)?;
+            poses.write(&out)?;
+            let people: Vec<_> = poses.samples.iter().flat_map(|s| &s.people).collect();
+            let missing: usize = people
+                .iter()
+                .map(|p| p.parts.iter().filter(|p| p.missing).count())
+                .sum();
+            eprintln!(
+                "{}: {} samples, {} people, {missing} missing parts",
+                out.display(),
+                poses.samples.len(),
+                people.len()
+            );
+        }
+        Cmd::Score { common, json } => {
+            let Some(data) = &common.data else {
+                anyhow::bail!(pose::Error::Input {
+                    context: "--input".into(),
+                    why: "real frames carry no ground truth to score against; pose score takes a samples file (--data)".into(),
+                });
+            };
+            let report = pose::score_file(data, common.pred.as_deref(), &common.options()?)?;
+            if json {
+                depthseg::outln!("{}", serde_json::to_string_pretty(&report)?)?;
+            } else {
+                depthseg::out!("{report}")?;
+            }
+        }
+        Cmd::Bench {
+            input,
+            model,
+            repeat,
+            no_mirror,
+        } => {
+            depthseg::out!(
+                "{}",
+                depthseg::frame_latency::frame_latency(&input, model.as_deref(), None, repeat, !no_mirror)?
+            )?;
+        }
+        Cmd::Export {
+            common,
+            index,
+            out,
+            ascii,
+        } => {
+            let fmt = if ascii {
+                PlyFormat::Ascii
+            } else {
+                PlyFormat::BinaryLittleEndian
+            };
+            let src = common.source(&out.join("masks"))?;
+            let paths = pose::export::export_source(&src, index, &out, &common.options()?, fmt)
+                .with_context(|| format!("exporting sample {index}"))?;
+            for p in paths {
+                depthseg::outln!("{}", p.display())?;
+            }
+        }
+    }
+    Ok(())
+}
+
+fn main() -> ExitCode {
+    // The network's buffers come and go every frame: keep freed memory instead of faulting
+    // fresh pages in again, as `fcn` does.
+    fcn::ops::tune_allocator();
+    depthseg::cli::exit::finish::<pose::Error>(run(Cli::parse()))
+}
