@@ -18,6 +18,7 @@ use rand::SeedableRng;
 use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
+use crate::resample::guided_cells;
 
 /// Affine depth normalisation `x = (clamp(d, 0, max_depth) - offset) / divisor`.
 ///
@@ -157,16 +158,12 @@ pub fn upsample_nearest<T: Copy>(
     out
 }
 
-/// How far (metres) a pixel's reading may lie from its block's nearest surface and still take
-/// that block's label when a prediction is upsampled by depth (see [`depth_guided_sources`]).
-pub const GUIDE_DEPTH_M: f32 = 0.1;
-
 /// For every pixel of a `width×height` depth image, the index of the `w×h` network cell whose
 /// label and scores it takes when a prediction made on `k×k` blocks (the network's `labels`,
 /// one per cell; `nearest`, each block's pixel from [`Prep::nearest_in_blocks`]) is brought
-/// back to full size ([`crate::resample::guided_cells`]: its own block, unless the labels
-/// around differ and its reading lies more than [`GUIDE_DEPTH_M`] from that block's nearest
-/// surface).
+/// back to full size ([`guided_cells`]: its own block, unless the labels around differ and its
+/// reading lies more than [`GUIDE_DEPTH_M`](crate::resample::GUIDE_DEPTH_M) from that block's
+/// nearest surface).
 #[allow(clippy::too_many_arguments)]
 pub fn depth_guided_sources(
     depth: &[f32],
@@ -185,7 +182,7 @@ pub fn depth_guided_sources(
         .iter()
         .map(|&i| if depth[i] > 0.0 { depth[i] } else { 0.0 })
         .collect();
-    crate::resample::guided_cells(depth, &cx, &cy, &near, labels, w)
+    guided_cells(depth, &cx, &cy, &near, labels, w)
 }
 
 /// `planes` planes of a `cells`-cell map gathered at `sources` (one cell index per output

@@ -17,8 +17,8 @@
 //!   labels and the pixel's reading lies far from its cell's depth, of the neighbouring cell
 //!   nearest that reading ([`guided_cells`]).
 //!
-//! For the model's own camera at factor k this is exactly the k×k blocks of [`crate::data::Prep`]
-//! (with min-of-valid instead of plain block-min).
+//! For the model's own camera at factor k this is exactly the k×k blocks of the training data's
+//! preparation (`data::Prep`, with min-of-valid instead of plain block-min).
 
 use dataset::Intrinsics;
 
@@ -27,6 +27,10 @@ pub const MIN_SIDE: usize = 8;
 
 /// Frames coarser than this many network pixels per frame pixel are refused.
 pub const MAX_UPSAMPLING: f64 = 4.0;
+
+/// How far (metres) a pixel's reading may lie from its cell's nearest surface and still take
+/// that cell's label when labels are mapped back by depth ([`guided_cells`]).
+pub const GUIDE_DEPTH_M: f32 = 0.1;
 
 /// One axis: each frame pixel's cell, and each cell's range of frame pixels.
 #[derive(Debug, Clone, PartialEq)]
@@ -191,7 +195,7 @@ impl Resampler {
 /// For every frame pixel (row-major, `cell_x.len()` wide), the index of the network cell
 /// whose label and scores it takes: its own cell (`cell_y[v]·net_width + cell_x[u]`), unless
 /// the cells around it carry other `labels` (the network's, one per cell) and its reading
-/// lies more than [`crate::data::GUIDE_DEPTH_M`] from its own cell's depth `near` (the nearest
+/// lies more than [`GUIDE_DEPTH_M`] from its own cell's depth `near` (the nearest
 /// surface in it, which is what the network labelled); then the cell among its own and the 8
 /// around it whose depth lies closest to the reading (its own on a tie, then one beside it
 /// before one across a corner). At a person's outline the wall or floor pixels of a cell
@@ -227,7 +231,7 @@ pub fn guided_cells(
         s
     };
     let (sx, sy) = (spans(cell_x, nw), spans(cell_y, nh));
-    let tau = crate::data::GUIDE_DEPTH_M;
+    let tau = GUIDE_DEPTH_M;
     // Only cells with another label around them can hand a pixel a different one (a far
     // floor's cells, which span more depth than the guide, keep theirs).
     for b in 0..nw * nh {

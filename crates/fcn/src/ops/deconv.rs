@@ -1,6 +1,6 @@
 //! Transposed convolution as candle CustomOps: col2im + gemm forward, and both backward
 //! products (input: im2col + gemm, weight: gemm against the columns). The forward convolution
-//! lives in `fused.rs`.
+//! lives in [`super::fused`].
 //!
 //! Images of a batch run in parallel (one single-threaded gemm each) when there are at least as
 //! many images as threads, else one image at a time with a threaded gemm. Weight gradients are
@@ -11,20 +11,9 @@ use candle_core::{
 };
 use rayon::prelude::*;
 
-use super::fused::with_cols;
+use super::custom::{inputs, output, Input};
 use super::gemm::{matmul, Mat};
-use super::im2col::{col2im, im2col, Geom};
-
-pub(crate) fn f32s<'a>(s: &'a CpuStorage, l: &Layout) -> Result<&'a [f32]> {
-    let v = match s {
-        CpuStorage::F32(v) => v,
-        _ => bail!("fcn ops: f32 tensors only"),
-    };
-    match l.contiguous_offsets() {
-        Some((a, b)) => Ok(&v[a..b]),
-        None => bail!("fcn ops: contiguous tensors expected"),
-    }
-}
+use super::im2col::{col2im, im2col, with_cols, Geom};
 
 /// Runs `f(image, out_chunk, gemm_threads)` for every image of the batch.
 fn per_image(n: usize, out: &mut [f32], chunk: usize, f: impl Fn(usize, &mut [f32], usize) + Sync) {
@@ -85,15 +74,15 @@ impl CustomOp3 for ConvTranspose2dBias {
         s3: &CpuStorage,
         l3: &Layout,
     ) -> Result<(CpuStorage, Shape)> {
-        let b = f32s(s3, l3)?;
-        let (_, co, _, _) = l2.shape().dims4()?;
-        if b.len() != co {
+        let [x, wt, b] = inputs(self.name(), [(s1, l1), (s2, l2), (s3, l3)])?;
+        let (_, co, _, _) = wt.dims4()?;
+        if b.data.len() != co {
             bail!(
                 "fcn-conv-transpose2d-bias: {} biases for {co} outputs",
-                b.len()
+                b.data.len()
             );
         }
-        self.0.fwd(s1, l1, s2, l2, Some(b))
+        self.0.fwd(x, wt, Some(b.data))
     }
 
     fn bwd(
@@ -120,9 +109,9 @@ impl CustomOp1 for ChannelSum {
         "fcn-channel-sum"
     }
     fn cpu_fwd(&self, s: &CpuStorage, l: &Layout) -> Result<(CpuStorage, Shape)> {
-        let (n, c, h, w) = l.shape().dims4()?;
-        let x = f32s(s, l)?;
-        let px = h * w;
+        let [x] = inputs(self.name(), [(s, l)])?;
+        let (n, c, h, w) = x.dims4()?;
+        let (x, px) = (x.data, h * w);
         let sums: Vec<f64> = (0..n * c)
             .into_par_iter()
             .map(|p| x[p * px..(p + 1) * px].iter().map(|&v| v as f64).sum())
@@ -131,26 +120,24 @@ impl CustomOp1 for ChannelSum {
         for (ch, o) in out.iter_mut().enumerate() {
             *o = (0..n).map(|i| sums[i * c + ch]).sum::<f64>() as f32;
         }
-        Ok((CpuStorage::F32(out), Shape::from(c)))
+        output(out, c)
     }
 }
 
 impl ConvTranspose2d {
     fn fwd(
         &self,
-        s1: &CpuStorage,
-        l1: &Layout,
-        s2: &CpuStorage,
-        l2: &Layout,
+        x: Input<'_>,
+        wt: Input<'_>,
         bias: Option<&[f32]>,
     ) -> Result<(CpuStorage, Shape)> {
-        let (n, ci, h, w) = l1.shape().dims4()?;
-        let (ci2, co, k, _) = l2.shape().dims4()?;
+        let (n, ci, h, w) = x.dims4()?;
+        let (ci2, co, k, _) = wt.dims4()?;
         if ci != ci2 {
             bail!("fcn-conv-transpose2d: input has {ci} channels, kernel {ci2}");
         }
         let g = self.geom(co, h, w, k);
-        let (x, wt) = (f32s(s1, l1)?, f32s(s2, l2)?);
+        let (x, wt) = (x.data, wt.data);
         let opx = g.h * g.w;
         let mut y = vec![0f32; n * co * opx];
         per_image(n, &mut y, co * opx, |i, yi, t| {
@@ -174,7 +161,7 @@ impl ConvTranspose2d {
                 }
             }
         });
-        Ok((CpuStorage::F32(y), Shape::from((n, co, g.h, g.w))))
+        output(y, (n, co, g.h, g.w))
     }
 }
 
@@ -190,7 +177,8 @@ impl CustomOp2 for ConvTranspose2d {
         s2: &CpuStorage,
         l2: &Layout,
     ) -> Result<(CpuStorage, Shape)> {
-        self.fwd(s1, l1, s2, l2, None)
+        let [x, wt] = inputs(self.name(), [(s1, l1), (s2, l2)])?;
+        self.fwd(x, wt, None)
     }
 
     fn bwd(
@@ -231,9 +219,10 @@ impl CustomOp3 for DeconvBwd {
         s3: &CpuStorage,
         l3: &Layout,
     ) -> Result<(CpuStorage, Shape)> {
-        let (n, co, oh, ow) = l1.shape().dims4()?;
-        let (ci, _, k, _) = l2.shape().dims4()?;
-        let (_, _, h, w) = l3.shape().dims4()?;
+        let [dy, wt, x] = inputs(self.name(), [(s1, l1), (s2, l2), (s3, l3)])?;
+        let (n, co, oh, ow) = dy.dims4()?;
+        let (ci, _, k, _) = wt.dims4()?;
+        let (_, _, h, w) = x.dims4()?;
         let g = Geom::conv(co, oh, ow, k, self.op.stride, self.op.pad);
         if (g.oh, g.ow) != (h, w) {
             bail!(
@@ -242,7 +231,7 @@ impl CustomOp3 for DeconvBwd {
                 g.ow
             );
         }
-        let (dy, wt, x) = (f32s(s1, l1)?, f32s(s2, l2)?, f32s(s3, l3)?);
+        let (dy, wt, x) = (dy.data, wt.data, x.data);
         let (px, wlen) = (ci * g.cols(), ci * g.rows());
         // Per image: its dx, then its share of dw (summed over images in order below).
         let mut parts = vec![0f32; n * (px + wlen)];
@@ -292,6 +281,6 @@ impl CustomOp3 for DeconvBwd {
         }
         out.extend_from_slice(&dw);
         let len = out.len();
-        Ok((CpuStorage::F32(out), Shape::from(len)))
+        output(out, len)
     }
 }

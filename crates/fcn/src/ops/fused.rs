@@ -7,33 +7,16 @@
 //! applied to the masked output gradient with the flipped, transposed kernel; the weight and bias
 //! gradients are summed over bands in a fixed order (one partial per thread-sized chunk).
 
-use std::cell::RefCell;
-
 use candle_core::{bail, CpuStorage, CustomOp2, CustomOp3, Layout, Result, Shape, Tensor};
 use rayon::prelude::*;
 
-use super::deconv::f32s;
+use super::custom::{inputs, output, SyncPtr};
 use super::gemm::{matmul_ptr, matmul_rs, Mat};
-use super::im2col::{im2col_rows, Geom};
+use super::im2col::{im2col_rows, with_cols, Geom};
 use super::winograd;
 
 /// Target size of one band's column buffer, in floats (640 KiB: well inside a 2 MiB L2).
 const TILE_FLOATS: usize = 160 * 1024;
-
-thread_local! {
-    static COLS: RefCell<Vec<f32>> = const { RefCell::new(Vec::new()) };
-}
-
-/// The calling thread's column buffer ([`super::with_kept`]): im2col and the gemms overwrite it.
-pub(crate) fn with_cols<R>(len: usize, f: impl FnOnce(&mut [f32]) -> R) -> R {
-    super::with_kept(&COLS, len, f)
-}
-
-#[derive(Clone, Copy)]
-struct SyncPtr(*mut f32);
-// SAFETY: used only to write disjoint regions from different tasks.
-unsafe impl Send for SyncPtr {}
-unsafe impl Sync for SyncPtr {}
 
 /// Output rows per band for `rows` column-matrix rows per output pixel.
 fn band_rows(rows: usize, ow: usize, oh: usize, n: usize) -> usize {
@@ -69,13 +52,12 @@ pub fn conv_fwd(
     let bands = g.oh.div_ceil(tr);
     let yp = SyncPtr(y.as_mut_ptr());
     (0..n * bands).into_par_iter().for_each(|t| {
-        let yp = yp;
         let (i, b) = (t / bands, t % bands);
         let (oy0, oy1) = (b * tr, ((b + 1) * tr).min(g.oh));
         let (c0, np) = (oy0 * g.ow, (oy1 - oy0) * g.ow);
         let xi = &x[i * c * h * w..(i + 1) * c * h * w];
         // SAFETY: band t alone writes columns c0..c0+np of image i's o output rows.
-        let dst = unsafe { yp.0.add(i * o * p + c0) };
+        let dst = unsafe { yp.add(i * o * p + c0) };
         let gemm = |b: Mat, kk: usize| unsafe {
             matmul_ptr(o, np, kk, dst, p, Mat::new(wt, kk), b, false, 1);
         };
@@ -211,17 +193,26 @@ impl CustomOp3 for ConvBiasAct {
         s3: &CpuStorage,
         l3: &Layout,
     ) -> Result<(CpuStorage, Shape)> {
-        let (n, c, h, w) = l1.shape().dims4()?;
-        let (o, c2, k, k2) = l2.shape().dims4()?;
-        if c != c2 || k != k2 || l3.shape().dims1()? != o {
+        let [x, wt, b] = inputs(self.name(), [(s1, l1), (s2, l2), (s3, l3)])?;
+        let (n, c, h, w) = x.dims4()?;
+        let (o, c2, k, k2) = wt.dims4()?;
+        if c != c2 || k != k2 || b.dims1()? != o {
             bail!("fcn-conv-bias-act: input {c} channels, kernel {c2}×{k}×{k2}, {o} outputs");
         }
         if h + 2 * self.pad < k || w + 2 * self.pad < k {
             bail!("fcn-conv-bias-act: {h}×{w} input smaller than the {k}×{k} kernel");
         }
-        let (x, wt, b) = (f32s(s1, l1)?, f32s(s2, l2)?, f32s(s3, l3)?);
-        let (y, oh, ow) = conv_fwd(x, (n, c, h, w), wt, o, k, self.pad, Some(b), self.relu);
-        Ok((CpuStorage::F32(y), Shape::from((n, o, oh, ow))))
+        let (y, oh, ow) = conv_fwd(
+            x.data,
+            (n, c, h, w),
+            wt.data,
+            o,
+            k,
+            self.pad,
+            Some(b.data),
+            self.relu,
+        );
+        output(y, (n, o, oh, ow))
     }
 
     fn bwd(
@@ -275,7 +266,8 @@ impl CustomOp2 for ReluMask {
         s2: &CpuStorage,
         l2: &Layout,
     ) -> Result<(CpuStorage, Shape)> {
-        let (g, y) = (f32s(s1, l1)?, f32s(s2, l2)?);
+        let [g, y] = inputs(self.name(), [(s1, l1), (s2, l2)])?;
+        let (g, y) = (g.data, y.data);
         if g.len() != y.len() {
             bail!("fcn-relu-mask: sizes differ");
         }
@@ -288,7 +280,7 @@ impl CustomOp2 for ReluMask {
             .for_each(|(o, (g, y))| relu_mask(g, y, o));
         // SAFETY: every element was written above.
         unsafe { out.set_len(g.len()) };
-        Ok((CpuStorage::F32(out), l1.shape().clone()))
+        output(out, l1.shape())
     }
 }
 
@@ -311,9 +303,10 @@ impl CustomOp2 for ConvBwdInput {
         s2: &CpuStorage,
         l2: &Layout,
     ) -> Result<(CpuStorage, Shape)> {
-        let (n, o, oh, ow) = l1.shape().dims4()?;
-        let (_, c, k, _) = l2.shape().dims4()?;
-        let (dy, wt) = (f32s(s1, l1)?, f32s(s2, l2)?);
+        let [dy, wt] = inputs(self.name(), [(s1, l1), (s2, l2)])?;
+        let (n, o, oh, ow) = dy.dims4()?;
+        let (_, c, k, _) = wt.dims4()?;
+        let (dy, wt) = (dy.data, wt.data);
         let mut wf = vec![0f32; wt.len()];
         for oc in 0..o {
             for ci in 0..c {
@@ -333,7 +326,7 @@ impl CustomOp2 for ConvBwdInput {
                 self.w
             );
         }
-        Ok((CpuStorage::F32(dx), Shape::from((n, c, h, w))))
+        output(dx, (n, c, h, w))
     }
 }
 
@@ -354,14 +347,11 @@ impl CustomOp2 for ConvBwdWeightBias {
         s2: &CpuStorage,
         l2: &Layout,
     ) -> Result<(CpuStorage, Shape)> {
-        let (n, c, h, w) = l1.shape().dims4()?;
-        let (_, o, _, _) = l2.shape().dims4()?;
-        let (x, dy) = (f32s(s1, l1)?, f32s(s2, l2)?);
-        let out = conv_bwd_weight(x, (n, c, h, w), dy, o, self.k, self.pad);
-        Ok((
-            CpuStorage::F32(out),
-            Shape::from((o, c * self.k * self.k + 1)),
-        ))
+        let [x, dy] = inputs(self.name(), [(s1, l1), (s2, l2)])?;
+        let (n, c, h, w) = x.dims4()?;
+        let (_, o, _, _) = dy.dims4()?;
+        let out = conv_bwd_weight(x.data, (n, c, h, w), dy.data, o, self.k, self.pad);
+        output(out, (o, c * self.k * self.k + 1))
     }
 }
 
@@ -515,7 +505,8 @@ impl CustomOp2 for SoftmaxNll {
         l2: &Layout,
     ) -> Result<(CpuStorage, Shape)> {
         let (n, classes, hw) = Self::planes(l1, l2)?;
-        let (z, t) = (f32s(s1, l1)?, f32s(s2, l2)?);
+        let [z, t] = inputs(self.name(), [(s1, l1), (s2, l2)])?;
+        let (z, t) = (z.data, t.data);
         let per = classes * hw;
         let mut grad = vec![0f32; n * per];
         let total: f64 = grad
@@ -530,7 +521,7 @@ impl CustomOp2 for SoftmaxNll {
             .sum();
         *self.grad.lock().unwrap() = Some(grad);
         let loss = (-total / self.norm as f64) as f32;
-        Ok((CpuStorage::F32(vec![loss]), Shape::from(())))
+        output(vec![loss], ())
     }
 
     fn bwd(
@@ -573,8 +564,9 @@ impl CustomOp2 for SoftmaxNllBwd {
         s2: &CpuStorage,
         l2: &Layout,
     ) -> Result<(CpuStorage, Shape)> {
-        let (n, classes, hw) = SoftmaxNll::planes(l1, l2)?;
-        let (z, t) = (f32s(s1, l1)?, f32s(s2, l2)?);
+        let (_, classes, hw) = SoftmaxNll::planes(l1, l2)?;
+        let [z, t] = inputs(self.name(), [(s1, l1), (s2, l2)])?;
+        let (z, t) = (z.data, t.data);
         let mut out = vec![0f32; z.len()];
         out.par_chunks_mut(classes * hw)
             .enumerate()
@@ -591,8 +583,7 @@ impl CustomOp2 for SoftmaxNllBwd {
                     }
                 });
             });
-        let _ = n;
-        Ok((CpuStorage::F32(out), l1.shape().clone()))
+        output(out, l1.shape())
     }
 }
 

@@ -29,6 +29,7 @@ impl<'a> Mat<'a> {
 
 /// `dst [m,n] (row-major) = a [m,k] · b [k,n]` (+ `dst` when `accumulate`). `threads > 1` splits
 /// the product over threads (deterministically: no split of the k sum).
+#[allow(clippy::too_many_arguments)]
 pub fn matmul(
     m: usize,
     n: usize,

@@ -4,6 +4,20 @@
 //! `[oh, ow]`, column matrix row `(ci·k + ky)·k + kx`, column `oy·ow + ox` holds
 //! `x[ci, oy·s - p + ky, ox·s - p + kx]` (0 outside the image).
 
+use std::cell::RefCell;
+
+use super::custom::with_kept;
+
+thread_local! {
+    static COLS: RefCell<Vec<f32>> = const { RefCell::new(Vec::new()) };
+}
+
+/// The calling thread's column buffer ([`with_kept`]), shared by the convolutions and
+/// the transposed convolutions: im2col and the gemms overwrite it.
+pub(crate) fn with_cols<R>(len: usize, f: impl FnOnce(&mut [f32]) -> R) -> R {
+    with_kept(&COLS, len, f)
+}
+
 /// Geometry of one im2col.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Geom {

@@ -32,6 +32,7 @@ macro_rules! avx2_dispatch {
     };
 }
 
+mod custom;
 pub mod deconv;
 pub mod fused;
 pub mod gemm;
@@ -40,8 +41,7 @@ pub mod pool;
 pub mod profile;
 pub mod winograd;
 
-use std::cell::{Cell, RefCell};
-use std::thread::LocalKey;
+use std::cell::Cell;
 
 use candle_core::{Module, Tensor};
 
@@ -49,26 +49,6 @@ use crate::error::Result;
 
 thread_local! {
     static FAST_CPU: Cell<bool> = const { Cell::new(true) };
-}
-
-/// A buffer of `len` floats kept in the calling thread's `key` from call to call, grown on
-/// demand: its contents are whatever the last user left (zeroing a fresh one each call cost as
-/// much as a pass over the data). A call nested in one on the same thread, as rayon's work
-/// stealing could make it, gets a fresh buffer.
-pub(crate) fn with_kept<R>(
-    key: &'static LocalKey<RefCell<Vec<f32>>>,
-    len: usize,
-    f: impl FnOnce(&mut [f32]) -> R,
-) -> R {
-    key.with(|b| match b.try_borrow_mut() {
-        Ok(mut b) => {
-            if b.len() < len {
-                b.resize(len, 0.0);
-            }
-            f(&mut b[..len])
-        }
-        Err(_) => f(&mut vec![0f32; len]),
-    })
 }
 
 /// Chooses between this module's CPU kernels (default) and candle's, for the calling thread.

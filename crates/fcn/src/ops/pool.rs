@@ -4,7 +4,7 @@
 use candle_core::{CpuStorage, CustomOp1, CustomOp2, Layout, Result, Shape, Tensor};
 use rayon::prelude::*;
 
-use super::deconv::f32s;
+use super::custom::{inputs, output};
 
 /// `[n,c,h,w] -> [n,c,h/2,w/2]`.
 #[derive(Debug, Clone, Copy)]
@@ -19,9 +19,10 @@ impl CustomOp1 for MaxPool2 {
         "fcn-max-pool2"
     }
     fn cpu_fwd(&self, s: &CpuStorage, l: &Layout) -> Result<(CpuStorage, Shape)> {
-        let (n, c, h, w) = l.shape().dims4()?;
+        let [x] = inputs(self.name(), [(s, l)])?;
+        let (n, c, h, w) = x.dims4()?;
         let (oh, ow) = (h / 2, w / 2);
-        let x = f32s(s, l)?;
+        let x = x.data;
         let len = n * c * oh * ow;
         let mut y = Vec::<f32>::with_capacity(len);
         y.spare_capacity_mut()[..len]
@@ -30,7 +31,7 @@ impl CustomOp1 for MaxPool2 {
             .for_each(|(p, yp)| pool_plane(&x[p * h * w..(p + 1) * h * w], (h, w), yp));
         // SAFETY: each of the n·c planes of oh·ow was written above.
         unsafe { y.set_len(len) };
-        Ok((CpuStorage::F32(y), Shape::from((n, c, oh, ow))))
+        output(y, (n, c, oh, ow))
     }
     fn bwd(&self, arg: &Tensor, _res: &Tensor, grad: &Tensor) -> Result<Option<Tensor>> {
         Ok(Some(super::profile::timed("max pool bwd", || {
@@ -60,9 +61,10 @@ impl CustomOp2 for MaxPool2Bwd {
         s2: &CpuStorage,
         l2: &Layout,
     ) -> Result<(CpuStorage, Shape)> {
-        let (n, c, h, w) = l1.shape().dims4()?;
+        let [x, dy] = inputs(self.name(), [(s1, l1), (s2, l2)])?;
+        let (n, c, h, w) = x.dims4()?;
         let (oh, ow) = (h / 2, w / 2);
-        let (x, dy) = (f32s(s1, l1)?, f32s(s2, l2)?);
+        let (x, dy) = (x.data, dy.data);
         let mut dx = Vec::<f32>::with_capacity(n * c * h * w);
         dx.spare_capacity_mut()
             .par_chunks_mut(h * w)
@@ -74,7 +76,7 @@ impl CustomOp2 for MaxPool2Bwd {
             });
         // SAFETY: every element of the n·c planes of h·w was written above.
         unsafe { dx.set_len(n * c * h * w) };
-        Ok((CpuStorage::F32(dx), Shape::from((n, c, h, w))))
+        output(dx, (n, c, h, w))
     }
 }
 

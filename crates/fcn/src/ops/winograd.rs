@@ -21,6 +21,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 
 use rayon::prelude::*;
 
+use super::custom::{with_kept, SyncPtr};
 use super::gemm::{matmul_ptr, Mat};
 
 /// Fewer channels than this on either side: im2col is as fast (the transforms would dominate).
@@ -92,17 +93,11 @@ thread_local! {
     static SCRATCH: RefCell<Vec<f32>> = const { RefCell::new(Vec::new()) };
 }
 
-/// The calling thread's scratch buffer ([`super::with_kept`]): zeroing a fresh one cost
+/// The calling thread's scratch buffer ([`with_kept`]): zeroing a fresh one cost
 /// 1.2–1.7 ms a deep layer's weight gradient (10–20 MiB).
 fn with_scratch<R>(len: usize, f: impl FnOnce(&mut [f32]) -> R) -> R {
-    super::with_kept(&SCRATCH, len, f)
+    with_kept(&SCRATCH, len, f)
 }
-
-#[derive(Clone, Copy)]
-struct SyncPtr(*mut f32);
-// SAFETY: used only to write disjoint output tiles from different tasks.
-unsafe impl Send for SyncPtr {}
-unsafe impl Sync for SyncPtr {}
 
 /// Tile geometry of one convolution: output `oh`×`ow` in 2×2 tiles, `th`×`tw` of them.
 #[derive(Clone, Copy, Debug)]
@@ -346,7 +341,7 @@ fn output_tiles(
                 // may be uninitialised: it is only written).
                 let row = unsafe {
                     std::slice::from_raw_parts_mut(
-                        y.0.add(oc * p + yy * g.ow).cast::<MaybeUninit<f32>>(),
+                        y.add(oc * p + yy * g.ow).cast::<MaybeUninit<f32>>(),
                         g.ow,
                     )
                 };
@@ -389,7 +384,6 @@ pub fn conv3x3_fwd(
     let mut y = Vec::<f32>::with_capacity(n * o * p);
     let yp = SyncPtr(y.as_mut_ptr());
     (0..n * blocks).into_par_iter().for_each(|task| {
-        let yp = yp;
         let (i, b) = (task / blocks, task % blocks);
         let (ty0, ty1) = (b * rb, ((b + 1) * rb).min(g.th));
         let xi = &x[i * c * h * w..(i + 1) * c * h * w];
@@ -397,7 +391,7 @@ pub fn conv3x3_fwd(
             transform_inputs(xi, c, &g, (ty0, ty1), tb, v);
             gemm_positions(&u, v, m, (o, c), (ty1 - ty0) * g.tw, tb);
             // SAFETY: image i's output planes start at i·o·p.
-            let yi = SyncPtr(unsafe { yp.0.add(i * o * p) });
+            let yi = SyncPtr(unsafe { yp.add(i * o * p) });
             output_tiles(m, o, &g, (ty0, ty1), tb, bias, relu, yi);
         });
     });
