@@ -21,7 +21,7 @@ use crate::human::clothing::Clothing;
 use crate::human::shape::SHAPE_NAMES;
 use crate::human::HumanModel;
 use crate::scene::sets::{Camera, SetDef};
-use crate::scene::{compose, Placement};
+use crate::scene::{compose_with, Placement};
 use dataset::{Compression, Durability, GroundTruth, Kind, Meta, PersonTruth, Sample, Writer};
 
 pub const GENERATOR: &str = concat!("raycast-gen ", env!("CARGO_PKG_VERSION"));
@@ -128,22 +128,30 @@ impl<'m> Generator<'m> {
     pub fn generate(&self, i: u64) -> Result<Generated> {
         let seed = sample_seed(self.seed, i);
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        // Nobody in this frame? Drawn only where the set asks, so sets 1–4 keep their streams.
+        let empty = match self.set.empty_share {
+            Some(s) => rng.random::<f32>() < s,
+            None => false,
+        };
+        // An empty frame still poses one body: it aims the camera and the room is laid out
+        // around it, but it is never rendered.
         let mut bodies = vec![self.body(&mut rng, i)?];
         // More people only where the set asks for them, so one-person sets keep their streams.
         let (p0, p1) = self.set.people_range();
-        if p1 > 1 {
+        if p1 > 1 && !empty {
             let k = rng.random_range(p0..=p1);
             for _ in 1..k {
                 bodies.push(self.body(&mut rng, i)?);
             }
         }
         let cam = *self.camera();
-        let (scene, placement) = compose(
+        let (scene, placement) = compose_with(
             self.model,
             &self.bodies.hulls,
             &bodies,
             &self.set,
             &cam,
+            empty,
             &mut rng,
         );
         // The sensor draws last, from the same stream, so nothing above depends on it.
@@ -156,6 +164,8 @@ impl<'m> Generator<'m> {
             .zip(&bodies)
             .map(|(p, body)| self.person_truth(p, body))
             .collect();
+        // Ground truth lists the people placed: none in an empty frame, whose labels and
+        // instances are all 0.
         let stats = SampleStats {
             pose_tries: bodies.iter().map(|b| b.tries).sum(),
             bodies: bodies.len(),

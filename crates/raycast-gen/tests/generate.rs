@@ -114,8 +114,8 @@ fn set1_labels_mark_exactly_the_body_and_left_parts_fall_on_the_image_right() {
             }
         }
     }
-    for k in 1..=12 {
-        assert!(seen[k] > 0, "part {k} never appears");
+    for (k, &n) in seen.iter().enumerate().take(13).skip(1) {
+        assert!(n > 0, "part {k} never appears");
     }
     // Head and torso halves never swap sides; limbs may cross (arms folded), but rarely.
     for k in [1, 3] {
@@ -239,6 +239,7 @@ fn set4_has_ten_to_thirty_objects_and_global_rotation() {
     );
 }
 
+#[allow(clippy::too_many_arguments)]
 fn gen_file(
     m: &HumanModel,
     dir: &std::path::Path,
@@ -383,7 +384,9 @@ fn primitive_order_casting_gives_the_bvh_traversal_image_bit_for_bit() {
         let g = Generator::new(&m, SetDef::preset_named(name).unwrap(), 11).unwrap();
         let cam = *g.camera();
         for i in 0..3 {
-            let scene = g.generate(i).unwrap().scene;
+            let x = g.generate(i).unwrap();
+            let nobody = x.placement.people.is_empty();
+            let scene = x.scene;
             let bvh = Bvh::build(&scene);
             let reference = trace(&scene, &cam, &bvh, Pixels::Covered);
             let binned = render(&scene, &cam);
@@ -392,9 +395,10 @@ fn primitive_order_casting_gives_the_bvh_traversal_image_bit_for_bit() {
             };
             assert_eq!(bits(&binned), bits(&reference), "{name} sample {i}: depth");
             assert_eq!(binned, reference, "{name} sample {i}");
-            assert!(
+            assert_eq!(
                 binned.label.iter().any(|&l| l > 0),
-                "{name} sample {i}: a person shows"
+                !nobody,
+                "{name} sample {i}: a person shows unless the frame has nobody"
             );
             let (fb, nb) = render_normals(&scene, &cam);
             let (fr, nr) = trace_normals(&scene, &cam, &bvh);

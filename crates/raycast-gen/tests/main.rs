@@ -2,6 +2,7 @@
 //! into HDF5, and the pinned bytes of every preset.
 
 mod bench_room;
+mod furnished;
 mod generate;
 mod human;
 mod pinned;

@@ -51,9 +51,16 @@ fn the_floor_touches_the_feet_and_nothing_cuts_the_body() {
     let g = Generator::new(&m, small("room", 160, 120), 3).unwrap();
     let mut furniture = 0;
     let mut cut = 0;
-    for i in 0..6 {
+    let mut placed = 0;
+    for i in 0..12 {
         let s = g.generate(i).unwrap();
         let mount = s.placement.mount.as_ref().expect("room preset has a mount");
+        furniture += s.placement.furniture.len();
+        if s.placement.people.is_empty() {
+            // Nobody in this frame (the room preset's empty share): nothing to cut.
+            continue;
+        }
+        placed += 1;
         let f = mount.floor;
         let lowest = s.placement.people[0]
             .vertices
@@ -69,7 +76,6 @@ fn the_floor_touches_the_feet_and_nothing_cuts_the_body() {
             (f.offset - mount.height_m).abs() < 1e-4,
             "camera height above the floor"
         );
-        furniture += s.placement.furniture.len();
         cut += mount.cut as usize;
         let scene = &s.scene;
         assert!(scene.planes.len() >= 2, "floor and back wall");
@@ -95,7 +101,8 @@ fn the_floor_touches_the_feet_and_nothing_cuts_the_body() {
             );
         }
     }
-    assert!(furniture > 0, "no furniture placed");
+    assert!(furniture > 12 * 5, "{furniture} pieces in 12 rooms");
+    assert!(placed >= 6, "only {placed} of 12 frames with a person");
     let _ = cut;
 }
 
@@ -464,13 +471,17 @@ fn preview_marks_no_reading_pixels() {
 #[test]
 fn several_people_stand_on_the_floor_apart_labelled_and_in_the_instance_map() {
     let m = model();
-    let g = Generator::new(&m, small("room-people", 160, 120), 8).unwrap();
+    // Frames with nobody are tested apart (tests/furnished.rs); here every frame has people.
+    let mut set = small("room-people", 160, 120);
+    set.empty_share = None;
+    let g = Generator::new(&m, set, 8).unwrap();
     let (mut crowds, mut seen_two) = (0, 0);
     for i in 0..10 {
         let s = g.generate(i).unwrap();
         let people = &s.placement.people;
         assert_eq!(s.sample.truth.people.len(), people.len());
-        assert!((1..=5).contains(&people.len()));
+        // Nobody (the empty share) or one to five.
+        assert!(people.len() <= 5);
         crowds += (people.len() > 1) as usize;
         let mount = s.placement.mount.as_ref().unwrap();
         let f = mount.floor;
@@ -544,6 +555,7 @@ fn room_people_stand_in_everyday_poses_and_in_groups() {
     set.standing_share = Some(1.0);
     set.group_share = Some(1.0);
     set.people = Some((2, 3));
+    set.empty_share = None;
     let g = Generator::new(&m, set, 21).unwrap();
     let standing = Limits::standing(&m);
     let mut gaps = Vec::new();
@@ -617,7 +629,7 @@ fn kinect_frames_can_carry_a_no_reading_band_along_the_edges() {
             }
         }
         assert!(f.depth[60 * 160 + 80] > 0.0);
-        banded += f.depth.iter().any(|&d| d == 0.0) as usize;
+        banded += f.depth.contains(&0.0) as usize;
     }
     assert!(banded >= 4, "only {banded} of 6 frames have a band");
 }

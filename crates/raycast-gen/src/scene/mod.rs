@@ -1,6 +1,7 @@
 //! The scene of one sample: the posed body placed before the camera, clutter around it
 //! (thesis §3.1.2) and, for set 3, an occluding plate.
 
+pub mod furniture;
 pub mod room;
 pub mod sets;
 pub mod shapes;
@@ -32,7 +33,8 @@ pub struct Placed {
 #[derive(Debug, Clone)]
 pub struct Placement {
     /// Everyone in the scene, in instance order (person k has instance id k + 1). The first is
-    /// always there; others that found no free spot on the floor are left out.
+    /// there unless the sample was drawn to show nobody (`SetDef::empty_share`); others that
+    /// found no free spot on the floor are left out.
     pub people: Vec<Placed>,
     /// Global rotation drawn for the first person (yaw, pitch, roll), degrees.
     pub rotation_deg: Vec3,
@@ -381,6 +383,21 @@ pub fn compose(
     cam: &Camera,
     rng: &mut impl Rng,
 ) -> (Scene, Placement) {
+    compose_with(model, hull_candidates, bodies, set, cam, false, rng)
+}
+
+/// [`compose`], or with `empty` a frame with nobody in it: `bodies[0]` is placed only to aim
+/// the camera and lay out the room around where a person would stand, then left out of the
+/// scene, the placement and the ground truth (the others are not placed at all).
+pub fn compose_with(
+    model: &HumanModel,
+    hull_candidates: &HullCandidates,
+    bodies: &[PosedBody],
+    set: &SetDef,
+    cam: &Camera,
+    empty: bool,
+    rng: &mut impl Rng,
+) -> (Scene, Placement) {
     let body = &bodies[0];
     let (rot, global) = draw_rotation(set, rng);
     // Placement: today's floating body (sets 1–4), or standing on the floor before a mount.
@@ -407,7 +424,7 @@ pub fn compose(
     // Others on the same floor, each where no one stands yet (only sets with several people
     // draw here, so sets 1–4 and `room` keep their random streams).
     if let (Some(m), Some(mount_def)) = (&mount, &set.mount) {
-        if bodies.len() > 1 {
+        if bodies.len() > 1 && !empty {
             let world_from_camera = m.camera_from_world.inverse();
             let mut taken = vec![room::footprint(
                 &body.vertices,
@@ -436,6 +453,13 @@ pub fn compose(
         }
     }
 
+    // Nobody in the frame: the placed body only told the camera where to look and the room
+    // where to stand; it is kept apart to bound the walls and left out of everything else.
+    let ghost = if empty {
+        std::mem::take(&mut people)
+    } else {
+        Vec::new()
+    };
     // Every person's triangles; the label byte carries the instance in its high bits until
     // `render` splits it (classes fit in 4 bits).
     let mut scene = Scene::default();
@@ -457,19 +481,27 @@ pub fn compose(
         .iter()
         .map(|p| BodyHulls::new(hull_candidates, &p.vertices))
         .collect();
-    let vertices = &people[0].vertices;
 
-    // Room: floor, walls and furniture around the standing people.
+    // Room: floor, walls and furniture around the standing people (or where one would stand).
     let mut furniture = Vec::new();
     if let (Some(r), Some(m)) = (&set.room, &mount) {
-        let all: Vec<&[Vec3]> = people.iter().map(|p| p.vertices.as_slice()).collect();
-        let f = room::furnish(r, m, &all, &hulls, rng);
+        let all: Vec<&[Vec3]> = people
+            .iter()
+            .chain(&ghost)
+            .map(|p| p.vertices.as_slice())
+            .collect();
+        let f = room::furnish(r, m, &all, &hulls, empty, cam, rng);
         scene.planes = f.planes;
         scene.shapes = f.shapes;
         furniture = f.furniture;
     }
 
     let clutter = scatter_clutter(&mut scene, set, cam, d, &hulls, rng);
+    let vertices = &people
+        .first()
+        .or(ghost.first())
+        .expect("a placed body")
+        .vertices;
     let occluder_fraction = place_occluder(&mut scene, set, cam, vertices, rng);
     (
         scene,

@@ -10,11 +10,12 @@
 //! Placement is written per body (`place_mounted` takes one body's vertices and returns where it
 //! stands) so a second person could later be placed on the same floor the same way.
 
-use std::f32::consts::FRAC_PI_2;
+use std::f32::consts::{FRAC_PI_2, PI};
 
-use glam::{Affine3A, Mat3, Quat, Vec3};
+use glam::{Affine3A, Mat3, Quat, Vec2, Vec3};
 use rand::Rng;
 
+use super::furniture::{self, Piece};
 use super::sets::{Camera, MountDef, RoomDef};
 use super::shapes::Shape;
 use super::{uniform, BodyHulls, FACING_CAMERA};
@@ -36,15 +37,7 @@ pub struct Mounted {
     pub floor: Plane,
 }
 
-/// Which piece of furniture, for statistics and tests.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-pub enum Furniture {
-    Table,
-    Chair,
-    Cabinet,
-    Box,
-    Pole,
-}
+pub use super::furniture::Furniture;
 
 /// World <- camera for a camera at `height` above the floor, tilted `pitch` above the horizon
 /// and rolled `roll` about its optical axis (radians).
@@ -198,6 +191,7 @@ fn footprints_overlap(a: Footprint, b: Footprint) -> bool {
 /// direction within the field of view, turned by `global`, never where its footprint meets
 /// one of `taken` (so bodies cannot interpenetrate), and at least a fifth of it in frame.
 /// Returns camera <- body and its footprint, or None when no free spot turned up.
+#[allow(clippy::too_many_arguments)]
 pub(super) fn place_beside(
     vertices: &[Vec3],
     global: Quat,
@@ -274,13 +268,442 @@ pub struct Furnished {
     pub furniture: Vec<Furniture>,
 }
 
-/// Builds the room around the placed people (vertices in the camera frame) and fills it with
-/// furniture that never overlaps a body (parry3d against the per-bone hulls).
+/// A piece's footprint on the floor (room frame): an oriented rectangle with the height range
+/// it fills, so a picture may hang above a desk but a chair not stand inside a bookcase.
+#[derive(Debug, Clone, Copy)]
+struct Footprint2 {
+    centre: Vec2,
+    half: Vec2,
+    /// Unit images of the piece's x and z axes on the floor.
+    ax: Vec2,
+    az: Vec2,
+    y: (f32, f32),
+}
+
+impl Footprint2 {
+    fn of(piece: &Piece, room_from_piece: &Affine3A) -> Self {
+        let (lo, hi) = piece.bounds();
+        let c = room_from_piece.transform_point3((lo + hi) * 0.5);
+        let ax = room_from_piece.transform_vector3(Vec3::X);
+        let az = room_from_piece.transform_vector3(Vec3::Z);
+        Self {
+            centre: Vec2::new(c.x, c.z),
+            half: Vec2::new(hi.x - lo.x, hi.z - lo.z) * 0.5,
+            ax: Vec2::new(ax.x, ax.z),
+            az: Vec2::new(az.x, az.z),
+            y: (lo.y, hi.y),
+        }
+    }
+
+    fn corners(&self) -> [Vec2; 4] {
+        let (x, z) = (self.ax * self.half.x, self.az * self.half.y);
+        [
+            self.centre - x - z,
+            self.centre + x - z,
+            self.centre + x + z,
+            self.centre - x + z,
+        ]
+    }
+
+    fn radius_along(&self, n: Vec2) -> f32 {
+        self.half.x * self.ax.dot(n).abs() + self.half.y * self.az.dot(n).abs()
+    }
+
+    /// Separating-axis test of two rectangles grown by `margin`, and of their height ranges.
+    fn overlaps(&self, o: &Footprint2, margin: f32) -> bool {
+        if self.y.1 <= o.y.0 || o.y.1 <= self.y.0 {
+            return false;
+        }
+        let d = o.centre - self.centre;
+        [self.ax, self.az, o.ax, o.az]
+            .iter()
+            .all(|&n| d.dot(n).abs() < self.radius_along(n) + o.radius_along(n) + margin)
+    }
+
+    /// Distance from a floor point to the rectangle (0 inside).
+    fn distance_to(&self, p: Vec2) -> f32 {
+        let d = p - self.centre;
+        let (u, v) = (d.dot(self.ax), d.dot(self.az));
+        Vec2::new(
+            (u.abs() - self.half.x).max(0.0),
+            (v.abs() - self.half.y).max(0.0),
+        )
+        .length()
+    }
+}
+
+/// A wall to line with furniture: a point on it, the direction along it, its inward normal
+/// and the stretch [s0, s1] worth furnishing.
+#[derive(Debug, Clone, Copy)]
+struct Wall {
+    origin: Vec2,
+    along: Vec2,
+    inward: Vec2,
+    span: (f32, f32),
+}
+
+impl Wall {
+    /// The yaw that turns a piece's front (+Z) into the room.
+    fn yaw(&self) -> f32 {
+        self.inward.x.atan2(self.inward.y)
+    }
+}
+
+/// The furniture placed so far, and what every new piece must keep clear of.
+struct Layout<'a, 'h> {
+    camera_from_room: Affine3A,
+    hulls: &'a [BodyHulls<'h>],
+    /// The room's extent: x in [xl, xr], z at least `back`.
+    xl: f32,
+    xr: f32,
+    back: f32,
+    /// The camera on the floor (room frame).
+    eye: Vec2,
+    taken: Vec<Footprint2>,
+    shapes: Vec<Shape>,
+    furniture: Vec<Furniture>,
+}
+
+/// Which piece to draw, from a weighted list.
+fn pick(rng: &mut impl Rng, mix: &[(Furniture, f32)]) -> Furniture {
+    let total: f32 = mix.iter().map(|m| m.1).sum();
+    let mut x = rng.random::<f32>() * total;
+    for &(k, w) in mix {
+        if x < w {
+            return k;
+        }
+        x -= w;
+    }
+    mix[mix.len() - 1].0
+}
+
+/// Along walls: storage, desks, seating, radiators and doors, as rooms are furnished.
+const WALL_MIX: [(Furniture, f32); 13] = [
+    (Furniture::Bookcase, 0.2),
+    (Furniture::Cabinet, 0.15),
+    (Furniture::Desk, 0.15),
+    (Furniture::Radiator, 0.1),
+    (Furniture::Door, 0.08),
+    (Furniture::Sofa, 0.07),
+    (Furniture::Plant, 0.05),
+    (Furniture::CoatStand, 0.04),
+    (Furniture::WallShelf, 0.04),
+    (Furniture::Boxes, 0.04),
+    (Furniture::Armchair, 0.04),
+    (Furniture::Table, 0.03),
+    (Furniture::FloorLamp, 0.03),
+];
+
+/// Standing free in the room.
+const MIDDLE_MIX: [(Furniture, f32); 14] = [
+    (Furniture::OfficeChair, 0.18),
+    (Furniture::Chair, 0.12),
+    (Furniture::Table, 0.1),
+    (Furniture::Desk, 0.08),
+    (Furniture::Plant, 0.08),
+    (Furniture::Boxes, 0.08),
+    (Furniture::CoatStand, 0.07),
+    (Furniture::Armchair, 0.06),
+    (Furniture::FloorLamp, 0.05),
+    (Furniture::Bag, 0.05),
+    (Furniture::Bin, 0.05),
+    (Furniture::Sofa, 0.03),
+    (Furniture::CoffeeTable, 0.04),
+    (Furniture::Cabinet, 0.03),
+];
+
+/// Close to the camera and cut by the image edge.
+const NEAR_MIX: [(Furniture, f32); 10] = [
+    (Furniture::OfficeChair, 0.25),
+    (Furniture::Chair, 0.15),
+    (Furniture::Plant, 0.1),
+    (Furniture::Boxes, 0.1),
+    (Furniture::Desk, 0.1),
+    (Furniture::Table, 0.1),
+    (Furniture::CoatStand, 0.05),
+    (Furniture::Armchair, 0.05),
+    (Furniture::Bin, 0.05),
+    (Furniture::Cabinet, 0.05),
+];
+
+/// Between the camera and a person, hiding part of them.
+const FRONT_MIX: [(Furniture, f32); 9] = [
+    (Furniture::Desk, 0.2),
+    (Furniture::Table, 0.15),
+    (Furniture::OfficeChair, 0.15),
+    (Furniture::Chair, 0.1),
+    (Furniture::Sofa, 0.1),
+    (Furniture::Boxes, 0.1),
+    (Furniture::Armchair, 0.08),
+    (Furniture::CoffeeTable, 0.06),
+    (Furniture::Cabinet, 0.06),
+];
+
+/// Where a person would stand in a frame with nobody in it: the things as tall as one.
+const STAND_IN_MIX: [(Furniture, f32); 6] = [
+    (Furniture::CoatStand, 0.25),
+    (Furniture::Plant, 0.2),
+    (Furniture::Boxes, 0.2),
+    (Furniture::OfficeChair, 0.15),
+    (Furniture::FloorLamp, 0.1),
+    (Furniture::Chair, 0.1),
+];
+
+/// A tall plant or a tall stack of boxes, for the stand-in spot (redrawn a few times).
+fn tall(kind: Furniture, rng: &mut impl Rng) -> Piece {
+    let mut p = furniture::build(kind, rng);
+    if matches!(kind, Furniture::Plant | Furniture::Boxes) {
+        for _ in 0..6 {
+            if p.bounds().1.y > 1.1 {
+                break;
+            }
+            p = furniture::build(kind, rng);
+        }
+    }
+    p
+}
+
+impl Layout<'_, '_> {
+    /// Puts `piece` at room pose `room_from_piece` if it stays in the room, clear of the
+    /// camera, of the pieces placed (except `host`, the piece it belongs with) and of every
+    /// body. Returns its index in `taken`.
+    fn place(
+        &mut self,
+        piece: &Piece,
+        room_from_piece: &Affine3A,
+        host: Option<usize>,
+    ) -> Option<usize> {
+        let fp = Footprint2::of(piece, room_from_piece);
+        let eps = 2e-3;
+        if fp.corners().iter().any(|c| {
+            // Backs may touch a wall (doors, radiators, shelves hang on it), never pass it.
+            c.x < self.xl - eps || c.x > self.xr + eps || c.y < self.back - eps
+        }) {
+            return None;
+        }
+        // The camera stands free: nothing within 0.3 m of it on the floor.
+        if fp.distance_to(self.eye) < 0.3 {
+            return None;
+        }
+        if self
+            .taken
+            .iter()
+            .enumerate()
+            .any(|(k, t)| Some(k) != host && t.overlaps(&fp, 0.02))
+        {
+            return None;
+        }
+        let shapes = piece.shapes(&(self.camera_from_room * *room_from_piece));
+        if shapes
+            .iter()
+            .any(|s| self.hulls.iter().any(|h| h.overlaps(s)))
+        {
+            return None;
+        }
+        self.shapes.extend(shapes);
+        self.furniture.push(piece.kind);
+        self.taken.push(fp);
+        Some(self.taken.len() - 1)
+    }
+
+    /// Draws a piece of `kind` and tries it at the pose `pose` draws, up to `tries` times;
+    /// then dresses its surfaces and gives desks and tables their chairs.
+    fn put<R: Rng>(
+        &mut self,
+        kind: Furniture,
+        tries: usize,
+        rng: &mut R,
+        mut pose: impl FnMut(&Piece, &mut R) -> Affine3A,
+        build: fn(Furniture, &mut R) -> Piece,
+    ) -> bool {
+        for _ in 0..tries {
+            let piece = build(kind, rng);
+            let at = pose(&piece, rng);
+            if let Some(k) = self.place(&piece, &at, None) {
+                self.dress(&piece, &at, rng);
+                self.seat(&piece, &at, k, rng);
+                return true;
+            }
+        }
+        false
+    }
+
+    /// Things on the piece's surfaces, each clear of the others and of every body.
+    fn dress(&mut self, piece: &Piece, room_from_piece: &Affine3A, rng: &mut impl Rng) {
+        for top in &piece.tops {
+            if rng.random::<f32>() < 0.15 {
+                // A bare surface now and then.
+                continue;
+            }
+            let things = furniture::dress(piece.kind, rng);
+            let mut on: Vec<Footprint2> = Vec::new();
+            for thing in things {
+                for _ in 0..6 {
+                    let (lo, hi) = thing.bounds();
+                    let half = Vec2::new(hi.x - lo.x, hi.z - lo.z) * 0.5;
+                    // Screens and laptops face the front edge; the rest turn any way.
+                    let facing = matches!(
+                        thing.kind,
+                        Furniture::Monitor | Furniture::Laptop | Furniture::DeskLamp
+                    );
+                    let yaw = if facing {
+                        uniform(rng, (-0.4, 0.4))
+                    } else {
+                        uniform(rng, (-PI, PI))
+                    };
+                    let r = half.length();
+                    if r > top.half.x.min(top.half.y) * 1.2 && !facing {
+                        break;
+                    }
+                    let room_x = (top.half.x - r).max(0.0);
+                    let room_z = (top.half.y - half.y).max(0.0);
+                    let local = Vec3::new(
+                        top.centre.x + uniform(rng, (-room_x, room_x)),
+                        top.centre.y,
+                        top.centre.z
+                            + if facing {
+                                uniform(rng, (-room_z, room_z * 0.2))
+                            } else {
+                                uniform(rng, (-room_z, room_z))
+                            },
+                    );
+                    let at = *room_from_piece
+                        * Affine3A::from_translation(local)
+                        * Affine3A::from_rotation_y(yaw);
+                    let fp = Footprint2::of(&thing, &at);
+                    if on.iter().any(|o| o.overlaps(&fp, 0.01)) {
+                        continue;
+                    }
+                    let shapes = thing.shapes(&(self.camera_from_room * at));
+                    if shapes
+                        .iter()
+                        .any(|s| self.hulls.iter().any(|h| h.overlaps(s)))
+                    {
+                        continue;
+                    }
+                    self.shapes.extend(shapes);
+                    self.furniture.push(thing.kind);
+                    on.push(fp);
+                    break;
+                }
+            }
+        }
+    }
+
+    /// A desk gets a chair in front of it; a table one to four chairs around it.
+    fn seat(&mut self, piece: &Piece, room_from_piece: &Affine3A, host: usize, rng: &mut impl Rng) {
+        let (lo, hi) = piece.bounds();
+        let spots: Vec<(Vec3, f32)> = match piece.kind {
+            Furniture::Desk if rng.random::<f32>() < 0.8 => vec![(
+                Vec3::new(
+                    uniform(rng, (-0.3, 0.3)),
+                    0.0,
+                    hi.z + uniform(rng, (0.05, 0.45)),
+                ),
+                uniform(rng, (-0.8, 0.8)) + PI,
+            )],
+            Furniture::Table => {
+                let all = [
+                    (Vec3::new(0.0, 0.0, hi.z + 0.1), PI),
+                    (Vec3::new(0.0, 0.0, lo.z - 0.1), 0.0),
+                    (Vec3::new(hi.x + 0.1, 0.0, 0.0), -FRAC_PI_2),
+                    (Vec3::new(lo.x - 0.1, 0.0, 0.0), FRAC_PI_2),
+                ];
+                let n = rng.random_range(0..=4);
+                all.iter()
+                    .take(n)
+                    .map(|&(p, a)| (p, a + uniform(rng, (-0.5, 0.5))))
+                    .collect()
+            }
+            _ => Vec::new(),
+        };
+        for (spot, yaw) in spots {
+            let kind = if piece.kind == Furniture::Desk || rng.random::<f32>() < 0.3 {
+                Furniture::OfficeChair
+            } else {
+                Furniture::Chair
+            };
+            let chair = furniture::build(kind, rng);
+            // The chair's own front faces the table: its back toward the room.
+            let at = *room_from_piece
+                * Affine3A::from_translation(spot)
+                * Affine3A::from_rotation_y(yaw + PI);
+            self.place(&chair, &at, Some(host));
+        }
+    }
+
+    /// Lines `wall` with pieces side by side, backs to the wall, with gaps between, over a
+    /// drawn share of its length; then hangs pictures and boards on it.
+    fn line(&mut self, wall: Wall, fill: f32, decor: u32, rng: &mut impl Rng) {
+        let yaw = wall.yaw();
+        let turn = Affine3A::from_rotation_y(yaw);
+        let len = wall.span.1 - wall.span.0;
+        let mut s = wall.span.0 + uniform(rng, (0.0, 0.5));
+        let mut used = 0.0;
+        let at = |piece: &Piece, s: f32, gap: f32| {
+            let (lo, _) = piece.bounds();
+            let p = wall.origin + wall.along * (s - lo.x) + wall.inward * (gap - lo.z);
+            Affine3A::from_translation(Vec3::new(p.x, 0.0, p.y)) * turn
+        };
+        while s < wall.span.1 && used < fill * len {
+            let kind = pick(rng, &WALL_MIX);
+            let piece = furniture::build(kind, rng);
+            let (lo, hi) = piece.bounds();
+            let w = hi.x - lo.x;
+            if s + w > wall.span.1 {
+                break;
+            }
+            let flat = matches!(
+                kind,
+                Furniture::Door | Furniture::Radiator | Furniture::WallShelf
+            );
+            let gap = if flat { 0.0 } else { uniform(rng, (0.0, 0.05)) };
+            let pose = at(&piece, s, gap);
+            if let Some(k) = self.place(&piece, &pose, None) {
+                self.dress(&piece, &pose, rng);
+                self.seat(&piece, &pose, k, rng);
+                used += w;
+                s += w + if rng.random::<f32>() < 0.5 {
+                    uniform(rng, (0.0, 0.1))
+                } else {
+                    uniform(rng, (0.2, 1.2))
+                };
+            } else {
+                s += 0.3;
+            }
+        }
+        for _ in 0..decor {
+            let kind = if rng.random::<f32>() < 0.7 {
+                Furniture::Picture
+            } else {
+                Furniture::Whiteboard
+            };
+            let piece = furniture::build(kind, rng);
+            for _ in 0..5 {
+                let s = uniform(rng, wall.span);
+                let pose = at(&piece, s, 0.0);
+                if self.place(&piece, &pose, None).is_some() {
+                    break;
+                }
+            }
+        }
+    }
+}
+
+/// Builds the room around the placed people (vertices in the camera frame) and furnishes it:
+/// furniture along the walls and in the middle, things on every surface, pieces near the
+/// camera cut by the image edge and between the camera and the person. Nothing overlaps a body
+/// (parry3d against the per-bone hulls). In a frame with nobody in it, `people` holds the
+/// body that was placed to aim the camera but is not rendered, and `hulls` is empty: a
+/// person-sized thing often stands where the person would have.
+#[allow(clippy::too_many_arguments)]
 pub(super) fn furnish(
     room: &RoomDef,
     mount: &Mounted,
     people: &[&[Vec3]],
     hulls: &[BodyHulls],
+    stand_in: bool,
+    cam: &Camera,
     rng: &mut impl Rng,
 ) -> Furnished {
     let yaw = uniform(rng, room.yaw_deg).to_radians();
@@ -324,146 +747,169 @@ pub(super) fn furnish(
         planes.push(plane_to_camera(-Vec3::Y, ceil_h, &camera_from_room));
     }
 
-    // Furniture on the floor between the camera and the back wall.
-    let q_cr = Quat::from_mat3(&Mat3::from(camera_from_room.matrix3));
     let person = (blo + bhi) * 0.5;
+    let eye = Vec2::new(cam_r.x, cam_r.z);
+    let mut lay = Layout {
+        camera_from_room,
+        hulls,
+        xl,
+        xr,
+        back,
+        eye,
+        taken: Vec::new(),
+        shapes: Vec::new(),
+        furniture: Vec::new(),
+    };
+    // The camera's heading on the floor and its half field of view across the image.
+    let ahead = room_from_camera.transform_vector3(Vec3::Z);
+    let heading = ahead.x.atan2(-ahead.z);
+    let half_fov = (cam.cx as f32 / cam.fx as f32).atan();
+    let floor_at = |d: f32, az: f32| eye + Vec2::new(d * az.sin(), -d * az.cos());
+    let on_floor = |p: Vec2, yaw: f32| {
+        Affine3A::from_translation(Vec3::new(p.x, 0.0, p.y)) * Affine3A::from_rotation_y(yaw)
+    };
+
+    // Where nobody stands, something person-sized often does (the hard negatives).
+    if stand_in && rng.random::<f32>() < 0.7 {
+        let kind = pick(rng, &STAND_IN_MIX);
+        lay.put(
+            kind,
+            6,
+            rng,
+            |_, r| {
+                let j = Vec2::new(uniform(r, (-0.25, 0.25)), uniform(r, (-0.25, 0.25)));
+                on_floor(Vec2::new(person.x, person.z) + j, uniform(r, (-PI, PI)))
+            },
+            tall,
+        );
+    }
+
+    // Between the camera and the person, hiding part of them.
+    if rng.random::<f32>() < room.front_share {
+        let kind = pick(rng, &FRONT_MIX);
+        let to = Vec2::new(person.x, person.z) - eye;
+        let (d, az) = (to.length(), to.x.atan2(-to.y));
+        if d > 1.3 {
+            lay.put(
+                kind,
+                12,
+                rng,
+                |_, r| {
+                    let dd = (d - uniform(r, (0.45, 1.1))).max(0.6);
+                    let p = floor_at(dd, az + uniform(r, (-0.3, 0.3)) / dd);
+                    // Turned roughly across the line of sight, or any way.
+                    on_floor(
+                        p,
+                        heading
+                            + uniform(r, (-0.6, 0.6))
+                            + if r.random::<bool>() { 0.0 } else { PI },
+                    )
+                },
+                furniture::build,
+            );
+        }
+    }
+
+    // Close to the camera at the side of the image, so the image edge cuts it.
+    if rng.random::<f32>() < room.near_camera_share {
+        let kind = pick(rng, &NEAR_MIX);
+        lay.put(
+            kind,
+            12,
+            rng,
+            |_, r| {
+                let side = if r.random::<bool>() { 1.0 } else { -1.0 };
+                let az = heading + side * uniform(r, (0.75, 1.25)) * half_fov;
+                on_floor(floor_at(uniform(r, (0.6, 1.6)), az), uniform(r, (-PI, PI)))
+            },
+            furniture::build,
+        );
+    }
+
+    // Along the walls: the back wall, and the side walls where there are any.
+    let span = |a: f32, b: f32| (a.max(-6.0), b.min(6.0));
+    let fill = uniform(rng, room.wall_fill);
+    let (d0, d1) = room.decor_count;
+    let decor = |rng: &mut _| {
+        if d1 > 0 {
+            Rng::random_range(rng, d0..=d1)
+        } else {
+            0
+        }
+    };
+    let d = decor(rng);
+    lay.line(
+        Wall {
+            origin: Vec2::new(0.0, back),
+            along: Vec2::X,
+            inward: Vec2::Y,
+            span: span(xl.max(cam_r.x - 6.0), xr.min(cam_r.x + 6.0)),
+        },
+        fill,
+        d,
+        rng,
+    );
+    if sides {
+        let reach = (back, cam_r.z + 1.0);
+        // Left wall (x = xl, room to +x) runs toward −z along its piece x axis.
+        let d = decor(rng);
+        lay.line(
+            Wall {
+                origin: Vec2::new(xl, 0.0),
+                along: Vec2::NEG_Y,
+                inward: Vec2::X,
+                span: span(-reach.1, -reach.0),
+            },
+            fill,
+            d,
+            rng,
+        );
+        let d = decor(rng);
+        lay.line(
+            Wall {
+                origin: Vec2::new(xr, 0.0),
+                along: Vec2::Y,
+                inward: Vec2::NEG_X,
+                span: span(reach.0, reach.1),
+            },
+            fill,
+            d,
+            rng,
+        );
+    }
+
+    // In the middle of the room: near the person or anywhere the camera sees.
     let count = if room.furniture_count.1 > 0 {
         rng.random_range(room.furniture_count.0..=room.furniture_count.1)
     } else {
         0
     };
-    let mut shapes = Vec::new();
-    let mut furniture = Vec::new();
-    let mut footprints: Vec<(f32, f32, f32)> = Vec::new();
-    let (x_lo, x_hi) = (xl.max(cam_r.x - 6.0), xr.min(cam_r.x + 6.0));
-    let mut attempts = 0;
-    while furniture.len() < count as usize && attempts < 30 * count as usize {
-        attempts += 1;
-        let kind = [
-            Furniture::Table,
-            Furniture::Chair,
-            Furniture::Cabinet,
-            Furniture::Box,
-            Furniture::Pole,
-        ][rng.random_range(0..5)];
-        let turn = uniform(rng, (-180.0, 180.0)).to_radians();
+    let depth = (eye.y - back).max(0.8);
+    for _ in 0..count {
+        let kind = pick(rng, &MIDDLE_MIX);
         let near = rng.random::<f32>() < room.near_share;
-        let (x, z) = if near {
-            let a = uniform(rng, (-180.0, 180.0)).to_radians();
-            let r = uniform(rng, (0.3, 1.5));
-            (person.x + r * a.cos(), person.z + r * a.sin())
-        } else {
-            (
-                uniform(rng, (x_lo, x_hi)),
-                uniform(rng, (back, cam_r.z - 0.5)),
-            )
-        };
-        // Parts in the piece's own frame (Y up, on the floor at its origin): (centre, half).
-        let mut boxes: Vec<(Vec3, Vec3)> = Vec::new();
-        let mut poles: Vec<(Vec3, f32, f32)> = Vec::new(); // (base, radius, length)
-        let legs = |boxes: &mut Vec<(Vec3, Vec3)>, hx: f32, hz: f32, top: f32| {
-            for (sx, sz) in [(-1.0, -1.0), (1.0, -1.0), (-1.0, 1.0), (1.0, 1.0)] {
-                boxes.push((
-                    Vec3::new(sx * (hx - 0.04), top * 0.5, sz * (hz - 0.04)),
-                    Vec3::new(0.02, top * 0.5, 0.02),
-                ));
-            }
-        };
-        match kind {
-            Furniture::Table => {
-                let (hx, hz) = (uniform(rng, (0.3, 0.8)), uniform(rng, (0.25, 0.5)));
-                let top = uniform(rng, (0.68, 0.78));
-                boxes.push((Vec3::new(0.0, top - 0.02, 0.0), Vec3::new(hx, 0.02, hz)));
-                legs(&mut boxes, hx, hz, top - 0.04);
-            }
-            Furniture::Chair => {
-                let s = uniform(rng, (0.2, 0.25));
-                let seat = uniform(rng, (0.42, 0.48));
-                boxes.push((Vec3::new(0.0, seat - 0.02, 0.0), Vec3::new(s, 0.02, s)));
-                legs(&mut boxes, s, s, seat - 0.04);
-                let back_h = uniform(rng, (0.35, 0.5));
-                boxes.push((
-                    Vec3::new(0.0, seat + back_h * 0.5, -s + 0.015),
-                    Vec3::new(s, back_h * 0.5, 0.015),
-                ));
-            }
-            Furniture::Cabinet => {
-                let half = Vec3::new(
-                    uniform(rng, (0.2, 0.6)),
-                    uniform(rng, (0.25, 1.0)),
-                    uniform(rng, (0.15, 0.3)),
-                );
-                boxes.push((Vec3::new(0.0, half.y, 0.0), half));
-            }
-            Furniture::Box => {
-                let half = Vec3::new(
-                    uniform(rng, (0.1, 0.3)),
-                    uniform(rng, (0.1, 0.3)),
-                    uniform(rng, (0.1, 0.3)),
-                );
-                boxes.push((Vec3::new(0.0, half.y, 0.0), half));
-                if rng.random::<f32>() < 0.4 {
-                    let top = half * uniform(rng, (0.5, 0.9));
-                    boxes.push((Vec3::new(0.0, 2.0 * half.y + top.y, 0.0), top));
-                }
-            }
-            Furniture::Pole => {
-                let r = uniform(rng, (0.02, 0.05));
-                let len = uniform(rng, (1.0, 2.5));
-                poles.push((Vec3::ZERO, 0.15, 0.03));
-                poles.push((Vec3::new(0.0, 0.03, 0.0), r, len));
-            }
-        }
-        let radius = boxes
-            .iter()
-            .map(|(c, h)| Vec3::new(c.x.abs() + h.x, 0.0, c.z.abs() + h.z).length())
-            .chain(poles.iter().map(|p| p.1))
-            .fold(0.0f32, f32::max);
-        let inside = x - radius >= xl
-            && x + radius <= xr
-            && z - radius >= back
-            && Vec3::new(x - cam_r.x, 0.0, z - cam_r.z).length() >= radius + 0.4;
-        let apart = footprints
-            .iter()
-            .all(|&(fx, fz, fr)| ((fx - x).powi(2) + (fz - z).powi(2)).sqrt() >= fr + radius);
-        if !inside || !apart {
-            continue;
-        }
-        let place =
-            Affine3A::from_translation(Vec3::new(x, 0.0, z)) * Affine3A::from_rotation_y(turn);
-        let rot = q_cr * Quat::from_rotation_y(turn);
-        let mut parts: Vec<Shape> = boxes
-            .iter()
-            .map(|(c, h)| {
-                Shape::cuboid(
-                    camera_from_room.transform_point3(place.transform_point3(*c)),
-                    rot,
-                    *h,
-                )
-            })
-            .collect();
-        // Cones run along their local +Z; turned −90° about X it points up (+Y).
-        let up = rot * Quat::from_rotation_x(-FRAC_PI_2);
-        parts.extend(poles.iter().map(|(base, r, len)| {
-            let mid = *base + Vec3::Y * (len * 0.5);
-            Shape::cone(
-                camera_from_room.transform_point3(place.transform_point3(mid)),
-                up,
-                *r,
-                *r,
-                *len,
-            )
-        }));
-        if parts.iter().any(|s| hulls.iter().any(|h| h.overlaps(s))) {
-            continue;
-        }
-        footprints.push((x, z, radius));
-        shapes.extend(parts);
-        furniture.push(kind);
+        lay.put(
+            kind,
+            8,
+            rng,
+            |_, r| {
+                let p = if near {
+                    let a = uniform(r, (-PI, PI));
+                    let rr = uniform(r, (0.3, 1.5));
+                    Vec2::new(person.x + rr * a.cos(), person.z + rr * a.sin())
+                } else {
+                    let az = heading + uniform(r, (-1.1, 1.1)) * half_fov;
+                    floor_at(uniform(r, (0.8, depth * 1.3)), az)
+                };
+                on_floor(p, uniform(r, (-PI, PI)))
+            },
+            furniture::build,
+        );
     }
+
     Furnished {
         planes,
-        shapes,
-        furniture,
+        shapes: lay.shapes,
+        furniture: lay.furniture,
     }
 }

@@ -80,6 +80,11 @@ pub struct SetDef {
     /// centimetres per region. Unset: none (bare MakeHuman skin, sets 1–4).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub clothing_share: Option<f32>,
+    /// Share of samples with nobody in them: the room is built and furnished around where a
+    /// person would stand, but no one is rendered, and every label is 0. Unset: none (a
+    /// person in every sample, sets 1–4).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub empty_share: Option<f32>,
 }
 
 /// Most people one sample can hold (instances travel in 4 bits of the label byte until render;
@@ -108,12 +113,27 @@ pub struct RoomDef {
     /// Turn of the room about the vertical relative to the camera's heading, degrees.
     #[serde(default)]
     pub yaw_deg: Range,
-    /// Furniture pieces (tables, chairs, cabinets, boxes, poles), inclusive.
+    /// Free-standing pieces in the middle of the room (chairs, tables, plants, coat stands,
+    /// boxes, ...; see `scene::furniture`), inclusive.
     #[serde(default)]
     pub furniture_count: (u32, u32),
-    /// Share of furniture placed within 1.5 m of the person.
+    /// Share of the free-standing pieces placed within 1.5 m of the person.
     #[serde(default)]
     pub near_share: f32,
+    /// Share of each wall's length lined with furniture (bookcases, cabinets, desks, sofas,
+    /// radiators, doors), drawn per sample. Unset: bare walls.
+    #[serde(default)]
+    pub wall_fill: Range,
+    /// Pictures and whiteboards per wall, inclusive.
+    #[serde(default)]
+    pub decor_count: (u32, u32),
+    /// Share of samples with a piece 0.6–1.6 m from the camera at the side of the view, cut by
+    /// the image edge.
+    #[serde(default)]
+    pub near_camera_share: f32,
+    /// Share of samples with a piece between the camera and the person, hiding part of them.
+    #[serde(default)]
+    pub front_share: f32,
 }
 
 fn default_side_gap() -> Range {
@@ -192,6 +212,7 @@ impl SetDef {
             standing_share: None,
             group_share: None,
             clothing_share: None,
+            empty_share: None,
         };
         let free = |s: SetDef| SetDef {
             yaw_deg: (-180.0, 180.0),
@@ -270,8 +291,12 @@ impl SetDef {
                 ceiling_share: 0.6,
                 ceiling_height_m: default_ceiling(),
                 yaw_deg: (-30.0, 30.0),
-                furniture_count: (2, 8),
+                furniture_count: (3, 9),
                 near_share: 0.4,
+                wall_fill: (0.3, 0.9),
+                decor_count: (0, 3),
+                near_camera_share: 0.4,
+                front_share: 0.35,
             }),
             mount: Some(MountDef {
                 height_m: (0.5, 2.2),
@@ -295,6 +320,9 @@ impl SetDef {
             group_share: None,
             // People in rooms are dressed; some in tight clothes that the bare skin stands for.
             clothing_share: Some(0.8),
+            // Real rooms are mostly empty of people: a quarter of the frames show nobody, so
+            // that chairs, coats and shelves are learnt as background.
+            empty_share: Some(0.25),
         }
     }
 
@@ -422,6 +450,14 @@ impl SetDef {
         if let Some(v) = self.clothing_share {
             share("clothing_share", v)?;
         }
+        if let Some(v) = self.empty_share {
+            share("empty_share", v)?;
+            if v > 0.0 && self.mount.is_none() {
+                return Err(
+                    "empty_share: frames with nobody need a `mount` (a room to look at)".into(),
+                );
+            }
+        }
         let ordered = |name: &str, (lo, hi): Range| {
             if !lo.is_finite() || !hi.is_finite() || lo > hi {
                 Err(format!(
@@ -458,6 +494,15 @@ impl SetDef {
             share("room.side_wall_share", r.side_wall_share)?;
             share("room.ceiling_share", r.ceiling_share)?;
             share("room.near_share", r.near_share)?;
+            share("room.near_camera_share", r.near_camera_share)?;
+            share("room.front_share", r.front_share)?;
+            ordered("room.wall_fill", r.wall_fill)?;
+            if r.wall_fill.0 < 0.0 || r.wall_fill.1 > 1.0 {
+                return Err("room.wall_fill must lie within [0, 1]".into());
+            }
+            if r.decor_count.0 > r.decor_count.1 {
+                return Err("room.decor_count: min above max".into());
+            }
             if r.back_wall_gap_m.0 < 0.0 || r.side_wall_gap_m.0 < 0.0 {
                 return Err("room wall gaps must not be negative".into());
             }
@@ -572,5 +617,10 @@ mod tests {
         );
         bad(&|s| s.mount = None, "mount");
         bad(&|s| s.clutter_count = (3, 1), "clutter_count");
+        bad(&|s| s.empty_share = Some(1.2), "empty_share");
+        bad(
+            &|s| s.room.as_mut().unwrap().wall_fill = (0.5, 1.5),
+            "wall_fill",
+        );
     }
 }
