@@ -416,11 +416,12 @@ impl Reader {
             .ds(PEOPLE)?
             .read_slice_1d::<u8, _>(s![i..i + 1])
             .at(&self.path)?[0] as usize;
-        if people == 0 || people > pp {
+        // 0 is a frame with nobody in it: its labels and instances are all 0.
+        if people > pp {
             return Err(Error::Dataset {
                 path: self.path.clone(),
                 dataset: PEOPLE.into(),
-                why: format!("sample {i} says {people} people; the file holds 1 to {pp}"),
+                why: format!("sample {i} says {people} people; the file holds 0 to {pp}"),
             });
         }
         let read = |name: &str| -> Result<Vec<f32>> {

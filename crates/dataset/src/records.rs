@@ -31,7 +31,8 @@ pub struct GroundTruth {
 }
 
 impl GroundTruth {
-    /// The first person (every generated sample has at least one).
+    /// The first person. Panics on a frame with nobody in it (`people` empty); callers that
+    /// read room sets with `empty_share` check `people` first.
     pub fn person(&self) -> &PersonTruth {
         &self.people[0]
     }

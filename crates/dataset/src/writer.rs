@@ -409,12 +409,13 @@ impl Writer {
             });
         }
         self.check_slot(slot, pixels, DEPTH)?;
-        if t.people.is_empty() || t.people.len() > self.meta.max_people {
+        // A room frame with nobody in it (raycast-gen's `empty_share`) holds no person.
+        if t.people.len() > self.meta.max_people {
             return Err(Error::Dataset {
                 path: p,
                 dataset: PEOPLE.into(),
                 why: format!(
-                    "{} people given, the file holds 1 to {} per sample",
+                    "{} people given, the file holds 0 to {} per sample",
                     t.people.len(),
                     self.meta.max_people
                 ),
