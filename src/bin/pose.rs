@@ -147,6 +147,19 @@ enum Cmd {
         no_mirror: bool,
     },
     /// Write one sample's cloud (PLY, PCD), skeleton (PLY, JSON) and pictures (PNG: the parts' axes over the labels, the joints over the depth)
+    /// Recompute the joints' measured constants (the surface fit's residual offsets and the limb
+    /// centres' shares) from calibration files and write the table that
+    /// crates/pose/src/joints/constants.rs would hold; prints the lines that differ from this
+    /// build's table. tools/pose-calibration.sh makes the seeded files and runs it.
+    Calibrate {
+        /// A calibration row: a samples file (ground-truth masks), or DATA:PRED for the masks of
+        /// a predictions file of it. Give each row once.
+        #[arg(long, required = true, num_args = 1..)]
+        row: Vec<String>,
+        /// Where to write the recomputed table.
+        #[arg(long)]
+        out: PathBuf,
+    },
     Export {
         #[command(flatten)]
         common: Common,
@@ -202,7 +215,46 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         } => {
             depthseg::out!(
                 "{}",
-                depthseg::frame_latency::frame_latency(&input, model.as_deref(), None, repeat, !no_mirror)?
+                depthseg::frame_latency::frame_latency(
+                    &input,
+                    model.as_deref(),
+                    None,
+                    repeat,
+                    !no_mirror
+                )?
+            )?;
+        }
+        Cmd::Calibrate { row, out } => {
+            use pose::joints::calibrate;
+            let rows: Vec<calibrate::Row> = row
+                .iter()
+                .map(|r| match r.split_once(':') {
+                    Some((d, p)) => calibrate::Row {
+                        data: d.into(),
+                        pred: Some(p.into()),
+                    },
+                    None => calibrate::Row {
+                        data: r.into(),
+                        pred: None,
+                    },
+                })
+                .collect();
+            let m = calibrate::measure(&rows, &Options::default())?;
+            let (want, have) = (
+                calibrate::render(&m),
+                calibrate::render(&calibrate::Measured::current()),
+            );
+            std::fs::write(&out, &want).with_context(|| format!("writing {}", out.display()))?;
+            let mut differ = 0;
+            for (a, b) in have.lines().zip(want.lines()) {
+                if a != b {
+                    differ += 1;
+                    depthseg::outln!("- {a}\n+ {b}")?;
+                }
+            }
+            depthseg::outln!(
+                "{differ} lines differ from this build's table; the recomputed table is in {}",
+                out.display()
             )?;
         }
         Cmd::Export {

@@ -38,17 +38,13 @@ pub enum Error {
     /// An input (a frame, a file of another camera) that cannot be predicted, and why.
     #[error("{path}: {why}")]
     Input { path: PathBuf, why: String },
+    /// A file that could not be read or written, with the operating system's, the image
+    /// codec's or the parser's reason.
     #[error("{path}: {source}")]
     Io {
         path: PathBuf,
         #[source]
-        source: std::io::Error,
-    },
-    #[error("{path}: {source}")]
-    Image {
-        path: PathBuf,
-        #[source]
-        source: image::ImageError,
+        source: Box<dyn std::error::Error + Send + Sync>,
     },
     #[error("the CUDA device: this build has no CUDA support; rebuild with `cargo build -p fcn --release --features cuda`")]
     CudaUnavailable,
@@ -61,8 +57,13 @@ pub enum Error {
 pub type Result<T, E = Error> = std::result::Result<T, E>;
 
 impl Error {
-    pub(crate) fn io(path: impl Into<PathBuf>) -> impl FnOnce(std::io::Error) -> Error {
+    pub(crate) fn io<E: Into<Box<dyn std::error::Error + Send + Sync>>>(
+        path: impl Into<PathBuf>,
+    ) -> impl FnOnce(E) -> Error {
         let path = path.into();
-        move |source| Error::Io { path, source }
+        move |source| Error::Io {
+            path,
+            source: source.into(),
+        }
     }
 }

@@ -506,10 +506,7 @@ pub fn write_preview(
             img.put_pixel((2 * w + x) as u32, y as u32, image::Rgb(colour(pred[i])));
         }
     }
-    img.save(path).map_err(|source| Error::Image {
-        path: path.into(),
-        source,
-    })
+    img.save(path).map_err(Error::io(path))
 }
 
 /// Where the intrinsics of frames whose file holds none (PNGs) come from.
@@ -639,7 +636,7 @@ pub const PREDICTIONS: &str = "predictions.h5";
 
 /// The intrinsics of `frame`: the file's (PCD points, HDF5 attributes), else the hint's, else
 /// an error. The second value is a note for the user, where there is something to say.
-fn frame_intrinsics(
+pub fn frame_intrinsics(
     frame: &frames::DepthFrame,
     hint: &Option<CameraHint>,
 ) -> Result<(Intrinsics, Option<String>)> {
@@ -832,20 +829,14 @@ pub fn predict_frames(cfg: &FramesConfig, device: &Device) -> Result<FramesRepor
             let labels_png = cfg.out.join(format!("{name}.labels.png"));
             dataset::label_image(&p.labels, w, h)
                 .save(&labels_png)
-                .map_err(|source| Error::Image {
-                    path: labels_png.clone(),
-                    source,
-                })?;
+                .map_err(Error::io(&labels_png))?;
             let classes_png = cfg.out.join(format!("{name}.classes.png"));
             let ids: Vec<u16> = p.labels.iter().map(|&l| l as u16).collect();
             frames::write_grey16(&classes_png, &ids, w, h)?;
             let overlay_png = cfg.out.join(format!("{name}.overlay.png"));
             overlay(&frame.depth, &p.labels, w, h)
                 .save(&overlay_png)
-                .map_err(|source| Error::Image {
-                    path: overlay_png.clone(),
-                    source,
-                })?;
+                .map_err(Error::io(&overlay_png))?;
             let cloud = cfg.out.join(format!("{name}.cloud.ply"));
             write_cloud(&cloud, &frame.depth, &p.labels, w, &k)?;
             written.extend([labels_png, classes_png, overlay_png, cloud]);

@@ -109,19 +109,13 @@ pub struct PoseFile {
 
 impl PoseFile {
     pub fn write(&self, path: &Path) -> Result<()> {
-        let s = serde_json::to_string_pretty(self).map_err(|source| Error::Json {
-            path: path.into(),
-            source,
-        })?;
+        let s = serde_json::to_string_pretty(self).map_err(Error::io(path))?;
         std::fs::write(path, s).map_err(Error::io(path))
     }
 
     pub fn read(path: &Path) -> Result<Self> {
         let s = std::fs::read_to_string(path).map_err(Error::io(path))?;
-        serde_json::from_str(&s).map_err(|source| Error::Json {
-            path: PathBuf::from(path),
-            source,
-        })
+        serde_json::from_str(&s).map_err(Error::io(PathBuf::from(path)))
     }
 }
 

@@ -278,20 +278,14 @@ pub fn export_source(
     write_cloud_pcd(&paths[1], &clouds)?;
     write_skeleton_ply(&paths[2], &skels, fmt)?;
     let people: Vec<PersonPoses> = found.iter().map(Found::poses).collect();
-    let json = serde_json::to_string_pretty(&people).map_err(|source| Error::Json {
-        path: paths[3].clone(),
-        source,
-    })?;
+    let json = serde_json::to_string_pretty(&people).map_err(Error::io(&paths[3]))?;
     std::fs::write(&paths[3], json).map_err(Error::io(&paths[3]))?;
     let mut img = label_image(&fr.label, meta.width, meta.height);
     draw_skeleton(&mut img, &meta.intrinsics, &skels);
     let mut joints = depth_backdrop(&fr.depth, &fr.label, meta.width, meta.max_depth);
     draw_joints(&mut joints, &meta.intrinsics, &people);
     for (img, path) in [(&img, &paths[4]), (&joints, &paths[5])] {
-        img.save(path).map_err(|source| Error::Image {
-            path: path.clone(),
-            source,
-        })?;
+        img.save(path).map_err(Error::io(path))?;
     }
     Ok(paths)
 }

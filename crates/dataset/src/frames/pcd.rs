@@ -643,17 +643,7 @@ mod tests {
 
     #[test]
     fn the_real_kinect_frame_reads_with_its_intrinsics() {
-        let p = Path::new(concat!(
-            env!("CARGO_MANIFEST_DIR"),
-            "/../../../shared/real/five_people.pcd"
-        ));
-        if !p.exists() {
-            eprintln!(
-                "note: {} is absent; the real-frame test is skipped",
-                p.display()
-            );
-            return;
-        }
+        let p = &crate::test_util::shared_real("five_people.pcd");
         let f = read_frame(p).unwrap();
         assert_eq!((f.width, f.height), (640, 480));
         let none = f.depth.iter().filter(|&&d| d == 0.0).count() as f64 / f.depth.len() as f64;
