@@ -12,6 +12,7 @@
 //! * [`ops`]: the hot CPU operations.
 //! * [`bench`]: training and inference throughput.
 
+pub mod adapt;
 pub mod bench;
 pub mod checkpoint;
 pub mod config;

@@ -177,6 +177,55 @@ pub enum Cmd {
         #[command(flatten)]
         device: DeviceArg,
     },
+    /// Adapt a model to your room: fine-tune it on a few depth frames of the room with nobody
+    /// in it (augmented, as background, and with generated people pasted in), then print the
+    /// share of pixels called person before and after on frames it did not train on.
+    ///
+    /// A few seconds of the camera suffice (say 10-30 frames); the run takes minutes on a CPU.
+    /// The new model directory works with every --model flag.
+    Adapt {
+        /// Depth frames of the room with nobody in view (16-bit PNGs, PCDs, HDF5; files,
+        /// folders, globs).
+        #[arg(long, required = true, num_args = 1..)]
+        input: Vec<PathBuf>,
+        /// Frames of the same room (nobody in view) to measure on; default: the last third of
+        /// --input in name order is kept out of training for this.
+        #[arg(long, num_args = 1..)]
+        test: Vec<PathBuf>,
+        /// The model to adapt (default: the shipped model).
+        #[arg(long)]
+        model: Option<PathBuf>,
+        /// Directory of the adapted model (and its training samples, adapt-samples.h5).
+        #[arg(long)]
+        out: PathBuf,
+        #[command(flatten)]
+        frames: FrameArgs,
+        /// Augmented copies of the room frames, all background.
+        #[arg(long, default_value_t = 240)]
+        negatives: usize,
+        /// Room frames with a generated person pasted in (keeps the model seeing people).
+        #[arg(long, default_value_t = 240)]
+        composites: usize,
+        /// Generated samples of --preset (keeps what the model knew).
+        #[arg(long, default_value_t = 960)]
+        generated: usize,
+        /// The generator preset of the pasted people and the generated samples.
+        #[arg(long, default_value = "room-people")]
+        preset: String,
+        /// Fine-tuning epochs.
+        #[arg(long, default_value_t = 2)]
+        epochs: usize,
+        /// Fine-tuning learning rate.
+        #[arg(long, default_value_t = 5e-5)]
+        lr: f64,
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Overwrite a model already in --out.
+        #[arg(long)]
+        force: bool,
+        #[command(flatten)]
+        device: DeviceArg,
+    },
     /// Training and inference throughput on synthetic data (build with --release).
     Bench {
         #[arg(long, default_values_t = [Arch::Thesis, Arch::Skip], num_args = 1..)]

@@ -5,7 +5,7 @@ use std::process::ExitCode;
 use clap::Parser;
 use depthseg::cli::online::online_settings;
 use depthseg::cli::progress::TrainBar;
-use fcn::{bench, data, eval, infer, optim::Optimiser, train};
+use fcn::{adapt, bench, data, eval, infer, optim::Optimiser, train};
 
 mod args;
 use args::{Cli, Cmd};
@@ -203,6 +203,78 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                     r.previews[0].parent().unwrap().display()
                 )?;
             }
+        }
+        Cmd::Adapt {
+            input,
+            test,
+            model,
+            out,
+            frames,
+            negatives,
+            composites,
+            generated,
+            preset,
+            epochs,
+            lr,
+            seed,
+            force,
+            device,
+        } => {
+            let dev = fcn::device(device.device)?;
+            let cfg = adapt::AdaptConfig {
+                model,
+                test,
+                camera: frames.camera_hint()?,
+                png_units_per_metre: frames.png_units_per_metre,
+                negatives,
+                composites,
+                generated,
+                preset,
+                epochs,
+                lr,
+                seed,
+                mirror: !frames.no_mirror,
+                people_only: !frames.raw_labels,
+                force,
+                progress: Some(std::sync::Arc::new(TrainBar::default())),
+                ..adapt::AdaptConfig::new(input, out)
+            };
+            let r = adapt::adapt(&cfg, &dev)?;
+            for n in &r.notes {
+                eprintln!("note: {n}");
+            }
+            let table = |rows: &[adapt::FrameShare]| -> anyhow::Result<()> {
+                for f in rows {
+                    depthseg::outln!(
+                        "  {:<32} {:>7.2} % -> {:>7.2} %",
+                        f.name,
+                        100.0 * f.before,
+                        100.0 * f.after
+                    )?;
+                }
+                let mean = |v: &dyn Fn(&adapt::FrameShare) -> f64| {
+                    rows.iter().map(v).sum::<f64>() / rows.len().max(1) as f64
+                };
+                depthseg::outln!(
+                    "  {:<32} {:>7.2} % -> {:>7.2} %",
+                    "mean",
+                    100.0 * mean(&|f| f.before),
+                    100.0 * mean(&|f| f.after)
+                )?;
+                Ok(())
+            };
+            depthseg::outln!(
+                "share of valid pixels called person, before -> after, on {} frames it did not train on:",
+                r.held_out.len()
+            )?;
+            table(&r.held_out)?;
+            depthseg::outln!("on the {} frames it trained on:", r.training_frames.len())?;
+            table(&r.training_frames)?;
+            depthseg::outln!(
+                "adapted model in {} (use it with --model); its samples: {}",
+                r.model.display(),
+                r.samples.display()
+            )?;
         }
         Cmd::Bench {
             arch,
