@@ -9,7 +9,7 @@ use candle_core::Device;
 use dataset::frames::{write_pcd, write_png16, PcdData};
 use dataset::{test_util, Compression, Intrinsics, Kind, Reader, Writer};
 use fcn::checkpoint::Checkpoint;
-use fcn::data::upsample_nearest;
+use fcn::prepare::upsample_nearest;
 use fcn::infer::Predictor;
 use fcn::optim::Optimiser;
 use fcn::train::{train, TrainConfig};

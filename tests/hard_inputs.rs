@@ -44,9 +44,9 @@ fn readers(path: &Path, scratch: &Path) -> Vec<(&'static str, Result<(), String>
                 let set =
                     fcn::data::DataSet::open(&[p.to_path_buf()]).map_err(|e| e.to_string())?;
                 let rs = set.readers().map_err(|e| e.to_string())?;
-                let prep = fcn::data::Prep {
+                let prep = fcn::prepare::Prep {
                     factor: 1,
-                    norm: fcn::data::Normalisation::from_max_depth(set.meta().max_depth),
+                    norm: fcn::prepare::Normalisation::from_max_depth(set.meta().max_depth),
                 };
                 let items: Vec<usize> = (0..set.len()).collect();
                 set.batch(&rs, &items, &prep).map_err(|e| e.to_string())?;

@@ -7,9 +7,9 @@ use serde::{Deserialize, Serialize};
 
 use dataset::{Camera, Intrinsics};
 
-use crate::data::{Normalisation, Prep};
 use crate::model::Arch;
 use crate::optim::Optimiser;
+use crate::prepare::{Normalisation, Prep};
 
 /// Everything needed to rebuild the network and prepare its inputs.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

@@ -11,9 +11,9 @@ use dataset::{
 };
 
 use crate::checkpoint::Checkpoint;
-use crate::data::{depth_guided_sources, gather_cells, Prep};
 use crate::error::{Error, Result};
 use crate::model::Model;
+use crate::prepare::{clear_holes, depth_guided_sources, gather_cells, Prep};
 use crate::resample::Resampler;
 
 /// Argmax labels [n·h·w] of a batch of inputs [n,1,h,w].
@@ -79,15 +79,6 @@ fn mirrored_mean(model: &Model, input: &[f32], n: usize, h: usize, w: usize) -> 
 pub struct Prediction {
     pub labels: Vec<u8>,
     pub prob: Option<Vec<u8>>,
-}
-
-/// No reading, no label: a pixel without depth is no point of any person.
-fn clear_holes(labels: &mut [u8], depth: &[f32]) {
-    for (l, &d) in labels.iter_mut().zip(depth) {
-        if d == 0.0 {
-            *l = 0;
-        }
-    }
 }
 
 /// A loaded model ready to segment raw depth images (metres).

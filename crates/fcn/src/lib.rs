@@ -26,6 +26,7 @@ pub mod model;
 pub mod online;
 pub mod ops;
 pub mod optim;
+pub mod prepare;
 pub mod resample;
 pub mod train;
 

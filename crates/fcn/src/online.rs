@@ -16,8 +16,9 @@ use raycast_gen::scene::sets::SetDef;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use crate::data::{Batch, Loader, Prep};
+use crate::data::{Batch, Loader};
 use crate::error::{Error, Result};
+use crate::prepare::Prep;
 
 /// The validation samples' generator seed is the training seed plus this: a different stream.
 pub const VALIDATION_SEED_OFFSET: u64 = 1_000_003;

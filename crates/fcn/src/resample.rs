@@ -18,8 +18,9 @@
 //!   nearest that reading ([`guided_cells`]).
 //!
 //! For the model's own camera at factor k this is exactly the k×k blocks of the training data's
-//! preparation (`data::Prep`, with min-of-valid instead of plain block-min).
+//! preparation (`prepare::Prep`, with min-of-valid instead of plain block-min).
 
+use crate::prepare::guided_cells;
 use dataset::Intrinsics;
 
 /// Network inputs smaller than this on a side are refused: nothing left for the network to see.
@@ -27,10 +28,6 @@ pub const MIN_SIDE: usize = 8;
 
 /// Frames coarser than this many network pixels per frame pixel are refused.
 pub const MAX_UPSAMPLING: f64 = 4.0;
-
-/// How far (metres) a pixel's reading may lie from its cell's nearest surface and still take
-/// that cell's label when labels are mapped back by depth ([`guided_cells`]).
-pub const GUIDE_DEPTH_M: f32 = 0.1;
 
 /// One axis: each frame pixel's cell, and each cell's range of frame pixels.
 #[derive(Debug, Clone, PartialEq)]
@@ -190,74 +187,6 @@ impl Resampler {
             self.height
         )
     }
-}
-
-/// For every frame pixel (row-major, `cell_x.len()` wide), the index of the network cell
-/// whose label and scores it takes: its own cell (`cell_y[v]·net_width + cell_x[u]`), unless
-/// the cells around it carry other `labels` (the network's, one per cell) and its reading
-/// lies more than [`GUIDE_DEPTH_M`] from its own cell's depth `near` (the nearest
-/// surface in it, which is what the network labelled); then the cell among its own and the 8
-/// around it whose depth lies closest to the reading (its own on a tie, then one beside it
-/// before one across a corner). At a person's outline the wall or floor pixels of a cell
-/// behind the person would otherwise all take the person's label. Pixels without a reading,
-/// and cells without one, keep their own.
-pub fn guided_cells(
-    depth: &[f32],
-    cell_x: &[usize],
-    cell_y: &[usize],
-    near: &[f32],
-    labels: &[u8],
-    net_width: usize,
-) -> Vec<u32> {
-    let (width, nw, nh) = (cell_x.len(), net_width, near.len() / net_width.max(1));
-    let around = |r: usize, c: usize| {
-        let (rows, cols) = (
-            r.saturating_sub(1)..(r + 2).min(nh),
-            c.saturating_sub(1)..(c + 2).min(nw),
-        );
-        rows.flat_map(move |nr| cols.clone().map(move |nc| (nr, nc)))
-    };
-    // First every pixel's own cell, as nearest upsampling has it.
-    let mut out = Vec::with_capacity(depth.len());
-    for &br in cell_y {
-        out.extend(cell_x.iter().map(|&bc| (br * nw + bc) as u32));
-    }
-    // Each cell's frame pixels (the axes' cells only grow with the pixel index).
-    let spans = |cells: &[usize], m: usize| {
-        let mut s = vec![(usize::MAX, 0usize); m];
-        for (u, &c) in cells.iter().enumerate() {
-            s[c] = (s[c].0.min(u), u + 1);
-        }
-        s
-    };
-    let (sx, sy) = (spans(cell_x, nw), spans(cell_y, nh));
-    let tau = GUIDE_DEPTH_M;
-    // Only cells with another label around them can hand a pixel a different one (a far
-    // floor's cells, which span more depth than the guide, keep theirs).
-    for b in 0..nw * nh {
-        let (br, bc) = (b / nw, b % nw);
-        if near[b] == 0.0 || around(br, bc).all(|(r, c)| labels[r * nw + c] == labels[b]) {
-            continue;
-        }
-        for v in sy[br].0..sy[br].1 {
-            for u in sx[bc].0..sx[bc].1 {
-                let d = depth[v * width + u];
-                let gap = (near[b] - d).abs();
-                if d <= 0.0 || gap <= tau {
-                    continue;
-                }
-                let mut best = (gap, 0);
-                for (nr, nc) in around(br, bc) {
-                    let c = nr * nw + nc;
-                    let key = ((near[c] - d).abs(), nr.abs_diff(br) + nc.abs_diff(bc));
-                    if near[c] > 0.0 && key < best {
-                        (best, out[v * width + u]) = (key, c as u32);
-                    }
-                }
-            }
-        }
-    }
-    out
 }
 
 #[cfg(test)]

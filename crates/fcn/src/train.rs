@@ -11,12 +11,13 @@ use dataset::NUM_CLASSES;
 
 use crate::checkpoint::{self, Checkpoint};
 use crate::config::{EpochReport, ModelConfig, Settings};
-use crate::data::{self, DataSet, Loader, Normalisation, Prep};
+use crate::data::{self, DataSet, Loader};
 use crate::error::{Error, Result};
 use crate::infer::argmax;
 use crate::metrics::{ConfusionMatrix, Metrics};
 use crate::model::{Arch, Model};
 use crate::optim::{Optimiser, State};
+use crate::prepare::{self, Normalisation, Prep};
 
 /// A training run, as resolved from the CLI (or built by a test).
 #[derive(Debug, Clone)]
@@ -255,7 +256,7 @@ pub fn train(cfg: &TrainConfig, device: &Device) -> Result<TrainReport> {
             config.training.optimiser = config.training.optimiser.clone().with_lr(lr);
         }
         if let Some(scale) = cfg.resume_scale {
-            config.factor = data::scale_factor(scale)?;
+            config.factor = prepare::scale_factor(scale)?;
             config.scale = scale;
         }
         let mut opt = State::new(
@@ -271,7 +272,7 @@ pub fn train(cfg: &TrainConfig, device: &Device) -> Result<TrainReport> {
         }
         // Online samples are drawn at the training size already.
         let scale = if online.is_some() { 1.0 } else { cfg.scale };
-        let factor = data::scale_factor(scale)?;
+        let factor = prepare::scale_factor(scale)?;
         let prep = Prep {
             factor,
             norm: Normalisation::from_max_depth(meta.max_depth),
