@@ -231,3 +231,81 @@ pub fn body_pictures(
     }
     Ok(pictures)
 }
+
+/// One piece of furniture alone (with the things its surface carries, set out along it) on a
+/// floor before a wall, seen by a Kinect-like camera 1.3 m up looking 15° down, as depth: the
+/// pictures in docs/furniture/. Wall things hang on the wall and face the camera; the rest
+/// stand turned 25° a little way in front of it.
+pub fn furniture_image(
+    piece: &crate::scene::furniture::Piece,
+    on_top: &[crate::scene::furniture::Piece],
+    width: usize,
+    height: usize,
+) -> RgbImage {
+    use crate::render::{render, Plane, Scene};
+    use crate::scene::furniture::Furniture;
+    use glam::{Affine3A, Mat3};
+    let cam = dataset::Camera::default().resized(width, height);
+    let on_wall = matches!(
+        piece.kind,
+        Furniture::Door
+            | Furniture::Radiator
+            | Furniture::Picture
+            | Furniture::Whiteboard
+            | Furniture::WallShelf
+    );
+    let yaw = if on_wall { 0.0 } else { -25f32.to_radians() };
+    let mut parts = vec![(piece.clone(), Affine3A::from_rotation_y(yaw))];
+    if let Some(top) = piece.tops.first() {
+        let n = on_top.len().max(1) as f32;
+        for (j, thing) in on_top.iter().enumerate() {
+            let x = top.centre.x + top.half.x * 0.8 * (2.0 * (j as f32 + 0.5) / n - 1.0);
+            let at = Affine3A::from_rotation_y(yaw)
+                * Affine3A::from_translation(Vec3::new(x, top.centre.y, top.centre.z));
+            parts.push((thing.clone(), at));
+        }
+    }
+    // World bounds of everything, from each part's corners.
+    let (mut lo, mut hi) = (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY));
+    for (p, a) in &parts {
+        let (l, h) = p.bounds();
+        for i in 0..8 {
+            let c = Vec3::new(
+                if i & 1 == 0 { l.x } else { h.x },
+                if i & 2 == 0 { l.y } else { h.y },
+                if i & 4 == 0 { l.z } else { h.z },
+            );
+            let w = a.transform_point3(c);
+            lo = lo.min(w);
+            hi = hi.max(w);
+        }
+    }
+    // Far enough back that the whole piece fits the view, with a margin.
+    let size = (hi - lo).max_element();
+    let dist = 0.4 + 1.3 * size;
+    let centre = (lo + hi) * 0.5;
+    let height_m = 1.3;
+    let pitch = -((height_m - centre.y).atan2(dist)).clamp(-0.6, 0.6);
+    let facing = Mat3::from_cols_array(&[1.0, 0.0, 0.0, 0.0, -1.0, 0.0, 0.0, 0.0, -1.0]);
+    let world_from_camera = Affine3A::from_translation(Vec3::new(centre.x, height_m, hi.z + dist))
+        * Affine3A::from_mat3(Mat3::from_rotation_x(pitch) * facing);
+    let camera_from_world = world_from_camera.inverse();
+    let plane = |n: Vec3, o: f32| {
+        let nc = camera_from_world.transform_vector3(n).normalize();
+        let t = Vec3::from(camera_from_world.translation);
+        Plane {
+            normal: nc,
+            offset: o - nc.dot(t),
+        }
+    };
+    let wall = if on_wall { lo.z } else { lo.z - 0.4 };
+    let mut scene = Scene {
+        planes: vec![plane(Vec3::Y, 0.0), plane(Vec3::Z, -wall)],
+        ..Scene::default()
+    };
+    for (p, a) in &parts {
+        scene.shapes.extend(p.shapes(&(camera_from_world * *a)));
+    }
+    let f = render(&scene, &cam);
+    depth_image(&f.depth, f.width, f.height, cam.max_depth)
+}

@@ -14,7 +14,7 @@ fn small(name: &str) -> SetDef {
 }
 
 #[test]
-fn a_quarter_of_room_frames_show_nobody_and_label_nothing() {
+fn three_in_ten_room_frames_show_nobody_and_label_nothing() {
     let m = HumanModel::default_human().unwrap();
     for name in ["room", "room-people"] {
         let g = Generator::new(&m, small(name), 4).unwrap();
@@ -37,7 +37,7 @@ fn a_quarter_of_room_frames_show_nobody_and_label_nothing() {
         }
         let share = empty as f32 / n as f32;
         assert!(
-            (0.2..0.35).contains(&share),
+            (0.22..0.40).contains(&share),
             "{name}: {empty} of {n} frames with nobody"
         );
     }

@@ -3,6 +3,7 @@
 
 mod bench_room;
 mod furnished;
+mod furniture_previews;
 mod generate;
 mod human;
 mod pinned;

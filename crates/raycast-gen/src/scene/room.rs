@@ -463,6 +463,23 @@ fn tall(kind: Furniture, rng: &mut impl Rng) -> Piece {
     p
 }
 
+/// Whether a piece can be seen and is cheap to render: some part in front of the camera and
+/// none reaching back across the camera plane. The renderer casts each shape over the pixels
+/// its projection covers, and a shape that reaches the camera plane has no bounded
+/// projection, so it is cast over the whole image (pieces beside the camera that ran behind it
+/// cost four to five images of rays a frame); a piece wholly behind is never seen.
+fn fits_before_camera(shapes: &[Shape]) -> bool {
+    let mut seen = false;
+    for s in shapes {
+        let a = s.aabb();
+        if a.max.z > 0.0 && a.min.z <= 0.05 {
+            return false;
+        }
+        seen |= a.max.z > 0.0;
+    }
+    seen
+}
+
 impl Layout<'_, '_> {
     /// Puts `piece` at room pose `room_from_piece` if it stays in the room, clear of the
     /// camera, of the pieces placed (except `host`, the piece it belongs with) and of every
@@ -494,6 +511,9 @@ impl Layout<'_, '_> {
             return None;
         }
         let shapes = piece.shapes(&(self.camera_from_room * *room_from_piece));
+        if !fits_before_camera(&shapes) {
+            return None;
+        }
         if shapes
             .iter()
             .any(|s| self.hulls.iter().any(|h| h.overlaps(s)))
@@ -575,6 +595,9 @@ impl Layout<'_, '_> {
                         continue;
                     }
                     let shapes = thing.shapes(&(self.camera_from_room * at));
+                    if !fits_before_camera(&shapes) {
+                        break;
+                    }
                     if shapes
                         .iter()
                         .any(|s| self.hulls.iter().any(|h| h.overlaps(s)))
@@ -820,7 +843,7 @@ pub(super) fn furnish(
             |_, r| {
                 let side = if r.random::<bool>() { 1.0 } else { -1.0 };
                 let az = heading + side * uniform(r, (0.75, 1.25)) * half_fov;
-                on_floor(floor_at(uniform(r, (0.6, 1.6)), az), uniform(r, (-PI, PI)))
+                on_floor(floor_at(uniform(r, (0.5, 1.5)), az), uniform(r, (-PI, PI)))
             },
             furniture::build,
         );

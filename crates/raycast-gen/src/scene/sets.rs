@@ -127,7 +127,7 @@ pub struct RoomDef {
     /// Pictures and whiteboards per wall, inclusive.
     #[serde(default)]
     pub decor_count: (u32, u32),
-    /// Share of samples with a piece 0.6–1.6 m from the camera at the side of the view, cut by
+    /// Share of samples with a piece 0.5–1.5 m from the camera at the side of the view, cut by
     /// the image edge.
     #[serde(default)]
     pub near_camera_share: f32,
@@ -320,9 +320,10 @@ impl SetDef {
             group_share: None,
             // People in rooms are dressed; some in tight clothes that the bare skin stands for.
             clothing_share: Some(0.8),
-            // Real rooms are mostly empty of people: a quarter of the frames show nobody, so
-            // that chairs, coats and shelves are learnt as background.
-            empty_share: Some(0.25),
+            // Real rooms are often empty of people, and chairs, coats and shelves must be learnt
+            // as background: 30 % of the frames show nobody, so that any few hundred drawn hold
+            // at least a fifth.
+            empty_share: Some(0.3),
         }
     }
 

@@ -84,10 +84,10 @@ pub fn office_chair(rng: &mut impl Rng) -> Piece {
         ),
     );
     // EN 1335-1: backrest upper edge ≥ 360 mm above the seat (high backs and headrests reach
-    // 650–850 mm); reclined 5–25° (the mechanism tilts it).
-    let recline = u(rng, 5.0, 25.0).to_radians();
+    // 650–850 mm); reclined 5–18° at rest (the mechanism tilts it further under load).
+    let recline = u(rng, 5.0, 18.0).to_radians();
     let back_h = u(rng, 0.40, 0.62);
-    let gap = u(rng, 0.08, 0.18);
+    let gap = u(rng, 0.03, 0.12);
     let (bw, bt) = (u(rng, 0.40, 0.50), u(rng, 0.04, 0.08));
     let q = Quat::from_rotation_x(-recline);
     let foot = Vec3::new(0.0, seat_h + gap, -sd * 0.5 + 0.02);

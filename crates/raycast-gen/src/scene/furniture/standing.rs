@@ -176,9 +176,14 @@ fn foliage(
     r: (f32, f32),
     n: std::ops::RangeInclusive<usize>,
 ) {
-    let n = rng.random_range(n);
+    // Twice the balls, drawn nearer the middle (a sum of two draws), so that they merge into
+    // one lumpy crown rather than a bunch of balloons.
+    let n = 2 * rng.random_range(n);
     for _ in 0..n {
-        let o = Vec3::new(u(rng, -1.0, 1.0), u(rng, -1.0, 1.0), u(rng, -1.0, 1.0)) * spread;
+        let mut o = Vec3::ZERO;
+        for _ in 0..2 {
+            o += Vec3::new(u(rng, -0.5, 0.5), u(rng, -0.5, 0.5), u(rng, -0.5, 0.5)) * spread;
+        }
         let rr = u(rng, r.0, r.1);
         let c = centre + o;
         // Leaves never hang below the pot's rim height zero.
