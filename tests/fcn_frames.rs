@@ -1,17 +1,17 @@
 //! `fcn predict` on real depth frames: the camera a model was trained for, resampling frames of
 //! other cameras to its pixel size, `--input` folders of 16-bit PNGs, and clear errors.
 
-use crate::common::{fcn_cli, s, stderr};
 use crate::common;
+use crate::common::{fcn_cli, s, stderr};
 use std::path::{Path, PathBuf};
 
 use candle_core::Device;
 use dataset::frames::{write_pcd, write_png16, PcdData};
 use dataset::{test_util, Compression, Intrinsics, Kind, Reader, Writer};
 use fcn::checkpoint::Checkpoint;
-use fcn::prepare::upsample_nearest;
 use fcn::infer::Predictor;
 use fcn::optim::Optimiser;
+use fcn::prepare::upsample_nearest;
 use fcn::train::{train, TrainConfig};
 use fcn::Arch;
 use rand::{Rng, SeedableRng};
@@ -144,9 +144,6 @@ fn a_frame_at_twice_the_resolution_gets_the_same_labels_upsampled() {
         .to_string();
     assert!(e.contains("field of view") && e.contains("at least"), "{e}");
 }
-
-
-
 
 #[test]
 fn cli_predicts_a_folder_of_png16_frames_and_refuses_bad_input_clearly() {

@@ -1,8 +1,8 @@
 //! Cross-module and CLI tests of the fcn crate: it learns, it is reproducible, checkpoints
 //! round-trip, predictions files follow the contract, bad input fails clearly.
 
-use crate::common::fcn_cli;
 use crate::common;
+use crate::common::fcn_cli;
 use std::path::{Path, PathBuf};
 
 use candle_core::Device;
@@ -269,7 +269,6 @@ fn bad_input_gets_clear_errors() {
     let e = train(&tiny_run(d, "t", &data, Arch::Thesis), &Device::Cpu).unwrap_err();
     assert!(matches!(e, fcn::Error::CheckpointExists { .. }), "{e}");
 }
-
 
 #[test]
 fn cli_trains_evaluates_and_predicts_into_a_contract_file() {

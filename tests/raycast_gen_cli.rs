@@ -1,6 +1,6 @@
 //! The `raycast-gen` binary: a small run, previews, merge, and clear errors for bad input.
 
-use crate::common::{Alone, stderr};
+use crate::common::{stderr, Alone};
 use std::path::Path;
 use std::process::{Command, Output};
 
@@ -15,7 +15,6 @@ fn run(args: &[&str], dir: &Path) -> Output {
         .output_alone()
         .expect("binary runs")
 }
-
 
 #[test]
 fn generates_previews_and_merges_from_any_folder() {

@@ -20,9 +20,15 @@
 #            generator with bare hands (commit 3e9943f), mirrored, validated on the stage-3
 #            validation files made by that generator; continuing epoch E-1, the first from a
 #            copy of the epoch-23 model directory (no optimiser state: AdamW's moments start
-#            afresh). The shipped weights are epoch 26.
+#            afresh). Epoch 26 was shipped until stage 9.
+#   stage 9: `fcn adapt` from epoch 26 (the embedded model) with the rooms-dev frames whose
+#            licence allows training (TUM 0001, 0010: CC BY 4.0; rtabmap 0011, 0012:
+#            BSD-3-Clause) as the room: 480 augmented negatives and 480 composites with
+#            generated people, beside the stage-9 data of `shipped-model-data.sh DIR 9`; four
+#            epochs (27-30) at 1e-4, each kept in OUT_DIR/epoch-N. An epoch is chosen with
+#            tools/real-frames-eval.sh on its SELECT frames, and reported on the others.
 set -euo pipefail
-usage="usage: tools/shipped-model-train.sh DATA_DIR OUT_DIR [1|2|3|4|5 EPOCH|6 EPOCH|7 EPOCH|8 EPOCH]"
+usage="usage: tools/shipped-model-train.sh DATA_DIR OUT_DIR [1|2|3|4|5 EPOCH|6 EPOCH|7 EPOCH|8 EPOCH|9]"
 data=${1:?$usage}
 out=${2:?$usage}
 stage=${3:-3}
@@ -51,6 +57,14 @@ elif [ "$stage" = 5 ] || [ "$stage" = 7 ] || [ "$stage" = 8 ]; then
     --data "$d"-room-people.h5 "$d"-room.h5 "$d"-room-tof.h5 "$d"-1.h5 "$d"-2.h5 "$d"-3.h5 "$d"-4.h5 \
     --val-data "$data"/val3-room.h5 "$data"/val3-room-people.h5 \
     --arch skip --out "$out"
+elif [ "$stage" = 9 ]; then
+  rooms=${REAL:-../shared/real}/rooms-dev/png16
+  d="$data/train9"
+  "$fcn" adapt --input "$rooms"/0001.png "$rooms"/0010.png "$rooms"/0011.png "$rooms"/0012.png \
+    --test "$rooms"/0000.png "$rooms"/0002.png --intrinsics 525,525,319.5,239.5 \
+    --negatives 480 --composites 480 --generated 0 --seed 9 \
+    --train-with "$d"-room-people.h5 "$d"-room.h5 "$d"-room-tof.h5 "$d"-1.h5 "$d"-2.h5 "$d"-3.h5 "$d"-4.h5 \
+    --epochs 4 --lr 1e-4 --keep-epochs --out "$out" --force
 elif [ "$stage" = 6 ]; then
   e=${4:?stage 6 needs the epoch}
   lr=2e-4

@@ -69,6 +69,10 @@ pub struct AdaptConfig {
     pub generated: usize,
     /// The generator's preset for the composites' people and the generated samples.
     pub preset: String,
+    /// More samples files (of the model's camera) to fine-tune on beside the room's.
+    pub train_with: Vec<PathBuf>,
+    /// Also keep every epoch's weights in `out/epoch-N/`.
+    pub keep_epochs: bool,
     /// Fine-tuning epochs on top of the model's own.
     pub epochs: usize,
     /// Fine-tuning learning rate (AdamW).
@@ -97,6 +101,8 @@ impl AdaptConfig {
             composites: 240,
             generated: 960,
             preset: "room-people".into(),
+            train_with: Vec::new(),
+            keep_epochs: false,
             epochs: 2,
             lr: 5e-5,
             seed: 0,
@@ -494,8 +500,14 @@ pub fn adapt(cfg: &AdaptConfig, device: &Device) -> Result<AdaptReport> {
         resume: true,
         resume_lr: Some(cfg.lr),
         mirror: true,
+        keep_epochs: cfg.keep_epochs,
         progress: cfg.progress.clone(),
-        ..TrainConfig::thesis(vec![samples.clone()], cfg.out.clone())
+        ..TrainConfig::thesis(
+            std::iter::once(samples.clone())
+                .chain(cfg.train_with.iter().cloned())
+                .collect(),
+            cfg.out.clone(),
+        )
     };
     train::train(&tc, device)?;
     let after = Predictor::load(&cfg.out, device)?

@@ -212,6 +212,12 @@ pub enum Cmd {
         /// The generator preset of the pasted people and the generated samples.
         #[arg(long, default_value = "room-people")]
         preset: String,
+        /// More samples files (HDF5, the model's camera) to fine-tune on beside the room's.
+        #[arg(long, num_args = 1..)]
+        train_with: Vec<PathBuf>,
+        /// Also keep every epoch's weights in OUT/epoch-N/.
+        #[arg(long)]
+        keep_epochs: bool,
         /// Fine-tuning epochs.
         #[arg(long, default_value_t = 2)]
         epochs: usize,

@@ -214,6 +214,8 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             composites,
             generated,
             preset,
+            train_with,
+            keep_epochs,
             epochs,
             lr,
             seed,
@@ -222,6 +224,8 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         } => {
             let dev = fcn::device(device.device)?;
             let cfg = adapt::AdaptConfig {
+                train_with,
+                keep_epochs,
                 model,
                 test,
                 camera: frames.camera_hint()?,

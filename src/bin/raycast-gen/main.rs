@@ -14,15 +14,14 @@ use raycast_gen::human::HumanModel;
 use raycast_gen::scene::sets::SetDef;
 
 mod args;
-use depthseg::cli::progress::bar;
 use args::{Cli, Command, GenerateArgs, HumanArgs};
+use depthseg::cli::progress::bar;
 
 impl HumanArgs {
     fn load(&self) -> raycast_gen::Result<HumanModel> {
         HumanModel::load_or_default(self.human.as_deref(), self.parts.as_deref())
     }
 }
-
 
 fn generate(a: GenerateArgs) -> Result<()> {
     let set = SetDef::resolve(&a.set, a.config.as_deref(), a.sensor, a.width, a.height)?;
