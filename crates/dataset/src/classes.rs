@@ -82,6 +82,14 @@ pub fn mirror(id: u8) -> u8 {
     }
 }
 
+/// A label image in Table 3.1's colours (`label` is row-major, `width`×`height`).
+pub fn label_image(label: &[u8], width: usize, height: usize) -> image::RgbImage {
+    assert_eq!(label.len(), width * height, "one label per pixel");
+    image::RgbImage::from_fn(width as u32, height as u32, |u, v| {
+        image::Rgb(colour(label[v as usize * width + u as usize]))
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -99,12 +107,4 @@ mod tests {
         }
         assert_eq!(display_name(5), "Upper Arm Left");
     }
-}
-
-/// A label image in Table 3.1's colours (`label` is row-major, `width`×`height`).
-pub fn label_image(label: &[u8], width: usize, height: usize) -> image::RgbImage {
-    assert_eq!(label.len(), width * height, "one label per pixel");
-    image::RgbImage::from_fn(width as u32, height as u32, |u, v| {
-        image::Rgb(colour(label[v as usize * width + u as usize]))
-    })
 }

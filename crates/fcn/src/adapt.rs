@@ -319,7 +319,7 @@ fn generator<'m>(
 ) -> Result<Generator<'m>> {
     let bad = |e: raycast_gen::Error| Error::Invalid(format!("generator: {e}"));
     let mut set = SetDef::preset_named(preset).map_err(bad)?;
-    set.camera = camera.clone();
+    set.camera = *camera;
     Generator::new(human, set, seed).map_err(bad)
 }
 

@@ -184,6 +184,8 @@ pub fn sym_eigen3(m: DMat3) -> ([f64; 3], [DVec3; 3]) {
                 row[p] = c * kp - s * kq;
                 row[q] = s * kp + c * kq;
             }
+            // Rows p and q of `a` change together, column by column.
+            #[allow(clippy::needless_range_loop)]
             for k in 0..3 {
                 let (pk, qk) = (a[p][k], a[q][k]);
                 a[p][k] = c * pk - s * qk;

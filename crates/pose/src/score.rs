@@ -565,9 +565,11 @@ mod tests {
 
     #[test]
     fn summaries_skip_and_count_missing_parts() {
-        let mut truth = PersonTruth::default();
-        truth.part_centre = [[0.0, 0.0, 2.0]; NUM_PARTS];
-        truth.part_axis = [[0.0, 1.0, 0.0]; NUM_PARTS];
+        let truth = PersonTruth {
+            part_centre: [[0.0, 0.0, 2.0]; NUM_PARTS],
+            part_axis: [[0.0, 1.0, 0.0]; NUM_PARTS],
+            ..Default::default()
+        };
         let mut parts: Vec<PartPose> = (1..=12).map(|c| PartPose::new(c, 0, None)).collect();
         // Part 1: 5 cm nearer the camera, axis flipped. Part 2: 20 cm off, 90° off.
         parts[0].missing = false;

@@ -760,6 +760,8 @@ mod timing {
                     .collect();
                 let wt: Vec<f32> = (0..o * c * 9).map(|i| (i as f32 * 0.11).cos()).collect();
                 let mut t = [[0f64; 5]; 2];
+                // Repetition outermost: the cases take turns, so the host's load hits both.
+                #[allow(clippy::needless_range_loop)]
                 for rep in 0..5 {
                     for (k, on) in [true, false].into_iter().enumerate() {
                         super::set_enabled(on);
@@ -827,6 +829,8 @@ mod timing {
                 &|| drop(crate::ops::fused::conv_bwd_weight(&x, d, &dy, o, 3, 1)),
             ];
             let mut t = [[0f64; 5]; 3];
+            // Repetition outermost: the cases take turns, so the host's load hits all.
+            #[allow(clippy::needless_range_loop)]
             for rep in 0..5 {
                 for (k, f) in runs.iter().enumerate() {
                     let s = Instant::now();
