@@ -83,21 +83,11 @@ pub fn open_frames(inputs: &[PathBuf]) -> Result<Vec<PathBuf>> {
     let mut out = Vec::new();
     for input in inputs {
         if input.is_dir() {
-            let mut found = Vec::new();
-            for entry in std::fs::read_dir(input).map_err(io_err(input))? {
-                let p = entry.map_err(io_err(input))?.path();
-                if p.is_file() && FrameFormat::of(&p).is_some() {
-                    found.push(p);
-                }
-            }
-            found.sort();
-            if found.is_empty() {
-                return Err(err(
-                    input,
-                    format!("a folder without depth frames ({KINDS})"),
-                ));
-            }
-            out.extend(found);
+            let entries = std::fs::read_dir(input).map_err(io_err(input))?;
+            let paths = entries.map(|e| e.map(|e| e.path()).map_err(io_err(input)));
+            out.extend(frames_among(paths, || {
+                err(input, format!("a folder without depth frames ({KINDS})"))
+            })?);
         } else if input.exists() {
             if FrameFormat::of(input).is_none() {
                 return Err(err(input, format!("not a depth frame; expected {KINDS}")));
@@ -105,21 +95,13 @@ pub fn open_frames(inputs: &[PathBuf]) -> Result<Vec<PathBuf>> {
             out.push(input.clone());
         } else if let Some(pattern) = input.to_str().filter(|s| s.contains(['*', '?', '['])) {
             let paths = glob::glob(pattern).map_err(|e| err(input, format!("bad pattern: {e}")))?;
-            let mut found = Vec::new();
-            for p in paths {
-                let p = p.map_err(|e| err(e.path(), e.error().to_string()))?;
-                if p.is_file() && FrameFormat::of(&p).is_some() {
-                    found.push(p);
-                }
-            }
-            found.sort();
-            if found.is_empty() {
-                return Err(err(
+            let paths = paths.map(|p| p.map_err(|e| err(e.path(), e.error().to_string())));
+            out.extend(frames_among(paths, || {
+                err(
                     input,
                     format!("no depth frame ({KINDS}) matches this pattern"),
-                ));
-            }
-            out.extend(found);
+                )
+            })?);
         } else {
             return Err(Error::Missing {
                 path: input.clone(),
@@ -130,6 +112,26 @@ pub fn open_frames(inputs: &[PathBuf]) -> Result<Vec<PathBuf>> {
         return Err(Error::Unknown("no input frames given".into()));
     }
     Ok(out)
+}
+
+/// The depth-frame files among `paths` (a folder's entries, a pattern's matches), sorted;
+/// `none()` where there are none.
+fn frames_among(
+    paths: impl Iterator<Item = Result<PathBuf>>,
+    none: impl FnOnce() -> Error,
+) -> Result<Vec<PathBuf>> {
+    let mut found = Vec::new();
+    for p in paths {
+        let p = p?;
+        if p.is_file() && FrameFormat::of(&p).is_some() {
+            found.push(p);
+        }
+    }
+    found.sort();
+    if found.is_empty() {
+        return Err(none());
+    }
+    Ok(found)
 }
 
 /// Reads the one frame of a PNG or PCD file (the first sample of an HDF5 file).
