@@ -22,6 +22,8 @@ impl Hdf5Frames {
                 "a predictions file holds no depth; give the samples file it was predicted from",
             ));
         }
+        let m = reader.meta();
+        super::checked_size(path, m.width, m.height)?;
         let indices = reader.indices()?;
         Ok(Self { reader, indices })
     }

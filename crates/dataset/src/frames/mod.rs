@@ -63,6 +63,34 @@ impl FrameFormat {
 
 const KINDS: &str = "*.png (16-bit millimetres), *.pcd, *.h5";
 
+/// The widest and tallest frame a reader takes, in pixels, unless `DEPTHSEG_MAX_FRAME_SIDE`
+/// says otherwise. A file's header can claim any size; the buffers are sized from it only once
+/// it is within this and the file holds the bytes such a frame needs.
+pub const MAX_FRAME_SIDE: usize = 16384;
+
+/// [`MAX_FRAME_SIDE`], or `DEPTHSEG_MAX_FRAME_SIDE` where it is set to a number.
+pub fn max_frame_side() -> usize {
+    std::env::var("DEPTHSEG_MAX_FRAME_SIDE")
+        .ok()
+        .and_then(|v| v.trim().parse().ok())
+        .unwrap_or(MAX_FRAME_SIDE)
+}
+
+/// Refuses a claimed `width`×`height` beyond [`max_frame_side`] before anything is allocated
+/// for it; returns the pixel count.
+pub(crate) fn checked_size(path: &Path, width: usize, height: usize) -> Result<usize> {
+    let side = max_frame_side();
+    if width > side || height > side {
+        return Err(err(
+            path,
+            format!(
+                "the file claims a {width}×{height} frame, beyond the largest this reader takes ({side}×{side}; DEPTHSEG_MAX_FRAME_SIDE raises it)"
+            ),
+        ));
+    }
+    Ok(width * height)
+}
+
 fn err(path: &Path, why: impl Into<String>) -> Error {
     Error::Frame {
         path: path.to_path_buf(),

@@ -195,8 +195,9 @@ impl Entries {
                 ),
             ));
         }
-        let points = self.points.unwrap_or(width * height);
-        if points != width * height {
+        let pixels = super::checked_size(path, width, height)?;
+        let points = self.points.unwrap_or(pixels);
+        if points != pixels {
             return Err(bad(
                 path,
                 format!("POINTS {points} ≠ WIDTH {width} × HEIGHT {height}"),
@@ -373,6 +374,17 @@ impl PcdHeader {
         // Token index of each field's first element within a point.
         let at = self.starts(|f| f.count);
         let xyz_fields = self.xyz_fields();
+        // Every number takes at least a character and a separator: a claim the data cannot
+        // back is refused before the points are allocated.
+        if data.len() + 1 < 2 * n * per {
+            return Err(err(
+                path,
+                format!(
+                    "truncated: {} bytes of ascii data cannot hold the {n} points of {per} numbers the header claims",
+                    data.len()
+                ),
+            ));
+        }
         let mut tokens = text.split_ascii_whitespace();
         let mut point = Vec::with_capacity(per);
         let mut xyz = Vec::with_capacity(n);
@@ -425,6 +437,16 @@ impl PcdHeader {
         let stream = &data[8..];
         if stream.len() < csize {
             return Err(self.truncated(path, stream.len(), csize, "compressed data"));
+        }
+        // LZF turns at most 3 bytes into 264 (its longest back-reference): a stream that claims
+        // more is refused before its output is allocated.
+        if raw_len > csize.saturating_mul(88).saturating_add(32) {
+            return Err(err(
+                path,
+                format!(
+                    "binary_compressed: {csize} LZF bytes cannot hold the {raw_len} bytes claimed"
+                ),
+            ));
         }
         let raw = lzf_decompress(&stream[..csize], raw_len).ok_or_else(|| {
             err(
@@ -655,5 +677,38 @@ mod tests {
         }
         let max = f.depth.iter().copied().fold(0.0f32, f32::max);
         assert!((9.0..10.5).contains(&max), "farthest reading {max}");
+    }
+
+    #[test]
+    fn a_header_claiming_more_than_the_file_holds_is_refused_before_allocating() {
+        let dir = tempfile::tempdir().unwrap();
+        let head = |w: usize, h: usize, data: &str| {
+            format!("VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH {w}\nHEIGHT {h}\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS {}\nDATA {data}\n", w * h)
+        };
+        let cases = [
+            (head(4_000_000, 480, "binary"), "claims a 4000000×480 frame"),
+            (head(16_000, 16_000, "ascii") + "0 0 1\n", "cannot hold"),
+            (head(4_000, 480, "binary"), "truncated"),
+        ];
+        for (k, (text, needle)) in cases.iter().enumerate() {
+            let p = dir.path().join(format!("f{k}.pcd"));
+            std::fs::write(&p, text).unwrap();
+            let t = std::time::Instant::now();
+            let e = read_frame(&p).unwrap_err().to_string();
+            assert!(
+                e.contains(needle) && e.contains(&format!("f{k}.pcd")),
+                "{e}"
+            );
+            assert!(t.elapsed().as_secs_f64() < 1.0);
+        }
+        // binary_compressed: sizes that no LZF stream of that length can back.
+        let mut b = head(640, 480, "binary_compressed").into_bytes();
+        b.extend(10u32.to_le_bytes());
+        b.extend((640u32 * 480 * 12).to_le_bytes());
+        b.extend([0u8; 10]);
+        let p = dir.path().join("lzf.pcd");
+        std::fs::write(&p, b).unwrap();
+        let e = read_frame(&p).unwrap_err().to_string();
+        assert!(e.contains("cannot hold"), "{e}");
     }
 }
