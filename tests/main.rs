@@ -6,6 +6,7 @@ mod common;
 
 mod fcn_frames;
 mod fcn_pipeline;
+mod frames_without_people;
 mod hard_inputs;
 mod pipeline;
 mod pose_cli;
