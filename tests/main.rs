@@ -4,6 +4,7 @@
 
 mod common;
 
+mod fcn_adapt;
 mod fcn_frames;
 mod fcn_pipeline;
 mod frames_without_people;

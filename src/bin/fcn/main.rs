@@ -358,7 +358,7 @@ fn main() -> ExitCode {
 fn hint(e: &anyhow::Error) -> Option<&'static str> {
     let data = match e.downcast_ref::<fcn::Error>() {
         Some(fcn::Error::CheckpointExists { .. }) => {
-            return Some("pass --resume to continue it, or --force to start over")
+            return Some("pass --force to start over (or, to fcn train, --resume to continue it)")
         }
         Some(fcn::Error::Data(d)) => Some(d),
         _ => e.downcast_ref::<dataset::Error>(),
