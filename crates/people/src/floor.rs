@@ -172,11 +172,21 @@ pub fn without_floor(
     k: &Intrinsics,
     max_depth: f32,
 ) -> Option<Vec<u8>> {
-    let params = FloorParams::default();
-    let floor = find_floor(label, depth, width, k, max_depth, &params)?;
+    let floor = find_floor(label, depth, width, k, max_depth, &FloorParams::default())?;
+    Some(cleared(label, depth, width, k, &floor))
+}
+
+/// A copy of `label` with its labels on `floor` cleared (the default tolerance).
+pub fn cleared(
+    label: &[u8],
+    depth: &[f32],
+    width: usize,
+    k: &Intrinsics,
+    floor: &GroundPlane,
+) -> Vec<u8> {
     let mut out = label.to_vec();
-    clear_floor(&mut out, depth, width, k, &floor, &params);
-    Some(out)
+    clear_floor(&mut out, depth, width, k, floor, &FloorParams::default());
+    out
 }
 
 /// The least-squares plane `y = αx + βz + γ` through nearly level points: its up normal and

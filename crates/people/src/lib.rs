@@ -9,6 +9,8 @@
 //! from its upper arm, a head above a collar); and each person is matched to the ground-truth
 //! person it overlaps most where the file has one.
 
+/// Whether a predicted person is a plausible body in 3D (optional).
+pub mod body_check;
 /// The floor, found in the frame, and the labels on it cleared.
 pub mod floor;
 /// A fast-hashed map by 3D grid cell, and a dense grid of points for nearness queries.
@@ -18,6 +20,7 @@ use dataset::Intrinsics;
 use glam::{DVec2, DVec3};
 use serde::{Deserialize, Serialize};
 
+pub use crate::body_check::{BodyCheck, Implausible};
 use crate::grid::{around, cell, CellOwners};
 
 /// Camera-frame point of pixel `i` of a row-major image `width` wide at depth `z`.
@@ -79,6 +82,10 @@ pub struct SplitParams {
     /// network's spill around the feet, which touches them in 3D.
     #[serde(default = "default_clear_floor")]
     pub clear_floor: bool,
+    /// People that are no plausible body in 3D are dropped ([`body_check`]); `None` keeps
+    /// every one (the default).
+    #[serde(default)]
+    pub body_check: Option<BodyCheck>,
 }
 
 fn default_core_share() -> f32 {
@@ -116,6 +123,7 @@ impl Default for SplitParams {
             min_share: 0.005,
             core_share: default_core_share(),
             clear_floor: default_clear_floor(),
+            body_check: None,
         }
     }
 }
@@ -149,10 +157,17 @@ pub fn by_depth(
     max_depth: f32,
     params: &SplitParams,
 ) -> Vec<Person> {
-    let without_floor = params
-        .clear_floor
-        .then(|| floor::without_floor(label, depth, width, k, max_depth))
+    // The floor is found once, for clearing it and for the body check's up and feet.
+    let found_floor = (params.clear_floor || params.body_check.is_some())
+        .then(|| {
+            let fp = floor::FloorParams::default();
+            floor::find_floor(label, depth, width, k, max_depth, &fp)
+        })
         .flatten();
+    let without_floor = found_floor
+        .as_ref()
+        .filter(|_| params.clear_floor)
+        .map(|f| floor::cleared(label, depth, width, k, f));
     let label = without_floor.as_deref().unwrap_or(label);
     let ground = |i: usize| {
         let p = back_project(k, i, width, depth[i]);
@@ -220,6 +235,13 @@ pub fn by_depth(
         .filter(|p| {
             let core = p.iter().filter(|&&i| (1..=4).contains(&label[i])).count();
             core as f64 >= params.core_share as f64 * p.len() as f64
+        })
+        .filter(|p| {
+            params.body_check.is_none_or(|c| {
+                let height = label.len() / width.max(1);
+                c.check(p, label, depth, width, height, k, found_floor.as_ref())
+                    .is_ok()
+            })
         })
         .collect();
     // Each person's pixels in image order: one pass over a per-pixel owner map is cheaper
