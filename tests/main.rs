@@ -7,6 +7,7 @@ mod common;
 mod fcn_adapt;
 mod fcn_frames;
 mod fcn_pipeline;
+mod fcn_train_kill;
 mod frames_without_people;
 mod hard_inputs;
 mod pipeline;

@@ -1,6 +1,7 @@
 //! A run killed by the scheduler loses nothing: real child processes are killed with SIGKILL
 //! and SIGTERM early, mid-run and at the final commit, resumed, and compared dataset for dataset
-//! with an uninterrupted run; the same for a shard and for merge.
+//! with an uninterrupted run; the same for a shard, and a killed merge leaves no half-written
+//! file.
 
 use crate::common::Alone;
 use std::io::{BufRead, BufReader};
@@ -163,17 +164,27 @@ fn a_killed_shard_resumes_and_merges_to_the_unsharded_bytes() {
     assert!(!o.status.success());
     assert!(Reader::open(d.join("m.h5")).is_err());
     finish(&gen_args("s1.h5", &["--shard", "1/2", "--resume"]), d);
-    // A killed merge leaves a file readers refuse; a forced rerun gives the whole set.
+    // A killed merge leaves no m.h5 at all, only its temporary (or, killed after its rename,
+    // the whole file): never a half-written one. A forced rerun gives the whole set and
+    // clears the dead run's temporary.
     let merge = ["merge", "s1.h5", "s0.h5", "--out", "m.h5", "--force"];
+    let temporaries = || -> Vec<String> {
+        std::fs::read_dir(d)
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .filter(|n| n.starts_with(".m.h5.tmp-"))
+            .collect()
+    };
     let status = kill_at(&merge, d, At::Early, SIGKILL);
-    if !status.success() && d.join("m.h5").exists() {
-        assert!(
-            Reader::open(d.join("m.h5")).is_err(),
-            "killed merge looks complete"
-        );
+    if d.join("m.h5").exists() {
+        assert_same_samples(&d.join("ref.h5"), &d.join("m.h5"));
+    } else {
+        assert!(!status.success());
+        assert_eq!(temporaries().len(), 1, "the killed merge's temporary");
     }
     finish(&merge, d);
     assert_same_samples(&d.join("ref.h5"), &d.join("m.h5"));
+    assert!(temporaries().is_empty(), "{:?} left", temporaries());
 }
 
 #[test]

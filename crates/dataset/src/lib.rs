@@ -36,6 +36,7 @@
 //! the ray through ((u - cx) / fx, (v - cy) / fy, 1). A file is complete only once its `complete`
 //! attribute is 1; readers refuse anything else.
 
+pub mod atomic;
 mod attrs;
 mod camera;
 pub mod classes;

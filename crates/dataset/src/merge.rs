@@ -1,6 +1,8 @@
 //! Joins shard files of one set into a single file: a plain copy that stands alone ([`merge`]),
 //! or an HDF5 virtual-dataset file that maps the shards in place ([`merge_virtual`]: instant at
-//! any size, but the shards must stay where they are).
+//! any size, but the shards must stay where they are). Either is written under a temporary name
+//! and renamed into place once whole ([`crate::atomic`]): a killed merge leaves no `out`, and
+//! with `force` an older `out` stays until the new one is complete.
 
 use std::path::{Component, Path, PathBuf};
 
@@ -22,7 +24,8 @@ pub fn merge(
 ) -> Result<()> {
     let (readers, meta) = shards(inputs, out)?;
     let total = meta.len;
-    let mut w = Writer::create(out, &meta, compression, force)?;
+    clear_stale(out);
+    let mut w = Writer::create_whole(out, &meta, compression, force)?;
     let mut slot = 0;
     let mut seen = std::collections::BTreeSet::new();
     for r in &readers {
@@ -61,6 +64,16 @@ pub fn merge(
     }
     w.finish()?;
     Ok(())
+}
+
+/// Removes what killed merges left beside `out` (their temporaries). Best effort: a folder
+/// that cannot be listed fails the merge itself, with a clearer message, when it writes there.
+fn clear_stale(out: &Path) {
+    let dir = out
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    let _ = crate::atomic::remove_stale(dir);
 }
 
 /// Opens and checks the shards of one set, ordered by their first global sample index, and the
@@ -147,9 +160,12 @@ pub fn merge_virtual(inputs: &[&Path], out: &Path, force: bool) -> Result<()> {
             Ok(relative_to(&dir, &src).to_string_lossy().into_owned())
         })
         .collect::<Result<Vec<_>>>()?;
-    let file = hdf5::File::create(out).at(out)?;
+    clear_stale(out);
+    let staged = crate::atomic::Staged::new(out);
+    let tmp = staged.path();
+    let file = hdf5::File::create(tmp).at(tmp)?;
     crate::attrs::not_inherited(&file);
-    crate::attrs::write_attrs(&file, &meta).at(out)?;
+    crate::attrs::write_attrs(&file, &meta).at(tmp)?;
     for l in layout(&meta) {
         // An optional dataset (the digests) is mapped only where every shard has it.
         let mut present = readers.iter().map(|r| r.has_dataset(l.name));
@@ -173,14 +189,18 @@ pub fn merge_virtual(inputs: &[&Path], out: &Path, force: bool) -> Result<()> {
             Elem::U8 => b.empty::<u8>(),
             Elem::U64 => b.empty::<u64>(),
         };
-        b.shape(l.shape.clone()).create(l.name).at(out)?;
+        b.shape(l.shape.clone()).create(l.name).at(tmp)?;
     }
     file.attr(crate::names::A_COMPLETE)
-        .at(out)?
+        .at(tmp)?
         .write_scalar(&1u8)
-        .at(out)?;
-    file.flush().at(out)?;
-    Ok(())
+        .at(tmp)?;
+    file.flush().at(tmp)?;
+    drop(file);
+    staged.commit().map_err(|e| Error::Format {
+        path: out.into(),
+        why: format!("cannot put the merged file in place: {e}"),
+    })
 }
 
 /// `p` made absolute against the working directory, `.` and `..` resolved by name.

@@ -21,8 +21,15 @@ pub struct Ply<'a> {
 }
 
 impl Ply<'_> {
-    /// Writes the file.
+    /// Writes the file whole: under a temporary name, renamed to `path` once written
+    /// ([`crate::atomic`]; not synced, as these are per-frame pictures of a run).
     pub fn write(&self, path: &Path) -> std::io::Result<()> {
+        let staged = crate::atomic::Staged::new(path);
+        self.write_at(staged.path())?;
+        staged.commit_unsynced()
+    }
+
+    fn write_at(&self, path: &Path) -> std::io::Result<()> {
         assert_eq!(
             self.vertices.len(),
             self.class.len(),

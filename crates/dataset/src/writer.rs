@@ -52,6 +52,9 @@ pub struct Writer {
     last_commit: Instant,
     /// Samples found damaged on resume (their marks were cleared; they are written again).
     repaired: Vec<usize>,
+    /// For [`Writer::create_whole`]: the temporary being written and its final name. Last, so
+    /// that the file is closed before an unfinished temporary is removed.
+    staged: Option<crate::atomic::Staged>,
 }
 
 impl Writer {
@@ -84,7 +87,30 @@ impl Writer {
             committed: 0,
             last_commit: Instant::now(),
             repaired: Vec::new(),
+            staged: None,
         })
+    }
+
+    /// As [`Writer::create`], for a file that appears at `path` only whole: it is written under
+    /// a temporary name beside `path` ([`crate::atomic`]) and [`Writer::finish`] renames it
+    /// over `path`. Until then `path` keeps what it held (with `force`, an older file), and a
+    /// writer dropped unfinished removes its temporary. For files made in one go (merges,
+    /// predictions), not for generation, which resumes in place.
+    pub fn create_whole(
+        path: &Path,
+        meta: &Meta,
+        compression: Compression,
+        force: bool,
+    ) -> Result<Self> {
+        if path.exists() && !force {
+            return Err(Error::Exists {
+                path: path.to_path_buf(),
+            });
+        }
+        let staged = crate::atomic::Staged::new(path);
+        let mut w = Self::create(staged.path(), meta, compression, true)?;
+        w.staged = Some(staged);
+        Ok(w)
     }
 
     /// Chooses when samples count as done (default: ordered, with fsync).
@@ -161,6 +187,7 @@ impl Writer {
             pending: Vec::new(),
             last_commit: Instant::now(),
             repaired,
+            staged: None,
         })
     }
 
@@ -619,6 +646,7 @@ impl Writer {
     }
 
     /// Commits what is pending and marks the file complete. Fails if any slot is still missing.
+    /// Returns the file's path: for [`Writer::create_whole`], its final one, once renamed there.
     pub fn finish(mut self) -> Result<PathBuf> {
         self.commit()?;
         let done = self.done.iter().filter(|&&d| d).count();
@@ -638,7 +666,17 @@ impl Writer {
         if let Durability::Ordered { fsync: true } = self.durability {
             sync(&self.path)?;
         }
-        Ok(self.path.clone())
+        let Some(staged) = self.staged.take() else {
+            return Ok(self.path.clone());
+        };
+        // Closed first: HDF5 writes nothing more to a file renamed in place.
+        drop(self);
+        let dest = staged.dest().to_path_buf();
+        staged.commit().map_err(|e| Error::Format {
+            path: dest.clone(),
+            why: format!("cannot put the finished file in place: {e}"),
+        })?;
+        Ok(dest)
     }
 }
 

@@ -1,5 +1,12 @@
 //! Checkpoint directory: `model.safetensors` (the VarMap), `config.json` ([`ModelConfig`]: arch,
 //! classes, normalisation, scale, training settings and history) and `optimiser.safetensors`.
+//!
+//! The three belong together: `--resume` takes the epoch count from the config, the weights
+//! and the optimiser's moments from their files. So they are replaced as one
+//! ([`dataset::atomic::Group`]): written under temporary names, then put in place through a
+//! commit journal. A run killed at any instant of a save leaves the last whole checkpoint (the
+//! old one, or the new one once its journal was written), and every read finishes an
+//! interrupted commit first ([`read_config`]).
 
 use std::path::{Path, PathBuf};
 
@@ -8,6 +15,7 @@ use candle_core::Device;
 use crate::config::ModelConfig;
 use crate::error::{Error, Result};
 use crate::model::{Arch, Model};
+use crate::optim::State;
 
 /// Value of [`ModelConfig::format`].
 pub const FORMAT: &str = "fcn-checkpoint-1";
@@ -29,8 +37,36 @@ static SHIPPED_CONFIG: &str = include_str!("../../../assets/models/room-skip/con
 static SHIPPED_WEIGHTS: &[u8] =
     include_bytes!("../../../assets/models/room-skip/model.safetensors");
 
-/// Reads and validates `dir/config.json`.
+/// Writes `tensors` as a safetensors file at `path`, in one write of bytes serialised in
+/// memory. (The safetensors crate's own file writer goes through a temporary of its own,
+/// `.tmpXXXXXX`, which a killed run leaves behind; the checkpoint's staging does that job.)
+pub(crate) fn write_safetensors<'a>(
+    path: &Path,
+    tensors: impl IntoIterator<Item = (&'a String, &'a candle_core::Tensor)>,
+) -> Result<()> {
+    let bytes = safetensors::tensor::serialize(tensors, None).map_err(|e| Error::Checkpoint {
+        path: path.into(),
+        why: format!("cannot serialise the tensors: {e}"),
+    })?;
+    std::fs::write(path, bytes).map_err(Error::io(path))
+}
+
+/// The journal label of a checkpoint's commit (`.checkpoint.commit`).
+const GROUP: &str = "checkpoint";
+
+/// Finishes a checkpoint save that a killed run left after its commit point, so `dir` holds
+/// one whole checkpoint; a no-op (no write) otherwise.
+fn recover(dir: &Path) -> Result<()> {
+    dataset::atomic::recover(dir, GROUP).map_err(|e| Error::Checkpoint {
+        path: dir.into(),
+        why: format!("cannot finish the checkpoint an interrupted run was saving: {e}"),
+    })?;
+    Ok(())
+}
+
+/// Reads and validates `dir/config.json`, after finishing a save a killed run left half done.
 pub fn read_config(dir: &Path) -> Result<ModelConfig> {
+    recover(dir)?;
     let path = dir.join(CONFIG);
     if !path.exists() {
         return Err(Error::Checkpoint {
@@ -122,13 +158,37 @@ impl Checkpoint {
         Self::load(dir, device)
     }
 
-    /// Writes weights and config into `dir` (created if needed).
+    /// Writes weights and config into `dir` (created if needed), as one; an optimiser state
+    /// there, which belonged to the weights replaced, goes with the commit.
     pub fn save(dir: &Path, config: &ModelConfig, model: &Model) -> Result<()> {
+        Self::save_with(dir, config, model, None)
+    }
+
+    /// Writes weights, config and, when given, the optimiser's state into `dir` (created if
+    /// needed), as one (see the module); without a state, one left there is removed.
+    pub fn save_with(
+        dir: &Path,
+        config: &ModelConfig,
+        model: &Model,
+        optimiser: Option<&State>,
+    ) -> Result<()> {
         std::fs::create_dir_all(dir).map_err(Error::io(dir))?;
-        model.save(&dir.join(WEIGHTS))?;
-        let path = dir.join(CONFIG);
-        std::fs::write(&path, serde_json::to_string_pretty(config).unwrap())
-            .map_err(Error::io(&path))?;
-        Ok(())
+        // A journal left by a killed save is finished before a new one is written, and the
+        // temporaries of saves killed before their commit point are cleared.
+        recover(dir)?;
+        dataset::atomic::remove_stale(dir).map_err(Error::io(dir))?;
+        let mut group = dataset::atomic::Group::new(dir, GROUP);
+        model.save(group.stage(WEIGHTS))?;
+        match optimiser {
+            Some(o) => o.save(group.stage(OPTIMISER))?,
+            None => group.remove(OPTIMISER),
+        }
+        let json = serde_json::to_string_pretty(config).expect("a config serialises");
+        let path = group.stage(CONFIG).to_path_buf();
+        std::fs::write(&path, json).map_err(Error::io(dir.join(CONFIG)))?;
+        group.commit().map_err(|e| Error::Checkpoint {
+            path: dir.into(),
+            why: format!("cannot put the new checkpoint in place: {e}"),
+        })
     }
 }

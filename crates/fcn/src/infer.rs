@@ -401,7 +401,9 @@ pub fn predict(cfg: &PredictConfig, device: &Device) -> Result<PredictReport> {
         source: cfg.data.display().to_string(),
         ..meta.clone()
     };
-    let mut writer = Writer::create(&cfg.out, &out_meta, Compression::Gzip1, cfg.force)?;
+    // Whole or not at all: a killed run leaves no half-written predictions file (an older one
+    // stays until the new one is complete).
+    let mut writer = Writer::create_whole(&cfg.out, &out_meta, Compression::Gzip1, cfg.force)?;
     let indices = reader.indices()?;
     let (w, h) = (meta.width, meta.height);
     let start = Instant::now();
@@ -474,6 +476,15 @@ pub fn predict(cfg: &PredictConfig, device: &Device) -> Result<PredictReport> {
     })
 }
 
+/// Writes `img` as a PNG at `path`, whole: under a temporary name, renamed once written
+/// ([`dataset::atomic`]; not synced: there is one of these per frame).
+pub fn save_png(path: &Path, img: &image::RgbImage) -> Result<()> {
+    let staged = dataset::atomic::Staged::new(path);
+    img.save_with_format(staged.path(), image::ImageFormat::Png)
+        .map_err(Error::io(path))?;
+    staged.commit_unsynced().map_err(Error::io(path))
+}
+
 /// Writes a PNG of three panels side by side: depth (near = bright), ground truth, prediction.
 pub fn write_preview(
     path: &Path,
@@ -497,7 +508,7 @@ pub fn write_preview(
             img.put_pixel((2 * w + x) as u32, y as u32, image::Rgb(colour(pred[i])));
         }
     }
-    img.save(path).map_err(Error::io(path))
+    save_png(path, &img)
 }
 
 /// Where the intrinsics of frames whose file holds none (PNGs) come from.
@@ -800,7 +811,7 @@ pub fn predict_frames(cfg: &FramesConfig, device: &Device) -> Result<FramesRepor
                         .collect::<Vec<_>>()
                         .join(" "),
                 };
-                writer = Some(Writer::create(
+                writer = Some(Writer::create_whole(
                     &pred_path,
                     &meta,
                     Compression::Gzip1,
@@ -818,16 +829,12 @@ pub fn predict_frames(cfg: &FramesConfig, device: &Device) -> Result<FramesRepor
                 _ => stem.clone(),
             };
             let labels_png = cfg.out.join(format!("{name}.labels.png"));
-            dataset::label_image(&p.labels, w, h)
-                .save(&labels_png)
-                .map_err(Error::io(&labels_png))?;
+            save_png(&labels_png, &dataset::label_image(&p.labels, w, h))?;
             let classes_png = cfg.out.join(format!("{name}.classes.png"));
             let ids: Vec<u16> = p.labels.iter().map(|&l| l as u16).collect();
             frames::write_grey16(&classes_png, &ids, w, h)?;
             let overlay_png = cfg.out.join(format!("{name}.overlay.png"));
-            overlay(&frame.depth, &p.labels, w, h)
-                .save(&overlay_png)
-                .map_err(Error::io(&overlay_png))?;
+            save_png(&overlay_png, &overlay(&frame.depth, &p.labels, w, h))?;
             let cloud = cfg.out.join(format!("{name}.cloud.ply"));
             write_cloud(&cloud, &frame.depth, &p.labels, w, &k)?;
             written.extend([labels_png, classes_png, overlay_png, cloud]);

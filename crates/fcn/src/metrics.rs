@@ -223,15 +223,17 @@ pub fn table(m: &Metrics) -> String {
     s
 }
 
-/// Writes `confusion.csv` and `confusion.json` (matrix and metrics) into `dir`.
+/// Writes `confusion.csv` and `confusion.json` (matrix and metrics) into `dir`, each whole
+/// (under a temporary name, renamed into place: [`dataset::atomic`]).
 pub fn write_confusion(dir: &Path, cm: &ConfusionMatrix) -> Result<()> {
     std::fs::create_dir_all(dir).map_err(Error::io(dir))?;
     let csv = dir.join("confusion.csv");
-    std::fs::write(&csv, cm.to_csv()).map_err(Error::io(&csv))?;
+    dataset::atomic::write(&csv, cm.to_csv().as_bytes()).map_err(Error::io(&csv))?;
     let json = dir.join("confusion.json");
     let names: Vec<&str> = dataset::CLASSES.iter().map(|c| c.name).collect();
     let v = serde_json::json!({ "classes": names, "counts": cm.counts, "metrics": cm.metrics() });
-    std::fs::write(&json, serde_json::to_string_pretty(&v).unwrap()).map_err(Error::io(&json))?;
+    let text = serde_json::to_string_pretty(&v).expect("a JSON value serialises");
+    dataset::atomic::write(&json, text.as_bytes()).map_err(Error::io(&json))?;
     Ok(())
 }
 

@@ -278,7 +278,8 @@ impl State {
         Ok(())
     }
 
-    /// Saves the moments (`m.<var>`, `v.<var>`) as safetensors.
+    /// Saves the moments (`m.<var>`, `v.<var>`) as safetensors at `path` (a checkpoint's
+    /// staged file: [`crate::checkpoint::Checkpoint::save_with`] puts it in place).
     pub fn save(&self, path: &Path) -> Result<()> {
         let mut map = HashMap::new();
         for (i, (name, _)) in self.vars.iter().enumerate() {
@@ -289,10 +290,7 @@ impl State {
                 map.insert(format!("v.{name}"), v.clone());
             }
         }
-        candle_core::safetensors::save(&map, path).map_err(|e| Error::Checkpoint {
-            path: path.into(),
-            why: e.to_string(),
-        })
+        crate::checkpoint::write_safetensors(path, &map)
     }
 
     /// Restores moments saved by [`State::save`] (absent file: fresh moments).

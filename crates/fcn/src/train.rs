@@ -442,7 +442,8 @@ pub fn train(cfg: &TrainConfig, device: &Device) -> Result<TrainReport> {
         config.epochs_done = epoch + 1;
         config.steps_done = opt.step;
         config.history.push(e.clone());
-        Checkpoint::save(&cfg.out, &config, &model)?;
+        // The epoch's copy first: a kill between the two leaves the run at the last epoch,
+        // which a resume trains again and keeps again, so no epoch's copy goes missing.
         if cfg.keep_epochs {
             Checkpoint::save(
                 &cfg.out.join(format!("epoch-{}", epoch + 1)),
@@ -450,7 +451,9 @@ pub fn train(cfg: &TrainConfig, device: &Device) -> Result<TrainReport> {
                 &model,
             )?;
         }
-        opt.save(&cfg.out.join(checkpoint::OPTIMISER))?;
+        // Weights, optimiser state and config as one: a kill here leaves the last epoch's
+        // checkpoint or this one, whole (see `checkpoint`).
+        Checkpoint::save_with(&cfg.out, &config, &model, Some(&opt))?;
         report.epochs.push(e);
         report.last = val;
     }

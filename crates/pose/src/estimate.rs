@@ -108,9 +108,11 @@ pub struct PoseFile {
 }
 
 impl PoseFile {
+    /// Writes the JSON whole: under a temporary name, synced and renamed over `path`
+    /// ([`dataset::atomic`]), so a killed run leaves the old file or the new one.
     pub fn write(&self, path: &Path) -> Result<()> {
         let s = serde_json::to_string_pretty(self).map_err(Error::io(path))?;
-        std::fs::write(path, s).map_err(Error::io(path))
+        dataset::atomic::write(path, s.as_bytes()).map_err(Error::io(path))
     }
 
     pub fn read(path: &Path) -> Result<Self> {

@@ -1,6 +1,7 @@
 //! Writes a frame's labelled cloud and skeleton for viewers: PLY (Open3D, MeshLab, PCL), PCD
 //! (PCL's `PointXYZRGBL`), and a PNG of the skeleton projected over the label image, all
-//! coloured by Table 3.1.
+//! coloured by Table 3.1. Each file is written whole: under a temporary name, renamed into place
+//! once written ([`dataset::atomic`]).
 
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
@@ -24,10 +25,12 @@ pub enum PlyFormat {
     BinaryLittleEndian,
 }
 
-fn create(path: &Path) -> Result<BufWriter<std::fs::File>> {
-    Ok(BufWriter::new(
-        std::fs::File::create(path).map_err(Error::io(path))?,
-    ))
+/// Writes `img` as a PNG at `path`, whole.
+fn save_png(path: &Path, img: &RgbImage) -> Result<()> {
+    let staged = dataset::atomic::Staged::new(path);
+    img.save_with_format(staged.path(), image::ImageFormat::Png)
+        .map_err(Error::io(path))?;
+    staged.commit_unsynced().map_err(Error::io(path))
 }
 
 /// Vertices with colour and class, plus optional edges, as one PLY file.
@@ -88,8 +91,9 @@ pub fn write_skeleton_ply(path: &Path, skels: &[Skeleton], fmt: PlyFormat) -> Re
 /// The labelled cloud as a binary PCD v0.7 with PCL's `PointXYZRGBL` layout (rgb packed into a
 /// float as PCL does, label a uint32).
 pub fn write_cloud_pcd(path: &Path, clouds: &PartClouds) -> Result<()> {
+    let staged = dataset::atomic::Staged::new(path);
     let go = || -> std::io::Result<()> {
-        let mut w = create(path).map_err(|e| std::io::Error::other(e.to_string()))?;
+        let mut w = BufWriter::new(std::fs::File::create(staged.path())?);
         let n = clouds.len();
         write!(
             w,
@@ -105,7 +109,8 @@ pub fn write_cloud_pcd(path: &Path, clouds: &PartClouds) -> Result<()> {
         }
         w.flush()
     };
-    go().map_err(Error::io(path))
+    go().map_err(Error::io(path))?;
+    staged.commit_unsynced().map_err(Error::io(path))
 }
 
 fn dot(img: &mut RgbImage, x: f64, y: f64, r: f64, c: Rgb<u8>) {
@@ -279,13 +284,13 @@ pub fn export_source(
     write_skeleton_ply(&paths[2], &skels, fmt)?;
     let people: Vec<PersonPoses> = found.iter().map(Found::poses).collect();
     let json = serde_json::to_string_pretty(&people).map_err(Error::io(&paths[3]))?;
-    std::fs::write(&paths[3], json).map_err(Error::io(&paths[3]))?;
+    dataset::atomic::write(&paths[3], json.as_bytes()).map_err(Error::io(&paths[3]))?;
     let mut img = label_image(&fr.label, meta.width, meta.height);
     draw_skeleton(&mut img, &meta.intrinsics, &skels);
     let mut joints = depth_backdrop(&fr.depth, &fr.label, meta.width, meta.max_depth);
     draw_joints(&mut joints, &meta.intrinsics, &people);
     for (img, path) in [(&img, &paths[4]), (&joints, &paths[5])] {
-        img.save(path).map_err(Error::io(path))?;
+        save_png(path, img)?;
     }
     Ok(paths)
 }

@@ -88,7 +88,8 @@ fn read_png16(path: &Path, metres_per_unit: f32) -> Result<Vec<f32>> {
     }
 }
 
-/// Writes 16-bit grey values as a PNG (class ids, or depth in millimetres).
+/// Writes 16-bit grey values as a PNG (class ids, or depth in millimetres), whole: under a
+/// temporary name, renamed to `path` once written ([`crate::atomic`]).
 pub fn write_grey16(path: &Path, values: &[u16], width: usize, height: usize) -> Result<()> {
     let img = image::ImageBuffer::<image::Luma<u16>, Vec<u16>>::from_raw(
         width as u32,
@@ -101,7 +102,12 @@ pub fn write_grey16(path: &Path, values: &[u16], width: usize, height: usize) ->
             format!("{} values for a {width}×{height} image", values.len()),
         )
     })?;
-    img.save(path).map_err(|e| err(path, e.to_string()))
+    let staged = crate::atomic::Staged::new(path);
+    img.save_with_format(staged.path(), image::ImageFormat::Png)
+        .map_err(|e| err(path, e.to_string()))?;
+    staged
+        .commit_unsynced()
+        .map_err(|e| err(path, e.to_string()))
 }
 
 /// Writes depth (metres; 0, NaN, inf = no reading) as a 16-bit millimetre PNG. Depths beyond

@@ -120,11 +120,15 @@ impl Model {
         Ok(m)
     }
 
+    /// Writes the weights as safetensors at `path` (a checkpoint's staged file:
+    /// [`crate::checkpoint::Checkpoint::save_with`] puts it in place).
     pub fn save(&self, path: &std::path::Path) -> Result<()> {
-        self.varmap.save(path).map_err(|e| Error::Checkpoint {
-            path: path.into(),
-            why: format!("cannot save weights: {e}"),
-        })
+        let vars = self
+            .varmap
+            .data()
+            .lock()
+            .expect("no other user of the varmap");
+        crate::checkpoint::write_safetensors(path, vars.iter().map(|(k, v)| (k, v.as_tensor())))
     }
 
     pub fn device(&self) -> &Device {
