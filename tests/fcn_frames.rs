@@ -298,20 +298,32 @@ fn cli_predicts_a_folder_of_png16_frames_and_refuses_bad_input_clearly() {
         &predict_args(&model, &s(&frames), &o2, &["--intrinsics", "525,525"]),
         &["--intrinsics '525,525'", "fx,fy,cx,cy"],
     );
-    // An 8-bit PNG among the frames; mixed sizes; an unorganised PCD; a missing input.
+    // An 8-bit PNG among the frames, or one of another size: that file is named and the run
+    // says some failed (3); the others are predicted (tests/some_inputs_fail.rs).
+    let frames_dir = s(&frames);
+    let some_failed = |want: &[&str]| {
+        let args = predict_args(
+            &model,
+            &frames_dir,
+            &o2,
+            &["--camera", "kinect-v1", "--force"],
+        );
+        let o = fcn_cli(&args);
+        let e = stderr(&o);
+        assert_eq!(o.status.code(), Some(3), "{e}");
+        for w in want {
+            assert!(e.contains(w), "wanted '{w}' in: {e}");
+        }
+        assert!(e.contains("1 of 3 input frames failed"), "{e}");
+    };
     image::GrayImage::new(40, 30)
         .save(frames.join("c8.png"))
         .unwrap();
-    bad(
-        &predict_args(&model, &s(&frames), &o2, &["--camera", "kinect-v1"]),
-        &["c8.png", "16-bit single-channel millimetres", "8-bit grey"],
-    );
+    some_failed(&["c8.png", "16-bit single-channel millimetres", "8-bit grey"]);
     std::fs::remove_file(frames.join("c8.png")).unwrap();
     write_png16(&frames.join("c.png"), &vec![2.0; 48 * 30], 48, 30).unwrap();
-    bad(
-        &predict_args(&model, &s(&frames), &o2, &["--camera", "kinect-v1"]),
-        &["c.png", "48×30", "share a size"],
-    );
+    some_failed(&["c.png", "48×30", "share a size"]);
+    // An unorganised PCD; a missing input.
     let flat = d.join("flat.pcd");
     write_pcd(&flat, &[[0.0, 0.0, 2.0]; 12], 12, 1, PcdData::Binary).unwrap();
     bad(

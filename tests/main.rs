@@ -16,3 +16,4 @@ mod pose_joints;
 mod raycast_gen_cli;
 mod raycast_gen_crash;
 mod real_frame;
+mod some_inputs_fail;

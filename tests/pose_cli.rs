@@ -161,7 +161,7 @@ fn cli_estimate_on_a_real_frame_with_its_predictions() {
     let o = cli(&["score", "--input", f, "--pred", p]);
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("no ground truth"));
-    // Predictions of another frame count: refused with both counts named.
+    // A frame without a prediction (the second input): named, the other estimated, exit 3.
     let o = cli(&[
         "estimate",
         "--input",
@@ -172,7 +172,36 @@ fn cli_estimate_on_a_real_frame_with_its_predictions() {
         "--out",
         from_frame.to_str().unwrap(),
     ]);
-    assert_eq!(o.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&o.stderr)
-        .contains("holds 1 predictions but the inputs hold 2 frames"));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(3), "{err}");
+    assert!(
+        err.contains(&format!("error: {f}: has no prediction in {p}")),
+        "{err}"
+    );
+    assert_eq!(pose::PoseFile::read(&from_frame).unwrap().samples.len(), 1);
+    // Predictions of frames the inputs do not hold: refused with both counts named.
+    let two = dir.path().join("two.h5");
+    let meta = dataset::Meta { len: 2, ..meta };
+    let mut w = dataset::Writer::create(&two, &meta, dataset::Compression::Gzip1, false).unwrap();
+    for slot in 0..2 {
+        w.write_prediction(slot, slot as u64, &label, None).unwrap();
+    }
+    w.finish().unwrap();
+    let o = cli(&[
+        "estimate",
+        "--input",
+        f,
+        "--pred",
+        two.to_str().unwrap(),
+        "--out",
+        from_frame.to_str().unwrap(),
+    ]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains(
+            "holds 2 predictions, one for frame 1 of its inputs, but these inputs hold 1 frames"
+        ),
+        "{err}"
+    );
 }

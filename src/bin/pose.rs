@@ -60,8 +60,10 @@ impl Common {
     /// their predictions, segmenting them into `masks` first when no --pred names them.
     fn source(&self, masks: &Path) -> anyhow::Result<Source> {
         let Some(data) = &self.data else {
-            let pred = match &self.pred {
-                Some(p) => p.clone(),
+            // Frames the segmentation could not take, with its reasons: the pose stage skips
+            // them too and says why.
+            let (pred, failed) = match &self.pred {
+                Some(p) => (p.clone(), Vec::new()),
                 None => {
                     let cfg = self.frames.config(
                         self.model.clone(),
@@ -75,13 +77,14 @@ impl Common {
                         r.frames,
                         r.predictions.display()
                     );
-                    r.predictions
+                    (r.predictions, r.failed)
                 }
             };
             return Ok(Source::frames(
                 &self.input,
                 &pred,
                 self.frames.png_units_per_metre,
+                &failed,
             )?);
         };
         Ok(Source::open(data, self.pred.as_deref())?)
@@ -114,6 +117,11 @@ impl Common {
 #[derive(Subcommand)]
 enum Cmd {
     /// Fit every sample's skeleton and write them as JSON.
+    ///
+    /// With --input, a frame that cannot be read or segmented does not stop the run: every
+    /// other frame is estimated, each failed one is named on stderr with its reason and in the
+    /// JSON's `failed` list, and the exit code is 3 (0: all done; 2: refused). The JSON is
+    /// written under a temporary name and renamed into place once whole.
     Estimate {
         #[command(flatten)]
         common: Common,
@@ -179,8 +187,9 @@ fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.cmd {
         Cmd::Estimate { common, out } => {
             let src = common.source(&out.with_extension("masks"))?;
-            let poses = pose::estimate::estimate_source(&src, &common.options()?)?;
-            poses.write(&out)?;
+            let est = pose::estimate::estimate_source(&src, &common.options()?)?;
+            est.write(&out)?;
+            let poses = &est.poses;
             let people: Vec<_> = poses.samples.iter().flat_map(|s| &s.people).collect();
             let missing: usize = people
                 .iter()
@@ -192,6 +201,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 poses.samples.len(),
                 people.len()
             );
+            depthseg::cli::exit::some_failed(&est.failed, poses.samples.len(), &out)?;
         }
         Cmd::Score { common, json } => {
             let Some(data) = &common.data else {

@@ -1,6 +1,7 @@
 //! The exit codes and error line every binary of the pipeline shares: 0 ok, 1 a failure while
 //! working, 2 refused input (a flag, a setting, or a file that is missing or not what it should
-//! be; clap's own usage errors exit 2 as well). A run stopped by a signal exits 128 + signal.
+//! be; clap's own usage errors exit 2 as well), 3 some inputs failed while the others were done
+//! ([`SomeFailed`]). A run stopped by a signal exits 128 + signal.
 
 use std::fmt::{Debug, Display};
 use std::process::ExitCode;
@@ -9,6 +10,56 @@ use std::process::ExitCode;
 pub const FAILURE: u8 = 1;
 /// The command line or an input file was refused.
 pub const USAGE: u8 = 2;
+/// Some inputs failed, each named on stderr; the others were done and written.
+pub const SOME_FAILED: u8 = 3;
+
+/// The end of a run over many inputs of which some failed ([`SOME_FAILED`]): the binary has
+/// named each failure on stderr, and this is the last line.
+#[derive(Debug)]
+pub struct SomeFailed {
+    /// Inputs (frames) that failed.
+    pub failed: usize,
+    /// Inputs done.
+    pub done: usize,
+    /// Where the done ones went.
+    pub out: std::path::PathBuf,
+}
+
+impl Display for SomeFailed {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "{} of {} input frames failed (each named above); the other {} are done, in {}",
+            self.failed,
+            self.failed + self.done,
+            self.done,
+            self.out.display()
+        )
+    }
+}
+
+impl std::error::Error for SomeFailed {}
+
+/// Names each failed input on stderr, one `error:` line each, and returns the run's end:
+/// `Ok` where none failed, else [`SomeFailed`].
+pub fn some_failed(
+    failed: &[dataset::frames::FrameFailure],
+    done: usize,
+    out: &std::path::Path,
+) -> anyhow::Result<()> {
+    if failed.is_empty() {
+        return Ok(());
+    }
+    for f in failed {
+        eprintln!("error: {f}");
+    }
+    Err(SomeFailed {
+        failed: failed.len(),
+        done,
+        out: out.to_path_buf(),
+    }
+    .into())
+}
 
 /// An error type that knows its exit code.
 pub trait Coded {
@@ -57,7 +108,8 @@ impl Coded for pose::Error {
 }
 
 /// A binary's end: 0 on success, else prints `error: …` (with its context chain) and exits
-/// with the code of the crate's error `E`, of a data-contract error, or [`FAILURE`].
+/// with [`SOME_FAILED`], the code of the crate's error `E`, of a data-contract error, of an
+/// fcn error, or [`FAILURE`].
 pub fn finish<E>(r: anyhow::Result<()>) -> ExitCode
 where
     E: Coded + Display + Debug + Send + Sync + 'static,
@@ -83,10 +135,14 @@ where
     if is_broken_pipe(&e) {
         return ExitCode::SUCCESS;
     }
+    // `pose` segments frames through fcn: its errors keep their codes there too.
     let code = match (e.downcast_ref::<E>(), e.downcast_ref::<dataset::Error>()) {
+        _ if e.is::<SomeFailed>() => SOME_FAILED,
         (Some(c), _) => c.exit_code(),
         (None, Some(d)) => d.exit_code(),
-        _ => FAILURE,
+        _ => e
+            .downcast_ref::<fcn::Error>()
+            .map_or(FAILURE, |f| f.exit_code()),
     };
     eprintln!("error: {}", message(&e));
     if let Some(h) = hint(&e) {
@@ -153,6 +209,27 @@ mod tests {
         let e = anyhow::Error::new(io).context("reading b.png");
         assert_eq!(message(&e), "reading b.png: no such file");
         assert!(!is_broken_pipe(&e));
+    }
+
+    #[test]
+    fn some_inputs_failed_is_its_own_exit_code() {
+        let f = dataset::frames::FrameFailure::new(
+            std::path::Path::new("x/b.png"),
+            None,
+            1,
+            &"x/b.png: not a readable PNG",
+        );
+        assert_eq!(f.to_string(), "x/b.png: not a readable PNG");
+        assert!(some_failed(&[], 2, std::path::Path::new("out")).is_ok());
+        let e = some_failed(&[f], 2, std::path::Path::new("out")).unwrap_err();
+        assert_eq!(
+            message(&e),
+            "1 of 3 input frames failed (each named above); the other 2 are done, in out"
+        );
+        assert_eq!(finish::<fcn::Error>(Err(e)), ExitCode::from(SOME_FAILED));
+        // Refused frames keep their code through a binary of another crate (pose).
+        let e = anyhow::Error::new(fcn::Error::NoFrames { failed: vec![] });
+        assert_eq!(finish::<pose::Error>(Err(e)), ExitCode::from(USAGE));
     }
 
     #[test]

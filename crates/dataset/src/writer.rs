@@ -645,6 +645,19 @@ impl Writer {
         Ok(self.committed)
     }
 
+    /// The labels written to `slot` of a predictions file, read back from the open file.
+    pub fn label(&self, slot: usize) -> Result<Vec<u8>> {
+        self.check_slot(slot, self.meta.pixels(), LABEL)?;
+        let p = &self.path;
+        let img: ndarray::Array2<u8> = self
+            .file
+            .dataset(LABEL)
+            .at(p)?
+            .read_slice(s![slot, .., ..])
+            .at(p)?;
+        Ok(img.into_raw_vec_and_offset().0)
+    }
+
     /// Commits what is pending and marks the file complete. Fails if any slot is still missing.
     /// Returns the file's path: for [`Writer::create_whole`], its final one, once renamed there.
     pub fn finish(mut self) -> Result<PathBuf> {

@@ -38,6 +38,11 @@ pub enum Error {
     /// An input (a frame, a file of another camera) that cannot be predicted, and why.
     #[error("{path}: {why}")]
     Input { path: PathBuf, why: String },
+    /// Not one input frame could be predicted: each failed, for the reason it names.
+    #[error("{}", no_frames(failed))]
+    NoFrames {
+        failed: Vec<dataset::frames::FrameFailure>,
+    },
     /// A file that could not be read or written, with the operating system's, the image
     /// codec's or the parser's reason.
     #[error("{path}: {source}")]
@@ -55,6 +60,21 @@ pub enum Error {
 }
 
 pub type Result<T, E = Error> = std::result::Result<T, E>;
+
+/// One input: its failure as it is; several: each, on one line.
+fn no_frames(failed: &[dataset::frames::FrameFailure]) -> String {
+    match failed {
+        [one] => one.to_string(),
+        all => format!(
+            "none of the {} input frames could be predicted: {}",
+            all.len(),
+            all.iter()
+                .map(|f| f.to_string())
+                .collect::<Vec<_>>()
+                .join("; ")
+        ),
+    }
+}
 
 impl Error {
     pub(crate) fn io<E: Into<Box<dyn std::error::Error + Send + Sync>>>(

@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use candle_core::{Device, Tensor};
-use dataset::frames::{self, FrameFile, FrameFormat};
+use dataset::frames::{self, FrameFailure, FrameFile, FrameFormat, InputFrames};
 use dataset::{
     classes::colour, Camera, Compression, Intrinsics, Kind, Meta, Reader, Writer, NUM_CLASSES,
 };
@@ -571,7 +571,11 @@ pub struct FramesConfig {
 #[derive(Debug, Clone)]
 pub struct FramesReport {
     pub predictions: PathBuf,
+    /// Frames predicted (each in the predictions file and with its per-frame files).
     pub frames: usize,
+    /// The files, or frames of them, that could not be predicted, in input order. The others
+    /// were; the caller decides what the run's outcome is.
+    pub failed: Vec<FrameFailure>,
     /// Per frame: the labels, class-id and overlay PNGs and the labelled cloud (PLY).
     pub files: Vec<PathBuf>,
     /// Wall-clock of the whole run (reading, predicting, writing).
@@ -692,8 +696,8 @@ pub fn frame_intrinsics(
 
 /// Output name stems, one per file: the file stem, or the whole file name where two inputs
 /// share a stem (a.png and a.pcd).
-fn stems(files: &[FrameFile]) -> Vec<String> {
-    let stem = |f: &FrameFile| {
+fn stems(files: &[&FrameFile]) -> Vec<String> {
+    let stem = |f: &&FrameFile| {
         f.path()
             .file_stem()
             .map(|s| s.to_string_lossy().into_owned())
@@ -721,35 +725,47 @@ fn stems(files: &[FrameFile]) -> Vec<String> {
 /// `<stem>.labels.png` (Table 3.1 colours) and `<stem>.classes.png` (16-bit class ids).
 /// Frames of another camera than the model's are resampled to its pixel size, and stderr says
 /// so.
+///
+/// A file or frame that cannot be read or predicted (a broken file, a frame of another size
+/// than the first, one whose camera cannot be brought to the model's pixels) does not stop the
+/// run: the others are predicted and written, and the report names each failure. Only when
+/// no frame at all could be predicted does it fail ([`Error::NoFrames`]). Each prediction's
+/// `index` is its frame's position among the inputs ([`InputFrames`]), so files that failed
+/// leave the others paired with their frames. Every file is written whole, under a temporary
+/// name renamed into place.
 pub fn predict_frames(cfg: &FramesConfig, device: &Device) -> Result<FramesReport> {
     let start = Instant::now();
     let predictor = Predictor::load_or_shipped(cfg.model.as_deref(), device)?
         .with_mirror(cfg.mirror)
         .with_people_only(cfg.people_only);
-    let paths = frames::open_frames(&cfg.inputs)?;
-    // Every header first: a bad file fails the run before anything is written.
-    let files: Vec<FrameFile> = paths
-        .iter()
-        .map(|p| FrameFile::open_with(p, cfg.png_units_per_metre))
-        .collect::<std::result::Result<_, _>>()?;
-    let first = &files[0];
+    let inputs = InputFrames::open(&cfg.inputs, cfg.png_units_per_metre)?;
+    let mut failed: Vec<FrameFailure> = inputs.failed().cloned().collect();
+    // The run's size is the first readable file's: one predictions file holds one size.
+    let Some((_, first)) = inputs.opened().next() else {
+        return Err(Error::NoFrames { failed });
+    };
     let (w, h) = (first.width(), first.height());
-    for f in &files[1..] {
-        if (f.width(), f.height()) != (w, h) {
-            return Err(Error::SizeMismatch {
-                path: f.path().into(),
-                width: f.width(),
-                height: f.height(),
-                first: first.path().into(),
-                first_width: w,
-                first_height: h,
-            });
+    let mut files: Vec<(u64, &FrameFile)> = Vec::new();
+    for (k, f) in inputs.opened() {
+        if (f.width(), f.height()) == (w, h) {
+            files.push((k, f));
+            continue;
         }
+        let e = Error::SizeMismatch {
+            path: f.path().into(),
+            width: f.width(),
+            height: f.height(),
+            first: first.path().into(),
+            first_width: w,
+            first_height: h,
+        };
+        failed.push(FrameFailure::new(f.path(), None, k, &e));
     }
+    // A missing flag, not a bad file: every PNG would fail alike.
     if cfg.camera.is_none() {
-        if let Some(f) = files
+        if let Some((_, f)) = files
             .iter()
-            .find(|f| FrameFormat::of(f.path()) == Some(FrameFormat::Png16))
+            .find(|(_, f)| FrameFormat::of(f.path()) == Some(FrameFormat::Png16))
         {
             return Err(Error::Input {
                 path: f.path().into(),
@@ -760,10 +776,16 @@ pub fn predict_frames(cfg: &FramesConfig, device: &Device) -> Result<FramesRepor
             });
         }
     }
-    let total: usize = files.iter().map(|f| f.len()).sum();
-    let names = stems(&files);
-    std::fs::create_dir_all(&cfg.out).map_err(Error::io(&cfg.out))?;
     let pred_path = cfg.out.join(PREDICTIONS);
+    // Before any work: an existing predictions file is kept unless --force.
+    if pred_path.exists() && !cfg.force {
+        return Err(dataset::Error::Exists { path: pred_path }.into());
+    }
+    std::fs::create_dir_all(&cfg.out).map_err(Error::io(&cfg.out))?;
+    // What runs killed while writing here left behind (their temporaries).
+    dataset::atomic::remove_stale(&cfg.out).map_err(Error::io(&cfg.out))?;
+    let total: usize = files.iter().map(|(_, f)| f.len()).sum();
+    let names = stems(&files.iter().map(|(_, f)| *f).collect::<Vec<_>>());
 
     let mut notes: Vec<String> = Vec::new();
     let note = |n: String, notes: &mut Vec<String>| {
@@ -773,27 +795,44 @@ pub fn predict_frames(cfg: &FramesConfig, device: &Device) -> Result<FramesRepor
         }
     };
     let mut writer: Option<Writer> = None;
+    // Frames of `files` that failed so far.
+    let mut skipped = 0;
+    // The input position of the frame in each slot written.
+    let mut indices: Vec<u64> = Vec::with_capacity(total);
     let mut written = Vec::new();
     let mut predict_seconds = Vec::with_capacity(total);
-    let mut slot = 0;
-    for (file, stem) in files.iter().zip(&names) {
+    for ((k0, file), stem) in files.iter().zip(&names) {
         for i in 0..file.len() {
-            let frame = file.read(i)?;
-            let (k, n) = frame_intrinsics(&frame, &cfg.camera)?;
+            let index = k0 + i as u64;
+            let frame_no = (file.len() > 1).then_some(i);
+            // Reading the frame and finding its camera: what can go wrong with an input.
+            let prepared = file.read(i).map_err(Error::from).and_then(|frame| {
+                let (k, n) = frame_intrinsics(&frame, &cfg.camera)?;
+                let r = predictor.resampler(w, h, &k).map_err(|why| Error::Input {
+                    path: frame.path.clone(),
+                    why: format!("cannot be brought to the model's pixel size: {why}"),
+                })?;
+                Ok((frame, k, n, r))
+            });
+            let (frame, k, n, r) = match prepared {
+                Ok(p) => p,
+                Err(e) => {
+                    failed.push(FrameFailure::new(file.path(), frame_no, index, &e));
+                    skipped += 1;
+                    continue;
+                }
+            };
             if let Some(n) = n {
                 note(n, &mut notes);
             }
-            let r = predictor.resampler(w, h, &k).map_err(|why| Error::Input {
-                path: frame.path.clone(),
-                why: format!("cannot be brought to the model's pixel size: {why}"),
-            })?;
             if !predictor.is_native(w, h, &k) {
                 note(predictor.resample_note(&r, &k), &mut notes);
             }
             if writer.is_none() {
                 let meta = Meta {
                     kind: Kind::Predictions,
-                    len: total,
+                    // At most this many: frames that fail later leave slots to drop.
+                    len: total - skipped,
                     width: w,
                     height: h,
                     intrinsics: k,
@@ -818,12 +857,13 @@ pub fn predict_frames(cfg: &FramesConfig, device: &Device) -> Result<FramesRepor
                     cfg.force,
                 )?);
             }
+            let wr = writer.as_mut().expect("created above");
             let t = Instant::now();
             let mut p = predictor.predict_resampled(&r, &frame.depth, 1, false)?;
             predictor.keep_people(&mut p, &frame.depth, 1, w, &k);
             predict_seconds.push(t.elapsed().as_secs_f64());
-            let wr = writer.as_mut().expect("created above");
-            wr.write_prediction(slot, slot as u64, &p.labels, None)?;
+            wr.write_prediction(indices.len(), index, &p.labels, None)?;
+            indices.push(index);
             let name = match frame.index {
                 Some(ix) if file.len() > 1 => format!("{stem}-{ix:06}"),
                 _ => stem.clone(),
@@ -838,13 +878,32 @@ pub fn predict_frames(cfg: &FramesConfig, device: &Device) -> Result<FramesRepor
             let cloud = cfg.out.join(format!("{name}.cloud.ply"));
             write_cloud(&cloud, &frame.depth, &p.labels, w, &k)?;
             written.extend([labels_png, classes_png, overlay_png, cloud]);
-            slot += 1;
         }
     }
-    let predictions = writer.expect("at least one frame").finish()?;
+    failed.sort_by_key(|f| f.index);
+    let Some(writer) = writer else {
+        return Err(Error::NoFrames { failed });
+    };
+    let predictions = if indices.len() == writer.meta().len {
+        writer.finish()?
+    } else {
+        // Frames failed after the file was sized: the predictions written move to a file of
+        // their own count (a file of the contract has every slot filled).
+        let meta = Meta {
+            len: indices.len(),
+            ..writer.meta().clone()
+        };
+        let mut whole = Writer::create_whole(&pred_path, &meta, Compression::Gzip1, cfg.force)?;
+        for (slot, &index) in indices.iter().enumerate() {
+            whole.write_prediction(slot, index, &writer.label(slot)?, None)?;
+        }
+        drop(writer);
+        whole.finish()?
+    };
     Ok(FramesReport {
         predictions,
-        frames: total,
+        frames: indices.len(),
+        failed,
         files: written,
         seconds: start.elapsed().as_secs_f64(),
         predict_seconds,

@@ -2,6 +2,7 @@
 
 use std::path::{Path, PathBuf};
 
+use dataset::frames::FrameFailure;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
@@ -115,9 +116,40 @@ impl PoseFile {
         dataset::atomic::write(path, s.as_bytes()).map_err(Error::io(path))
     }
 
+    /// Reads a `poses.json` (its `failed` list, where it has one, is left out).
     pub fn read(path: &Path) -> Result<Self> {
         let s = std::fs::read_to_string(path).map_err(Error::io(path))?;
         serde_json::from_str(&s).map_err(Error::io(PathBuf::from(path)))
+    }
+}
+
+/// What [`estimate_source`] found: the poses, and the real frames that could not be estimated.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Estimate {
+    pub poses: PoseFile,
+    /// Real frames not estimated (unreadable, or without a prediction), each with its path
+    /// and reason, in input order; the others are in `poses`. Empty for a samples file.
+    pub failed: Vec<FrameFailure>,
+}
+
+/// `poses.json`: the [`PoseFile`] with the failed frames beside its samples.
+#[derive(Serialize)]
+struct Written<'a> {
+    #[serde(flatten)]
+    poses: &'a PoseFile,
+    failed: &'a [FrameFailure],
+}
+
+impl Estimate {
+    /// Writes `poses.json` whole, as [`PoseFile::write`], with a `failed` list (path, reason,
+    /// position among the inputs) beside `samples`.
+    pub fn write(&self, path: &Path) -> Result<()> {
+        let w = Written {
+            poses: &self.poses,
+            failed: &self.failed,
+        };
+        let s = serde_json::to_string_pretty(&w).map_err(Error::io(path))?;
+        dataset::atomic::write(path, s.as_bytes()).map_err(Error::io(path))
     }
 }
 
@@ -138,21 +170,38 @@ pub fn for_each_frame(
 
 /// Estimates the skeleton of every sample of `data` (with `pred`'s masks when given).
 pub fn estimate_file(data: &Path, pred: Option<&Path>, opts: &Options) -> Result<PoseFile> {
-    estimate_source(&Source::open(data, pred)?, opts)
+    Ok(estimate_source(&Source::open(data, pred)?, opts)?.poses)
 }
 
-/// Every frame of an open source (a samples file, or real frames with their predictions).
-pub fn estimate_source(src: &Source, opts: &Options) -> Result<PoseFile> {
+/// Every frame of an open source (a samples file, or real frames with their predictions). A
+/// real frame that cannot be read is listed in [`PoseFile::failed`] beside those the source
+/// could not pair, and the others are estimated; in a samples file any error stops the run.
+pub fn estimate_source(src: &Source, opts: &Options) -> Result<Estimate> {
     let mut samples = Vec::new();
-    for_each_frame(src, opts, |fr, found| {
+    let mut failed = src.failed().to_vec();
+    let n = opts.limit.map_or(src.len(), |l| l.min(src.len()));
+    for k in 0..n {
+        let fr = match src.load(k) {
+            Ok(fr) => fr,
+            // The frame's file (changed or gone since it was opened); not the predictions file.
+            Err(Error::Dataset(
+                e @ (dataset::Error::Frame { .. } | dataset::Error::Missing { .. }),
+            )) if src.is_frames() => {
+                let (path, frame, index) = src.frame_of(k);
+                failed.push(FrameFailure::new(&path, frame, index, &e));
+                continue;
+            }
+            Err(e) => return Err(e),
+        };
+        let found = people_of(src, &fr, opts)?;
         samples.push(SamplePoses {
             slot: fr.slot,
             index: fr.index,
             people: found.iter().map(Found::poses).collect(),
         });
-        Ok(())
-    })?;
-    Ok(PoseFile {
+    }
+    failed.sort_by_key(|f| f.index);
+    let poses = PoseFile {
         data: shown(src.data_path()),
         pred: src.pred_path().map(shown),
         masks: src.masks().into(),
@@ -160,5 +209,6 @@ pub fn estimate_source(src: &Source, opts: &Options) -> Result<PoseFile> {
         intrinsics: src.meta().intrinsics.as_array(),
         options: *opts,
         samples,
-    })
+    };
+    Ok(Estimate { poses, failed })
 }

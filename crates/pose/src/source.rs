@@ -4,7 +4,7 @@
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
-use dataset::frames::{open_frames, FrameFile};
+use dataset::frames::{FrameFailure, InputFrames};
 use dataset::{GroundTruth, Kind, Meta, Reader};
 
 use crate::cloud::{part_clouds, part_clouds_of, CloudParams, Frame, PartClouds};
@@ -17,18 +17,21 @@ pub struct Source {
     pred: Option<Reader>,
     /// (data slot, pred slot) per frame, in the order frames are visited.
     pairs: Vec<(usize, Option<usize>)>,
+    /// Real frames that cannot be visited (unreadable, or without a prediction), in input order.
+    failed: Vec<FrameFailure>,
 }
 
 /// Where the depth images come from.
 enum Depths {
     /// A samples file of the contract (depth, labels and ground truth).
     Samples(Reader),
-    /// Real frames (PNG, PCD, HDF5; `dataset::frames`), one slot per frame in `fcn predict
-    /// --input` order; no labels or ground truth of their own. `meta` is the predictions
+    /// Real frames (PNG, PCD, HDF5; `dataset::frames`) that have a prediction, one slot each
+    /// in input order; no labels or ground truth of their own. `meta` is the predictions
     /// file's (size, the intrinsics fcn used, max depth).
     Frames {
-        files: Vec<FrameFile>,
-        slots: Vec<(usize, usize)>,
+        inputs: InputFrames,
+        /// Per slot: the file (among the opened ones), its frame and its input position.
+        slots: Vec<(usize, usize, u64)>,
         meta: Meta,
         shown: PathBuf,
     },
@@ -59,19 +62,20 @@ impl Depths {
     fn depth(&self, slot: usize) -> Result<Vec<f32>> {
         match self {
             Depths::Samples(r) => Ok(r.depth(slot)?),
-            Depths::Frames { files, slots, .. } => {
-                let (f, i) = slots[slot];
-                Ok(files[f].read(i)?.depth)
+            Depths::Frames { inputs, slots, .. } => {
+                let (f, i, _) = slots[slot];
+                let file = inputs.opened_file(f).expect("slots name opened files");
+                Ok(file.read(i)?.depth)
             }
         }
     }
 
-    /// Ground truth; a real frame has none (its index is its slot).
+    /// Ground truth; a real frame has none (its index is its position among the inputs).
     fn truth(&self, slot: usize) -> Result<GroundTruth> {
         match self {
             Depths::Samples(r) => Ok(r.truth(slot)?),
-            Depths::Frames { .. } => Ok(GroundTruth {
-                index: slot as u64,
+            Depths::Frames { slots, .. } => Ok(GroundTruth {
+                index: slots[slot].2,
                 ..GroundTruth::default()
             }),
         }
@@ -104,6 +108,7 @@ impl Source {
                 data,
                 pred: None,
                 pairs,
+                failed: Vec::new(),
             });
         };
         let pred = Reader::open(pred_path)?;
@@ -151,14 +156,25 @@ impl Source {
             data,
             pred: Some(pred),
             pairs,
+            failed: Vec::new(),
         })
     }
 
     /// Real depth frames (`inputs`: files, folders, globs, as `fcn predict --input` takes them)
-    /// with the predictions file `fcn predict --input` wrote for them: frame k of the inputs
-    /// pairs with prediction k, and the predictions file's intrinsics are the camera's. 16-bit
-    /// PNGs hold `png_units_per_metre` (1000: millimetres).
-    pub fn frames(inputs: &[PathBuf], pred: &Path, png_units_per_metre: f32) -> Result<Self> {
+    /// with the predictions file `fcn predict --input` wrote for them: each frame pairs with
+    /// the prediction of its position among the inputs (its `index`), and the predictions
+    /// file's intrinsics are the camera's. 16-bit PNGs hold `png_units_per_metre` (1000:
+    /// millimetres).
+    ///
+    /// A frame that cannot be read, or has no prediction (fcn could not predict it), is not
+    /// visited and is listed in [`Source::failed`], with its reason from `known` (what the fcn
+    /// run said of it) where that names it.
+    pub fn frames(
+        inputs: &[PathBuf],
+        pred: &Path,
+        png_units_per_metre: f32,
+        known: &[FrameFailure],
+    ) -> Result<Self> {
         let pred_r = Reader::open(pred)?;
         let ctx = pred.display().to_string();
         if pred_r.meta().kind != Kind::Predictions {
@@ -167,55 +183,117 @@ impl Source {
                 "is not a predictions file (the output of fcn predict --input)",
             ));
         }
-        let files = open_frames(inputs)?
-            .iter()
-            .map(|p| FrameFile::open_with(p, png_units_per_metre))
-            .collect::<std::result::Result<Vec<_>, _>>()?;
-        let slots: Vec<(usize, usize)> = files
-            .iter()
-            .enumerate()
-            .flat_map(|(f, file)| (0..file.len()).map(move |i| (f, i)))
-            .collect();
-        let meta = pred_r.meta().clone();
-        if slots.len() != pred_r.len() {
-            return Err(Error::input(
-                ctx,
-                format!(
-                    "holds {} predictions but the inputs hold {} frames; use the inputs of the fcn predict run that wrote it",
-                    pred_r.len(),
-                    slots.len()
-                ),
-            ));
-        }
-        for f in &files {
-            if (f.width(), f.height()) != (meta.width, meta.height) {
-                return Err(Error::input(
-                    f.path().display().to_string(),
-                    format!(
-                        "is {}×{} but the predictions are {}×{}",
-                        f.width(),
-                        f.height(),
-                        meta.width,
-                        meta.height
-                    ),
-                ));
-            }
-        }
         let shown = match inputs {
             [one] => one.clone(),
             _ => PathBuf::from(format!("{} inputs", inputs.len())),
         };
-        let pairs = (0..slots.len()).map(|k| (k, Some(k))).collect();
+        let inputs = InputFrames::open(inputs, png_units_per_metre)?;
+        let meta = pred_r.meta().clone();
+        let mut slot_of: HashMap<u64, usize> = HashMap::with_capacity(pred_r.len());
+        for (ps, idx) in pred_r.indices()?.into_iter().enumerate() {
+            if idx >= inputs.count() || slot_of.insert(idx, ps).is_some() {
+                return Err(Error::input(
+                    ctx,
+                    format!(
+                        "holds {} predictions, one for frame {idx} of its inputs, but these inputs hold {} frames; use the inputs of the fcn predict run that wrote it",
+                        pred_r.len(),
+                        inputs.count()
+                    ),
+                ));
+            }
+        }
+        let reason = |index: u64, own: Option<String>| {
+            known
+                .iter()
+                .find(|f| f.index == index)
+                .map(|f| f.why.clone())
+                .or(own)
+                .unwrap_or_else(|| format!("has no prediction in {ctx}"))
+        };
+        let mut failed: Vec<FrameFailure> = inputs
+            .failed()
+            .map(|f| FrameFailure {
+                why: reason(f.index, Some(f.why.clone())),
+                ..f.clone()
+            })
+            .collect();
+        let mut slots = Vec::new();
+        let mut pairs = Vec::new();
+        for (f, (first, file)) in inputs.opened().enumerate() {
+            for i in 0..file.len() {
+                let index = first + i as u64;
+                let frame = (file.len() > 1).then_some(i);
+                let Some(&ps) = slot_of.get(&index) else {
+                    // Without fcn's word on it, the frame's own read error where it has one.
+                    let own = match known.iter().any(|f| f.index == index) {
+                        true => None,
+                        false => file
+                            .read(i)
+                            .err()
+                            .map(|e| FrameFailure::new(file.path(), frame, index, &e).why),
+                    };
+                    failed.push(FrameFailure {
+                        path: file.path().into(),
+                        frame,
+                        index,
+                        why: reason(index, own),
+                    });
+                    continue;
+                };
+                if (file.width(), file.height()) != (meta.width, meta.height) {
+                    return Err(Error::input(
+                        file.path().display().to_string(),
+                        format!(
+                            "is {}×{} but the predictions are {}×{}",
+                            file.width(),
+                            file.height(),
+                            meta.width,
+                            meta.height
+                        ),
+                    ));
+                }
+                pairs.push((slots.len(), Some(ps)));
+                slots.push((f, i, index));
+            }
+        }
+        failed.sort_by_key(|f| f.index);
+        if pairs.is_empty() {
+            return Err(Error::input(
+                ctx,
+                "holds a prediction for none of these inputs' frames; use the inputs of the fcn predict run that wrote it",
+            ));
+        }
         Ok(Self {
             data: Depths::Frames {
-                files,
+                inputs,
                 slots,
                 meta,
                 shown,
             },
             pred: Some(pred_r),
             pairs,
+            failed,
         })
+    }
+
+    /// Real frames that are not visited (unreadable, or without a prediction), in input order;
+    /// none for a samples file.
+    pub fn failed(&self) -> &[FrameFailure] {
+        &self.failed
+    }
+
+    /// The `k`-th visited frame's file, frame within it (files of several frames) and position
+    /// among the inputs; for a samples file, the file, its slot and the slot.
+    pub fn frame_of(&self, k: usize) -> (PathBuf, Option<usize>, u64) {
+        let (ds, _) = self.pairs[k];
+        match &self.data {
+            Depths::Samples(r) => (r.path().into(), Some(ds), ds as u64),
+            Depths::Frames { inputs, slots, .. } => {
+                let (f, i, index) = slots[ds];
+                let file = inputs.opened_file(f).expect("slots name opened files");
+                (file.path().into(), (file.len() > 1).then_some(i), index)
+            }
+        }
     }
 
     /// Whether the depth comes from real frames (no ground truth to score against).

@@ -146,6 +146,11 @@ pub enum Cmd {
     /// Predict masks: of a samples file (--data; --out is an HDF5 predictions file) or of real
     /// depth frames (--input; --out is a folder: predictions.h5 and per frame
     /// <stem>.labels.png and <stem>.classes.png).
+    ///
+    /// With --input, a file that cannot be read or predicted does not stop the run: every other
+    /// frame is predicted and written, each failed file is named on stderr with its reason, and
+    /// the exit code is 3 (0: all done; 2: refused, or no frame could be predicted). Every
+    /// output is written under a temporary name and renamed into place once whole.
     Predict {
         /// Checkpoint directory written by `fcn train` (default: the shipped model,
         /// assets/models/room-skip, embedded in this binary).

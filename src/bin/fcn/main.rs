@@ -174,7 +174,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                     r.files.len(),
                     cfg.out.display()
                 )?;
-                return Ok(());
+                return depthseg::cli::exit::some_failed(&r.failed, r.frames, &cfg.out);
             };
             let cfg = infer::PredictConfig {
                 model,

@@ -15,6 +15,7 @@
 //! [`Error::Frame`] naming the file and saying what is wrong with it.
 
 mod hdf5;
+mod inputs;
 mod lzf;
 mod pcd;
 mod png;
@@ -23,6 +24,7 @@ use std::path::{Path, PathBuf};
 
 use crate::{Error, Intrinsics, Result};
 
+pub use inputs::{FrameFailure, InputFrames};
 pub use lzf::{lzf_compress, lzf_decompress};
 pub use pcd::{fit_intrinsics, write_pcd, PcdData};
 pub use png::{write_grey16, write_png16};
