@@ -43,6 +43,8 @@ fn adapt_writes_samples_and_a_model_and_reports_the_frame_kept_out() {
         "6",
         "--composites",
         "6",
+        "--cutouts",
+        "2",
         "--generated",
         "4",
         "--epochs",
@@ -58,16 +60,28 @@ fn adapt_writes_samples_and_a_model_and_reports_the_frame_kept_out() {
         text.contains("room2.png") && text.contains("room0.png"),
         "{text}"
     );
-    let r = dataset::Reader::open_samples(&out.join("adapt-samples.h5")).unwrap();
-    assert_eq!(r.meta().len, 16);
+    let r = dataset::Reader::open_samples(out.join("adapt-samples.h5")).unwrap();
+    assert_eq!(r.meta().len, 18);
     // The negatives are all background and hold nobody; the composites hold a person.
     assert!(r.label(0).unwrap().iter().all(|&l| l == 0));
     assert!(r.truth(0).unwrap().people.is_empty());
     assert!((6..12).any(|i| r.label(i).unwrap().iter().any(|&l| l > 0)));
-    let ck = fcn::checkpoint::Checkpoint::load(&out, &candle_core::Device::Cpu).unwrap();
+    // The cutouts show a person and no reading anywhere else.
+    for i in 12..14 {
+        let (label, depth) = (r.label(i).unwrap(), r.depth(i).unwrap());
+        assert!(label.iter().any(|&l| l > 0), "cutout {i} shows nobody");
+        assert!(
+            label.iter().zip(&depth).all(|(&l, &d)| l > 0 || d == 0.0),
+            "cutout {i} has readings off the person"
+        );
+    }
+    let dev = candle_core::Device::Cpu;
+    let shipped = fcn::checkpoint::Checkpoint::load_or_shipped(None, &dev).unwrap();
+    let ck = fcn::checkpoint::Checkpoint::load(&out, &dev).unwrap();
     assert_eq!(
-        ck.config.epochs_done, 31,
-        "the shipped model's 30 epochs and one more"
+        ck.config.epochs_done,
+        shipped.config.epochs_done + 1,
+        "the shipped model's epochs and one more"
     );
     // A model is there already: refused without --force, with the advice.
     let again = fcn_cli(&[

@@ -12,10 +12,12 @@
 #   stage 6 E: the same for the 320×240 fine-tuning epochs (E = 21, 22, ...), half as many
 #            samples per epoch (an epoch at twice the resolution costs four times as much).
 #   stage 10: fresh data of the same generator for stage 10's two epochs.
+#   stage 11: fresh data of the same generator for stage 11's epochs, and stage 9's
+#            held-out validation files.
 #   stage 9: furnished rooms (scene/furniture, 30 % of room frames with nobody in them), as of
 #            commit c90ce1e, with held-out validation files of other seeds.
 set -euo pipefail
-out=${1:?usage: tools/shipped-model-data.sh OUT_DIR [1|2|3|5 EPOCH|6 EPOCH|9|10]}
+out=${1:?usage: tools/shipped-model-data.sh OUT_DIR [1|2|3|5 EPOCH|6 EPOCH|9|10|11]}
 stage=${2:-3}
 gen=${RAYCAST_GEN:-target/release/raycast-gen}
 mkdir -p "$out"
@@ -49,6 +51,10 @@ elif [ "$stage" = 9 ]; then
 elif [ "$stage" = 10 ]; then
   run train10 room-people:800:200100 room:800:200200 1:200:200400 2:200:200500 3:100:200600 \
     4:100:200700
+elif [ "$stage" = 11 ]; then
+  run train11 room-people:800:210100 room:800:210200 room-tof:200:210300 1:200:210400 \
+    2:200:210500 3:100:210600 4:100:210700
+  run val9 room:200:191200 room-people:200:191100 1:200:191400 2:200:191500
 else
   run train3 room-people:4000:22000 room:3000:21000 room-tof:1000:23000
   run val3 room-people:200:92200 room:200:91200 room-tof:100:93200

@@ -30,8 +30,12 @@
 #   stage 10 E DIR9: two more epochs through `fcn adapt` from epoch E of stage 9 in DIR9,
 #            at 5e-5, with four times the composites (960) to 240 negatives beside the
 #            stage-10 data: stage 9 had made the model shy of real people.
+#   stage 11 E DIR9: two epochs through `fcn adapt` from epoch E of stage 9 in DIR9, at 5e-5,
+#            with 480 composites and 480 cutouts (generated people with no background: stage
+#            9 had dropped the shins and feet of real frames whose background was removed)
+#            to 240 negatives, beside the stage-11 data.
 set -euo pipefail
-usage="usage: tools/shipped-model-train.sh DATA_DIR OUT_DIR [1|2|3|4|5 EPOCH|6 EPOCH|7 EPOCH|8 EPOCH|9|10 EPOCH]"
+usage="usage: tools/shipped-model-train.sh DATA_DIR OUT_DIR [1|2|3|4|5 EPOCH|6 EPOCH|7 EPOCH|8 EPOCH|9|10 EPOCH DIR9|11 EPOCH DIR9]"
 data=${1:?$usage}
 out=${2:?$usage}
 stage=${3:-3}
@@ -77,6 +81,16 @@ elif [ "$stage" = 10 ]; then
     --test "$rooms"/0000.png "$rooms"/0002.png --intrinsics 525,525,319.5,239.5 \
     --negatives 240 --composites 960 --generated 0 --seed 10 \
     --train-with "$d"-room-people.h5 "$d"-room.h5 "$d"-1.h5 "$d"-2.h5 "$d"-3.h5 "$d"-4.h5 \
+    --epochs 2 --lr 5e-5 --keep-epochs --out "$out" --force
+elif [ "$stage" = 11 ]; then
+  e=${4:?stage 11 needs the stage-9 epoch}
+  rooms=${REAL:-../shared/real}/rooms-dev/png16
+  d="$data/train11"
+  "$fcn" adapt --model "${5:?stage 11 needs the stage-9 output directory}/epoch-$e" \
+    --input "$rooms"/0001.png "$rooms"/0010.png "$rooms"/0011.png "$rooms"/0012.png \
+    --test "$rooms"/0000.png "$rooms"/0002.png --intrinsics 525,525,319.5,239.5 \
+    --negatives 240 --composites 480 --cutouts 480 --generated 0 --seed 11 \
+    --train-with "$d"-room-people.h5 "$d"-room.h5 "$d"-room-tof.h5 "$d"-1.h5 "$d"-2.h5 "$d"-3.h5 "$d"-4.h5 \
     --epochs 2 --lr 5e-5 --keep-epochs --out "$out" --force
 elif [ "$stage" = 6 ]; then
   e=${4:?stage 6 needs the epoch}

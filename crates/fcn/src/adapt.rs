@@ -12,6 +12,10 @@
 //!   is nearer than the room (or the room has no reading), labelled with the person's parts —
 //!   without them the network learns that real sensor texture means background and stops
 //!   seeing real people;
+//! - **cutouts** (none by default): generated people alone, every other pixel without a
+//!   reading, as data sets that remove the background ship their frames (UTD-MHAD, MSR
+//!   Action3D); a model fine-tuned on room frames alone learns that a person stands on a
+//!   floor and drops the shins and feet of such frames;
 //! - **generated** samples of a preset (`room-people` by default), so that what the model knew
 //!   of people is kept.
 //!
@@ -45,6 +49,25 @@ pub const SAMPLES_FILE: &str = "adapt-samples.h5";
 /// generated rooms' reach, and where structured-light readings are mostly noise.
 pub const FAR_READING_M: f32 = 9.5;
 
+/// How many samples of each kind `fcn adapt` writes (see the module doc).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct SampleMix {
+    /// Augmented copies of the room frames, all background.
+    pub negatives: usize,
+    /// Room frames with a generated person pasted in.
+    pub composites: usize,
+    /// Generated people with no background at all.
+    pub cutouts: usize,
+    /// Generated samples of the preset, to keep what the model knows of people.
+    pub generated: usize,
+}
+
+impl SampleMix {
+    pub fn total(&self) -> usize {
+        self.negatives + self.composites + self.cutouts + self.generated
+    }
+}
+
 /// Settings of one `fcn adapt` run.
 #[derive(Debug, Clone)]
 pub struct AdaptConfig {
@@ -61,12 +84,8 @@ pub struct AdaptConfig {
     pub png_units_per_metre: f32,
     /// The new model's directory.
     pub out: PathBuf,
-    /// Augmented copies of the room frames, all background.
-    pub negatives: usize,
-    /// Room frames with a generated person pasted in.
-    pub composites: usize,
-    /// Generated samples of `preset`, to keep what the model knows of people.
-    pub generated: usize,
+    /// The samples made of them and of generated people.
+    pub mix: SampleMix,
     /// The generator's preset for the composites' people and the generated samples.
     pub preset: String,
     /// More samples files (of the model's camera) to fine-tune on beside the room's.
@@ -97,9 +116,12 @@ impl AdaptConfig {
             camera: None,
             png_units_per_metre: 1000.0,
             out,
-            negatives: 240,
-            composites: 240,
-            generated: 960,
+            mix: SampleMix {
+                negatives: 240,
+                composites: 240,
+                cutouts: 0,
+                generated: 960,
+            },
             preset: "room-people".into(),
             train_with: Vec::new(),
             keep_epochs: false,
@@ -323,16 +345,13 @@ fn generator<'m>(
     Generator::new(human, set, seed).map_err(bad)
 }
 
-/// Writes the adaptation samples (negatives, composites, generated) for `rooms` at `camera`
-/// into `path`. Deterministic in `seed`.
-#[allow(clippy::too_many_arguments)]
+/// Writes the adaptation samples of `mix` for `rooms` at `camera` into `path`, in the order
+/// negatives, composites, cutouts, generated. Deterministic in `seed`.
 pub fn write_samples(
     rooms: &[Vec<f32>],
     camera: &Camera,
     preset: &str,
-    negatives: usize,
-    composites: usize,
-    generated: usize,
+    mix: SampleMix,
     seed: u64,
     path: &Path,
     force: bool,
@@ -344,10 +363,15 @@ pub fn write_samples(
     }
     let human = crate::online::human()?;
     let g = generator(human, preset, camera, seed)?;
-    let total = negatives + composites + generated;
-    let mut meta = g.meta(total);
+    let SampleMix {
+        negatives,
+        composites,
+        cutouts,
+        generated,
+    } = mix;
+    let mut meta = g.meta(mix.total());
     meta.source = format!(
-        "fcn adapt: {negatives} augmented room frames, {composites} composites with {preset} people, {generated} {preset} samples (from {} frames)",
+        "fcn adapt: {negatives} augmented room frames, {composites} composites with {preset} people, {cutouts} {preset} people with no background, {generated} {preset} samples (from {} frames)",
         rooms.len()
     );
     let mut w = Writer::create(path, &meta, Compression::Gzip1, force)?;
@@ -405,6 +429,19 @@ pub fn write_samples(
             };
             let room = a.apply(&rooms[rng.random_range(0..rooms.len())], cw, ch);
             let mut s = composite(&room, &person);
+            s.truth.index = slot as u64;
+            w.write_sample(slot, &s)?;
+            slot += 1;
+        }
+        left -= n;
+    }
+    // A cutout is a composite into a room with no reading anywhere.
+    let nothing = vec![0f32; cw * ch];
+    let mut left = cutouts;
+    while left > 0 {
+        let n = left.min(CHUNK);
+        for person in people(n)? {
+            let mut s = composite(&nothing, &person);
             s.truth.index = slot as u64;
             w.write_sample(slot, &s)?;
             slot += 1;
@@ -470,9 +507,7 @@ pub fn adapt(cfg: &AdaptConfig, device: &Device) -> Result<AdaptReport> {
         &rooms,
         &camera,
         &cfg.preset,
-        cfg.negatives,
-        cfg.composites,
-        cfg.generated,
+        cfg.mix,
         cfg.seed,
         &cfg.out.join(SAMPLES_FILE),
         true,

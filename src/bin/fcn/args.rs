@@ -211,6 +211,10 @@ pub enum Cmd {
         /// Room frames with a generated person pasted in (keeps the model seeing people).
         #[arg(long, default_value_t = 240)]
         composites: usize,
+        /// Generated people with no background at all: keeps the model seeing people in
+        /// frames whose background a tool removed (UTD-MHAD, MSR Action3D ship them so).
+        #[arg(long, default_value_t = 0)]
+        cutouts: usize,
         /// Generated samples of --preset (keeps what the model knew).
         #[arg(long, default_value_t = 960)]
         generated: usize,
