@@ -17,14 +17,18 @@ out=${2:?usage: tools/real-frames-eval.sh MODEL_DIR|shipped OUT_DIR}
 cd "$(dirname "$0")/.."
 real=${REAL:-../shared/real}
 bin=${BIN:-target/release}
+# Flags for fcn predict and pose estimate (e.g. --body-check).
+read -r -a extra <<<"${FLAGS:-}"
 mflag=(); [ "$model" = shipped ] || mflag=(--model "$model")
 mkdir -p "$out"
-"$real/rooms-dev/run_empty.sh" "$bin/fcn" "$real/rooms-dev" "$out/rooms" "${mflag[@]}" > "$out/rooms.txt"
+"$real/rooms-dev/run_empty.sh" "$bin/fcn" "$real/rooms-dev" "$out/rooms" "${mflag[@]}" "${extra[@]}" > "$out/rooms.txt"
 "$bin/fcn" predict --input "$real/utd-dev/png16" --intrinsics 285.63,285.63,159,120 \
-  --out "$out/utd" --force "${mflag[@]}" > "$out/utd.log" 2>&1
-"$bin/pose" estimate --input "$real/five_people.pcd" --out "$out/five.json" "${mflag[@]}" > "$out/five.log" 2>&1
-cargo run -q --release -p fcn --example ground_mask_score -- "$real/five_people.pcd" \
-  -0.0103586,0.997011,0.0765573,-1.26614 3.6 "$model" > "$out/five_iou.txt"
+  --out "$out/utd" --force "${mflag[@]}" "${extra[@]}" > "$out/utd.log" 2>&1
+"$bin/pose" estimate --input "$real/five_people.pcd" --out "$out/five.json" "${mflag[@]}" "${extra[@]}" > "$out/five.log" 2>&1
+# The IoU example, built once ($bin/ground_mask_score where a build is kept there).
+score=$bin/ground_mask_score
+[ -x "$score" ] || { cargo build -q --release -p fcn --example ground_mask_score; score=target/release/examples/ground_mask_score; }
+"$score" "$real/five_people.pcd" -0.0103586,0.997011,0.0765573,-1.26614 3.6 "$model" > "$out/five_iou.txt"
 python3 - "$real" "$out" <<'PY'
 import glob, json, os, sys
 import numpy as np

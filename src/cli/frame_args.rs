@@ -28,6 +28,11 @@ pub struct FrameArgs {
     /// (0.5 % of the frame, after joining pieces that touch in 3D) become background.
     #[arg(long)]
     pub raw_labels: bool,
+    /// Also drop people that are no plausible body in 3D: shorter than 0.45 m or taller than
+    /// 2.6 m, wider than 2.2 m, with no head (unless the image cuts it off or raised arms hide it) or the head below
+    /// the torso, or, where the frame shows its floor, floating more than 1.2 m above it.
+    #[arg(long, conflicts_with = "raw_labels")]
+    pub body_check: bool,
 }
 
 impl FrameArgs {
@@ -57,6 +62,7 @@ impl FrameArgs {
             force,
             mirror: !self.no_mirror,
             people_only: !self.raw_labels,
+            body_check: self.body_check.then(people::BodyCheck::default),
         })
     }
 }

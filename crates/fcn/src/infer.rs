@@ -96,6 +96,9 @@ pub struct Predictor {
     /// predict` and `fcn eval`; [`Predictor::predict`] and [`Predictor::predict_resampled`]
     /// give the network's labels as they are.
     pub people_only: bool,
+    /// With [`Predictor::people_only`], people that are no plausible body in 3D are dropped
+    /// too ([`people::BodyCheck`]; off by default).
+    pub body_check: Option<people::BodyCheck>,
 }
 
 /// Depths beyond which no pixel belongs to a person in [`Predictor::keep_people`].
@@ -107,7 +110,14 @@ impl Predictor {
             checkpoint,
             mirror: true,
             people_only: true,
+            body_check: None,
         }
+    }
+
+    /// The same predictor with the body check of the people-only cleanup set.
+    pub fn with_body_check(mut self, check: Option<people::BodyCheck>) -> Self {
+        self.body_check = check;
+        self
     }
 
     /// The same predictor with the people-only cleanup on or off.
@@ -131,7 +141,10 @@ impl Predictor {
             return;
         }
         let px = p.labels.len() / n;
-        let params = people::SplitParams::cleanup();
+        let params = people::SplitParams {
+            body_check: self.body_check,
+            ..people::SplitParams::cleanup()
+        };
         for (labels, depth) in p.labels.chunks_mut(px).zip(depth.chunks(px)) {
             let kept = people::keep_people(labels, depth, width, k, PERSON_RANGE, &params);
             labels.copy_from_slice(&kept);
@@ -565,6 +578,8 @@ pub struct FramesConfig {
     pub mirror: bool,
     /// People-only labels ([`Predictor::people_only`]).
     pub people_only: bool,
+    /// The body check of the people-only labels ([`Predictor::body_check`]).
+    pub body_check: Option<people::BodyCheck>,
 }
 
 /// What [`predict_frames`] did.
@@ -737,7 +752,8 @@ pub fn predict_frames(cfg: &FramesConfig, device: &Device) -> Result<FramesRepor
     let start = Instant::now();
     let predictor = Predictor::load_or_shipped(cfg.model.as_deref(), device)?
         .with_mirror(cfg.mirror)
-        .with_people_only(cfg.people_only);
+        .with_people_only(cfg.people_only)
+        .with_body_check(cfg.body_check);
     let inputs = InputFrames::open(&cfg.inputs, cfg.png_units_per_metre)?;
     let mut failed: Vec<FrameFailure> = inputs.failed().cloned().collect();
     // The run's size is the first readable file's: one predictions file holds one size.

@@ -28,8 +28,11 @@ pub struct BodyCheck {
     /// Widest extent across up: arms spread are about one body height.
     pub max_width: f64,
     /// Fewest head pixels (classes 1 and 2), as a share of the person's, unless the person
-    /// reaches the image's top row (head out of view).
+    /// reaches the image's top row (head out of view) or arms are at the person's top (raised
+    /// over the head, hiding it: [`BodyCheck::crown`]).
     pub min_head_share: f64,
+    /// How deep (metres) the person's top is, in which raised arms stand in for a head.
+    pub crown: f64,
     /// Highest the person's lowest point may stand above a floor the frame shows (metres): a
     /// person sitting behind a desk shows their chest from 0.8–1.0 m; a shelf's objects start
     /// higher. Persons reaching the image's bottom row are not held to it (their lower body is
@@ -44,6 +47,7 @@ impl Default for BodyCheck {
             max_height: 2.6,
             max_width: 2.2,
             min_head_share: 0.01,
+            crown: 0.25,
             max_lowest_above_floor: 1.2,
         }
     }
@@ -131,6 +135,7 @@ impl BodyCheck {
             .collect();
         let mut along: Vec<f64> = points.iter().map(|p| p.dot(up)).collect();
         let tall = extent(&mut along);
+        let top = pct(&along, 98);
         if tall < self.min_height {
             return Err(Implausible::Short(tall));
         }
@@ -160,7 +165,13 @@ impl BodyCheck {
         };
         let head = mean_up(&[1, 2]);
         let share = head.map_or(0, |h| h.1) as f64 / pixels.len() as f64;
-        if share < self.min_head_share && !at_top {
+        let raised_arms = pixels
+            .iter()
+            .zip(&points)
+            .filter(|(&i, p)| (5..=8).contains(&label[i]) && p.dot(up) >= top - self.crown)
+            .count() as f64
+            / pixels.len() as f64;
+        if share < self.min_head_share && raised_arms < self.min_head_share && !at_top {
             return Err(Implausible::Headless(share));
         }
         if let (Some((h, _)), Some((t, _))) = (head, mean_up(&[3, 4])) {
@@ -240,6 +251,24 @@ mod tests {
         // ... but cut by the top row, the head is out of view and it passes.
         let (px, label, depth) = figure(0, 40, 0);
         assert_eq!(c.check(&px, &label, &depth, W, H, &k(), None), Ok(()));
+        // Arms raised over the head hide it: forearms at the top stand in for it; lower down
+        // they do not.
+        let (px, mut label, depth) = figure(30, 96, 0);
+        let arms = |label: &mut [u8], rows: std::ops::Range<usize>| {
+            for v in rows {
+                for u in 28..36 {
+                    label[v * W + u] = 7;
+                }
+            }
+        };
+        arms(&mut label, 30..34);
+        assert_eq!(c.check(&px, &label, &depth, W, H, &k(), None), Ok(()));
+        let (px, mut label, depth) = figure(30, 96, 0);
+        arms(&mut label, 60..64);
+        assert!(matches!(
+            c.check(&px, &label, &depth, W, H, &k(), None),
+            Err(Implausible::Headless(_))
+        ));
         // 0.6 m of "person" from 1.5 m above the floor: objects on a shelf. Without a floor
         // in the frame nothing says so.
         let (px, label, depth) = figure(1, 25, 5);
