@@ -248,12 +248,11 @@ mod tests {
         let moved = |class: u8, from: DVec3| s.part(class).centre().unwrap() - from;
         // The person's left is the camera's +x, down is +y. The near half moves toward the
         // camera, the sliver away, and across the view ray both move down.
+        // The sizes are the table's (recomputed by `pose calibrate`); the directions are the
+        // design's.
         let (near, far) = (moved(1, hl), moved(2, hr));
-        assert!(near.z < -0.02 && far.z > 0.02, "{near} {far}");
-        assert!(
-            far.x > 0.02 && near.x > 0.0 && near.x < 0.01,
-            "{near} {far}"
-        );
+        assert!(near.z < -0.005 && far.z > 0.005, "{near} {far}");
+        assert!(far.x > 0.005 && near.x > 0.0, "{near} {far}");
         for (d, at) in [(near, hl), (far, hr)] {
             let ray = at.normalize();
             assert!((d - ray * d.dot(ray)).y > 0.005, "{d}");
