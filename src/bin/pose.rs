@@ -53,6 +53,11 @@ struct Common {
     /// Visit at most this many samples.
     #[arg(long)]
     limit: Option<usize>,
+    /// Where the joints are put: `mesh` (the project's own: the body model's joint centres),
+    /// `kinect-sdk` (the Kinect SDK v1 skeleton's: one fixed offset per joint in the body's frame,
+    /// crates/pose/data/kinect-sdk.json), or the path of such a file (`pose convention`).
+    #[arg(long, default_value = "mesh", value_name = "mesh|kinect-sdk|FILE")]
+    joints: String,
 }
 
 impl Common {
@@ -109,6 +114,7 @@ impl Common {
             cloud,
             fit,
             limit: self.limit,
+            joints: pose::joints::Convention::parse(&self.joints)?,
             ..Options::default()
         })
     }
@@ -154,7 +160,6 @@ enum Cmd {
         #[arg(long)]
         no_mirror: bool,
     },
-    /// Write one sample's cloud (PLY, PCD), skeleton (PLY, JSON) and pictures (PNG: the parts' axes over the labels, the joints over the depth)
     /// Recompute the joints' measured constants (the surface fit's residual offsets and the limb
     /// centres' shares) from calibration files and write the table that
     /// crates/pose/src/joints/constants.rs would hold; prints the lines that differ from this
@@ -168,6 +173,29 @@ enum Cmd {
         #[arg(long)]
         out: PathBuf,
     },
+    /// Fit a joint convention: one offset per joint, in the body's frame, that carries this
+    /// project's joints onto another skeleton's (the median over the frames of POSES, estimated
+    /// with `--joints mesh`, of truth minus estimate, errors over 0.3 m left out). The result is
+    /// what `--joints FILE` reads; crates/pose/data/kinect-sdk.json was fitted this way on
+    /// ../shared/real/utd-dev.
+    Convention {
+        /// Poses written by `pose estimate` (the project's own convention).
+        #[arg(long)]
+        poses: PathBuf,
+        /// The other skeleton: JSON `{"entries": [{"joints": {NAME: [x, y, z]}, "subject": N}]}`,
+        /// one entry per sample of POSES, the same camera frame and metres.
+        #[arg(long)]
+        truth: PathBuf,
+        /// Fit on these subjects' frames only (comma-separated; all when absent).
+        #[arg(long, value_delimiter = ',')]
+        subjects: Option<Vec<i64>>,
+        /// The convention's name, stored in the file.
+        #[arg(long, default_value = "kinect-sdk")]
+        name: String,
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Write one sample's cloud (PLY, PCD), skeleton (PLY, JSON) and pictures (PNG: the parts' axes over the labels, the joints over the depth)
     Export {
         #[command(flatten)]
         common: Common,
@@ -266,6 +294,36 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 "{differ} lines differ from this build's table; the recomputed table is in {}",
                 out.display()
             )?;
+        }
+        Cmd::Convention {
+            poses,
+            truth,
+            subjects,
+            name,
+            out,
+        } => {
+            use pose::joints::convention::{self, TruthFile};
+            let fitted_by = std::env::args()
+                .skip(1)
+                .fold(String::from("pose"), |s, a| s + " " + &a);
+            let f = convention::fit(
+                &pose::PoseFile::read(&poses)?,
+                &TruthFile::read(&truth)?,
+                subjects.as_deref(),
+                &name,
+                &fitted_by,
+                &truth.display().to_string(),
+            )?;
+            f.write(&out)?;
+            for j in &f.joints {
+                let [u, l, fw] = j.up_left_forward.map(|v| v * 1e3);
+                depthseg::outln!(
+                    "{:15} up {u:+5.0} mm  left {l:+5.0} mm  forward {fw:+5.0} mm  ({} frames)",
+                    j.name,
+                    j.frames
+                )?;
+            }
+            depthseg::outln!("{} frames -> {}", f.frames, out.display())?;
         }
         Cmd::Export {
             common,

@@ -9,7 +9,7 @@ use serde::{Deserialize, Serialize};
 use crate::cloud::CloudParams;
 use crate::error::{Error, Result};
 use crate::fit::{fit_parts, FitParams, Method, PartPose, Skeleton};
-use crate::joints::{estimate_joints, finish_surface_fit, Joint};
+use crate::joints::{estimate_joints, finish_surface_fit, Convention, Joint};
 use crate::persons::{Person, SplitParams};
 use crate::source::{shown, Loaded, Source};
 
@@ -23,6 +23,9 @@ pub struct Options {
     pub split: SplitParams,
     /// Visit at most this many frames (quick looks at big sets).
     pub limit: Option<usize>,
+    /// Where the joints are put (the project's own convention by default).
+    #[serde(default)]
+    pub joints: Convention,
 }
 
 /// One person's skeleton in a sample.
@@ -84,6 +87,7 @@ pub fn people_of(src: &Source, fr: &Loaded, opts: &Options) -> Result<Vec<Found>
         if opts.fit.method == Method::Surface {
             finish_surface_fit(&mut skeleton, &mut joints);
         }
+        opts.joints.apply(&skeleton, &mut joints);
         Ok(Found {
             joints,
             skeleton,

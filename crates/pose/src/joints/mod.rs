@@ -29,12 +29,14 @@ pub mod calibrate;
 #[rustfmt::skip]
 pub mod constants;
 pub mod contact;
+pub mod convention;
 pub mod limbs;
 pub mod refine;
 pub mod surface;
 
 pub use body_frame::body_frame;
 pub use constants::*;
+pub use convention::Convention;
 pub use surface::{
     centres_from_joints, finish_surface_fit, residual_offsets, LimbCentre, LIMB_CENTRES,
 };
