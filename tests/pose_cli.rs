@@ -205,3 +205,56 @@ fn cli_estimate_on_a_real_frame_with_its_predictions() {
         "{err}"
     );
 }
+
+/// A real person cut by the image's top edge (a UTD frame's lower half, the intrinsics' centre
+/// moved with the crop) keeps the joints the camera saw, and none guessed beyond the edge; a
+/// frame with no reading gives no person. Both exit 0.
+#[test]
+fn cli_estimate_on_a_cut_person_makes_up_nothing_beyond_the_edge() {
+    let _t = TURNS.lock().unwrap_or_else(|e| e.into_inner());
+    let dir = tempfile::tempdir().unwrap();
+    let frame = dataset::frames::FrameFile::open_with(
+        &test_util::shared_real("utd-dev/png16/0000.png"),
+        1000.0,
+    )
+    .unwrap()
+    .read(0)
+    .unwrap();
+    let (w, top) = (frame.width, 130);
+    let h = frame.height - top;
+    let cut = dir.path().join("cut.png");
+    dataset::frames::write_png16(&cut, &frame.depth[top * w..], w, h).unwrap();
+    let empty = dir.path().join("empty.png");
+    dataset::frames::write_png16(&empty, &vec![0.0; w * h], w, h).unwrap();
+    let (fy, cy) = (285.63, 120.0 - top as f64);
+    let k = format!("285.63,{fy},159,{cy}");
+    for (input, people) in [(&cut, 1), (&empty, 0)] {
+        let out = dir.path().join("poses.json");
+        cli_ok(&[
+            "estimate",
+            "--input",
+            input.to_str().unwrap(),
+            "--intrinsics",
+            &k,
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        let poses: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
+        let found = poses["samples"][0]["people"].as_array().unwrap();
+        assert_eq!(found.len(), people, "{}", input.display());
+        for j in found.iter().flat_map(|p| p["joints"].as_array().unwrap()) {
+            let Some(p) = j["position"].as_array() else {
+                continue;
+            };
+            let (y, z) = (p[1].as_f64().unwrap(), p[2].as_f64().unwrap());
+            let v = fy * y / z + cy;
+            let guessed = j["support"].as_u64() == Some(0);
+            assert!(
+                !guessed || (0.0..h as f64).contains(&v),
+                "{}: a guessed joint at row {v:.0} of {h}",
+                j["name"]
+            );
+        }
+    }
+}

@@ -9,7 +9,7 @@ use serde::{Deserialize, Serialize};
 use crate::cloud::CloudParams;
 use crate::error::{Error, Result};
 use crate::fit::{fit_parts, FitParams, Method, PartPose, Skeleton};
-use crate::joints::{estimate_joints, finish_surface_fit, Convention, Joint};
+use crate::joints::{drop_unseen_guesses, estimate_joints, finish_surface_fit, Convention, Joint};
 use crate::persons::{Person, SplitParams};
 use crate::source::{shown, Loaded, Source};
 
@@ -88,6 +88,7 @@ pub fn people_of(src: &Source, fr: &Loaded, opts: &Options) -> Result<Vec<Found>
             finish_surface_fit(&mut skeleton, &mut joints);
         }
         opts.joints.apply(&skeleton, &mut joints);
+        drop_unseen_guesses(&mut joints, &meta.intrinsics, meta.width, meta.height);
         Ok(Found {
             joints,
             skeleton,
