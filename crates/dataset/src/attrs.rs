@@ -167,6 +167,25 @@ pub(crate) fn meta_of(file: &hdf5::File, path: &Path) -> Result<Meta> {
         global_seed: get(file, path, A_GLOBAL_SEED)?,
         source: get_str(file, path, A_SOURCE)?,
     };
+    // The attributes size every per-sample buffer a reader allocates (an image, 13 probability
+    // planes), and a dataset of any shape costs a few bytes on disk while its chunks are
+    // unwritten: refuse a size no frame reader takes before a read allocates for it.
+    crate::frames::frame_claim(meta.width, meta.height).map_err(|why| Error::Dataset {
+        path: path.into(),
+        dataset: images.into(),
+        why,
+    })?;
+    // Person k is k in the u8 instance maps and the people counts are u8, so no file holds
+    // more than 255; the per-person datasets, read whole for each sample, are sized by it.
+    if meta.max_people > u8::MAX as usize {
+        return Err(Error::Format {
+            path: path.into(),
+            why: format!(
+                "attribute 'max_people' is {}; instance maps are u8, so a file holds at most 255 people a sample",
+                meta.max_people
+            ),
+        });
+    }
     if shape != [meta.len, meta.height, meta.width] {
         return Err(Error::Dataset {
             path: path.into(),

@@ -494,3 +494,80 @@ impl Reader {
         Ok(a.into_raw_vec_and_offset().0)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A complete frames file whose attributes and datasets claim `n` frames of `w`×`h`, with
+    /// only frame 0's first 16×16 chunk stored: a few KB on disk however large the claim.
+    fn claimed_frames(path: &Path, n: usize, w: usize, h: usize) {
+        let m = Meta {
+            kind: Kind::Frames,
+            ..crate::test_util::meta(n, w, h)
+        };
+        let file = hdf5::File::create(path).unwrap();
+        crate::attrs::write_attrs(&file, &m).unwrap();
+        file.new_dataset::<u64>().shape(n).create(INDEX).unwrap();
+        let done = file.new_dataset::<u8>().shape(n).create(DONE).unwrap();
+        done.write(&vec![1u8; n]).unwrap();
+        let depth = file
+            .new_dataset::<f32>()
+            .chunk((1, 16, 16))
+            .deflate(1)
+            .shape((n, h, w))
+            .create(DEPTH)
+            .unwrap();
+        depth
+            .write_slice(
+                &ndarray::Array3::<f32>::ones((1, 16, 16)),
+                s![0..1, 0..16, 0..16],
+            )
+            .unwrap();
+        file.attr(A_COMPLETE).unwrap().write_scalar(&1u8).unwrap();
+    }
+
+    #[test]
+    fn a_frame_size_beyond_the_frame_limit_is_refused_before_any_read() {
+        let dir = tempfile::tempdir().unwrap();
+        // The same file at a size the readers take opens, and its unstored pixels read 0.
+        let ok = dir.path().join("small.h5");
+        claimed_frames(&ok, 1, 32, 24);
+        assert_eq!(Reader::open(&ok).unwrap().depth(0).unwrap().len(), 32 * 24);
+        // 100000×100000 f32 would be a 40 GB buffer for one frame; the file is a few KB.
+        let big = dir.path().join("big.h5");
+        claimed_frames(&big, 1, 100_000, 100_000);
+        assert!(std::fs::metadata(&big).unwrap().len() < 100_000);
+        let e = Reader::open(&big).err().expect("refused").to_string();
+        assert!(
+            e.contains("big.h5")
+                && e.contains("'depth'")
+                && e.contains("100000×100000")
+                && e.contains("DEPTHSEG_MAX_FRAME_SIDE"),
+            "{e}"
+        );
+        let e = crate::frames::FrameFile::open(&big)
+            .err()
+            .unwrap()
+            .to_string();
+        assert!(e.contains("big.h5") && e.contains("100000×100000"), "{e}");
+    }
+
+    #[test]
+    fn more_people_than_u8_instance_maps_hold_is_refused() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("crowd.h5");
+        let m = Meta {
+            max_people: 1000,
+            ..crate::test_util::meta(1, 8, 6)
+        };
+        let mut w = crate::Writer::create(&p, &m, crate::Compression::Gzip1, false).unwrap();
+        w.write_sample(0, &crate::test_util::sample(&m, 0)).unwrap();
+        w.finish().unwrap();
+        let e = Reader::open(&p).err().expect("refused").to_string();
+        assert!(
+            e.contains("crowd.h5") && e.contains("'max_people' is 1000"),
+            "{e}"
+        );
+    }
+}

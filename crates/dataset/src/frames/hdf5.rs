@@ -22,8 +22,8 @@ impl Hdf5Frames {
                 "a predictions file holds no depth; give the samples file it was predicted from",
             ));
         }
-        let m = reader.meta();
-        super::checked_size(path, m.width, m.height)?;
+        // Reader::open refused a frame size beyond the frame readers' limit
+        // (super::frame_claim), before this reads anything sized by it.
         let indices = reader.indices()?;
         Ok(Self { reader, indices })
     }

@@ -81,16 +81,28 @@ pub fn max_frame_side() -> usize {
 /// Refuses a claimed `width`×`height` beyond [`max_frame_side`] before anything is allocated
 /// for it; returns the pixel count.
 pub(crate) fn checked_size(path: &Path, width: usize, height: usize) -> Result<usize> {
+    frame_claim(width, height).map_err(|why| err(path, why))
+}
+
+/// The pixel count of a claimed `width`×`height` frame, or why it is refused: a side beyond
+/// [`max_frame_side`], or (with the limit raised) a frame whose largest per-frame buffer,
+/// `NUM_CLASSES` planes of f32, has more bytes than this machine can address. Every reader of
+/// frame sizes (PCD and PNG headers, HDF5 attributes) asks this before sizing a buffer.
+pub(crate) fn frame_claim(width: usize, height: usize) -> std::result::Result<usize, String> {
     let side = max_frame_side();
     if width > side || height > side {
-        return Err(err(
-            path,
-            format!(
-                "the file claims a {width}×{height} frame, beyond the largest this reader takes ({side}×{side}; DEPTHSEG_MAX_FRAME_SIDE raises it)"
-            ),
+        return Err(format!(
+            "the file claims a {width}×{height} frame, beyond the largest this reader takes ({side}×{side}; DEPTHSEG_MAX_FRAME_SIDE raises it)"
         ));
     }
-    Ok(width * height)
+    let pixels = width.checked_mul(height);
+    let bytes = pixels.and_then(|p| p.checked_mul(crate::NUM_CLASSES * size_of::<f32>()));
+    match (pixels, bytes) {
+        (Some(p), Some(_)) => Ok(p),
+        _ => Err(format!(
+            "the file claims a {width}×{height} frame, more than this machine can address"
+        )),
+    }
 }
 
 fn err(path: &Path, why: impl Into<String>) -> Error {
@@ -164,7 +176,6 @@ fn frames_among(
     Ok(found)
 }
 
-/// Reads the one frame of a PNG or PCD file (the first sample of an HDF5 file).
 /// Reads the one frame of a PNG or PCD file (the first sample of an HDF5 file).
 pub fn read_frame(path: &Path) -> Result<DepthFrame> {
     FrameFile::open(path)?.read(0)

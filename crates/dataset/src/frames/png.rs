@@ -33,16 +33,57 @@ impl Png16 {
     }
 }
 
+/// A reader of `path` that refuses, from the IHDR chunk and before any buffer is sized by it,
+/// an image beyond the frame readers' side limit ([`super::max_frame_side`]), and lets the
+/// decoder allocate no more than one 16-bit frame of that limit and its row buffers.
 fn png_decoder(path: &Path) -> Result<image::ImageReader<BufReader<std::fs::File>>> {
-    let r = image::ImageReader::open(path).map_err(io_err(path))?;
+    let mut r = image::ImageReader::open(path).map_err(io_err(path))?;
+    let side = super::max_frame_side();
+    let mut limits = image::Limits::default();
+    limits.max_image_width = Some(u32::try_from(side).unwrap_or(u32::MAX));
+    limits.max_image_height = limits.max_image_width;
+    // The decoded 16-bit frame, plus room for the decoder's rows and ancillary chunks.
+    let frame = (side as u64).saturating_mul(side as u64).saturating_mul(2);
+    limits.max_alloc = Some(frame.saturating_add(ROW_ROOM));
+    r.limits(limits);
     Ok(r)
+}
+
+/// What the PNG decoder may allocate beside the frame: its rows, text chunks and the like.
+const ROW_ROOM: u64 = 64 << 20;
+
+/// The message of a decoder error on `path`. A size the limits refuse is named as the IHDR
+/// claims it (the decoder's own error says only that a limit was hit), in the words the other
+/// frame readers use.
+fn decode_err(path: &Path, e: image::ImageError) -> crate::Error {
+    if let image::ImageError::Limits(l) = &e {
+        if let Some((w, h)) = ihdr_size(path) {
+            if let Err(why) = super::frame_claim(w, h) {
+                return err(path, why);
+            }
+        }
+        return err(path, format!("refused by the PNG decoder's limits: {l}"));
+    }
+    err(path, format!("not a readable PNG: {e}"))
+}
+
+/// Width and height as the IHDR chunk gives them: it is the first chunk, right after the
+/// 8-byte signature, its length and its name (the decoder has just read it).
+fn ihdr_size(path: &Path) -> Option<(usize, usize)> {
+    use std::io::Read;
+    let mut head = [0u8; 24];
+    std::fs::File::open(path).ok()?.read_exact(&mut head).ok()?;
+    (&head[12..16] == b"IHDR").then(|| {
+        let be = |b: &[u8]| u32::from_be_bytes([b[0], b[1], b[2], b[3]]) as usize;
+        (be(&head[16..20]), be(&head[20..24]))
+    })
 }
 
 fn png_header(path: &Path) -> Result<(usize, usize)> {
     use image::ImageDecoder;
     let d = png_decoder(path)?
         .into_decoder()
-        .map_err(|e| err(path, format!("not a readable PNG: {e}")))?;
+        .map_err(|e| decode_err(path, e))?;
     let ct = d.color_type();
     if ct != image::ColorType::L16 {
         return Err(err(
@@ -73,7 +114,7 @@ fn describe(ct: image::ColorType) -> String {
 fn read_png16(path: &Path, metres_per_unit: f32) -> Result<Vec<f32>> {
     let img = png_decoder(path)?
         .decode()
-        .map_err(|e| err(path, format!("not a readable PNG: {e}")))?;
+        .map_err(|e| decode_err(path, e))?;
     let ct = img.color();
     match img {
         image::DynamicImage::ImageLuma16(g) => Ok(g
@@ -131,6 +172,60 @@ mod tests {
     use super::super::tests::scene;
     use super::super::{read_frame, FrameFile};
     use super::*;
+
+    /// A 16-bit grey PNG written by hand: signature, an IHDR claiming `width`×`height`, one
+    /// IDAT of `raw` (filtered rows) deflated, IEND; each chunk with its CRC.
+    fn hand_png(width: u32, height: u32, raw: &[u8]) -> Vec<u8> {
+        use std::io::Write;
+        fn chunk(out: &mut Vec<u8>, name: &[u8; 4], data: &[u8]) {
+            out.extend((data.len() as u32).to_be_bytes());
+            out.extend(name);
+            out.extend(data);
+            let mut crc = flate2::Crc::new();
+            crc.update(name);
+            crc.update(data);
+            out.extend(crc.sum().to_be_bytes());
+        }
+        let mut out = b"\x89PNG\r\n\x1a\n".to_vec();
+        let mut ihdr = Vec::new();
+        ihdr.extend(width.to_be_bytes());
+        ihdr.extend(height.to_be_bytes());
+        ihdr.extend([16, 0, 0, 0, 0]); // 16-bit, grey, deflate, adaptive filters, no interlace
+        chunk(&mut out, b"IHDR", &ihdr);
+        let mut z = flate2::write::ZlibEncoder::new(Vec::new(), flate2::Compression::fast());
+        z.write_all(raw).unwrap();
+        chunk(&mut out, b"IDAT", &z.finish().unwrap());
+        chunk(&mut out, b"IEND", &[]);
+        out
+    }
+
+    #[test]
+    fn a_png_claiming_a_frame_beyond_the_limit_is_refused_at_its_header() {
+        let dir = tempfile::tempdir().unwrap();
+        // The hand-made PNG is a valid one: 2×1 of 1000 and 2500 mm.
+        let ok = dir.path().join("ok.png");
+        std::fs::write(&ok, hand_png(2, 1, &[0, 0x03, 0xe8, 0x09, 0xc4])).unwrap();
+        assert_eq!(read_frame(&ok).unwrap().depth, [1.0, 2.5]);
+        // Its IHDR claims 100000×100000 (20 GB of 16-bit pixels) over a 100-byte file.
+        let big = dir.path().join("big.png");
+        std::fs::write(&big, hand_png(100_000, 100_000, &[0; 64])).unwrap();
+        for e in [
+            FrameFile::open(&big).err().expect("refused").to_string(),
+            read_frame(&big).unwrap_err().to_string(),
+        ] {
+            assert!(
+                e.contains("big.png")
+                    && e.contains("claims a 100000×100000 frame")
+                    && e.contains("DEPTHSEG_MAX_FRAME_SIDE"),
+                "{e}"
+            );
+        }
+        // One side alone beyond it is refused the same way.
+        let tall = dir.path().join("tall.png");
+        std::fs::write(&tall, hand_png(4, 20_000, &[0; 64])).unwrap();
+        let e = FrameFile::open(&tall).err().unwrap().to_string();
+        assert!(e.contains("tall.png") && e.contains("4×20000"), "{e}");
+    }
 
     #[test]
     fn png16_round_trips_millimetres_and_keeps_no_reading() {
