@@ -192,3 +192,131 @@ impl Checkpoint {
         })
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use candle_core::Tensor;
+    use std::collections::HashMap;
+
+    /// A checkpoint folder of the shipped config and `weights` as its model.safetensors.
+    fn with_weights(weights: &[u8]) -> tempfile::TempDir {
+        let dir = tempfile::tempdir().unwrap();
+        std::fs::write(dir.path().join(CONFIG), SHIPPED_CONFIG).unwrap();
+        std::fs::write(dir.path().join(WEIGHTS), weights).unwrap();
+        dir
+    }
+
+    /// The error of loading `weights` as the shipped model, from a file and from memory.
+    fn refusals(weights: &[u8]) -> [(PathBuf, String); 2] {
+        let dir = with_weights(weights);
+        let of = |r: Result<Checkpoint>| match r {
+            Err(Error::Checkpoint { path, why }) => (path, why),
+            Err(e) => panic!("not a checkpoint error: {e:?}"),
+            Ok(_) => panic!("loaded"),
+        };
+        let arch = parse_config(SHIPPED_CONFIG, Path::new(CONFIG))
+            .unwrap()
+            .arch;
+        let from_memory =
+            Model::load_bytes(arch, &Device::Cpu, weights, "embedded").map(|model| Checkpoint {
+                dir: PathBuf::new(),
+                config: read_config(dir.path()).unwrap(),
+                model,
+            });
+        [
+            of(Checkpoint::load(dir.path(), &Device::Cpu)),
+            of(from_memory),
+        ]
+    }
+
+    fn shipped_tensors() -> HashMap<String, Tensor> {
+        candle_core::safetensors::load_buffer(SHIPPED_WEIGHTS, &Device::Cpu).unwrap()
+    }
+
+    fn serialised(t: &HashMap<String, Tensor>) -> Vec<u8> {
+        safetensors::tensor::serialize(t.iter(), None).unwrap()
+    }
+
+    /// Each refusal names its file (the checkpoint's weights, or the embedded bytes' name)
+    /// and says `why`.
+    fn assert_refused(weights: &[u8], why: &[&str]) {
+        let [(file, file_why), (mem, mem_why)] = refusals(weights);
+        assert!(file.ends_with(WEIGHTS), "{}", file.display());
+        assert_eq!(mem, Path::new("embedded"));
+        for e in [file_why, mem_why] {
+            assert!(why.iter().all(|w| e.contains(w)), "{e}");
+        }
+    }
+
+    #[test]
+    fn a_truncated_weights_file_is_a_checkpoint_error_naming_it() {
+        let n = SHIPPED_WEIGHTS.len();
+        for cut in [n / 2, n - 1, 100, 4] {
+            assert_refused(
+                &SHIPPED_WEIGHTS[..cut],
+                &[
+                    "truncated or not a safetensors file",
+                    &format!("({cut} bytes"),
+                ],
+            );
+        }
+    }
+
+    #[test]
+    fn a_header_claiming_tensors_beyond_the_file_is_refused() {
+        // 10^15 f32 (4 PB) claimed over 16 bytes of data, and a shape whose product overflows.
+        for shape in ["[1000000,1000000,1000]", "[4294967296,4294967296,16]"] {
+            let header =
+                format!(r#"{{"x":{{"dtype":"F32","shape":{shape},"data_offsets":[0,16]}}}}"#);
+            let mut bytes = (header.len() as u64).to_le_bytes().to_vec();
+            bytes.extend(header.as_bytes());
+            bytes.extend([0u8; 16]);
+            assert_refused(
+                &bytes,
+                &["its header claims tensors its", "bytes do not hold"],
+            );
+        }
+        // A header length beyond the file, and one beyond the parser's 100 MB bound.
+        for (len, why) in [
+            (1u64 << 20, "truncated or not a safetensors file"),
+            (1 << 40, "header too large"),
+        ] {
+            let mut bytes = len.to_le_bytes().to_vec();
+            bytes.extend(b"{}");
+            assert_refused(&bytes, &[why]);
+        }
+    }
+
+    #[test]
+    fn weights_of_another_shape_dtype_or_missing_are_named() {
+        let shipped = shipped_tensors();
+        let (name, first) = shipped.iter().find(|(_, v)| v.rank() == 4).unwrap();
+        let mut dims = first.dims().to_vec();
+        let want = format!("a 'skip' network's is F32 {dims:?}");
+        dims[0] += 1;
+        let mut t = shipped.clone();
+        t.insert(
+            name.clone(),
+            Tensor::zeros(dims.clone(), first.dtype(), &Device::Cpu).unwrap(),
+        );
+        let is = format!("tensor '{name}' is F32 {dims:?}");
+        assert_refused(&serialised(&t), &[&is, &want]);
+        let mut t = shipped.clone();
+        t.insert(
+            name.clone(),
+            first.to_dtype(candle_core::DType::F16).unwrap(),
+        );
+        let is = format!("tensor '{name}' is F16 {:?}", first.dims());
+        assert_refused(&serialised(&t), &[&is, &want]);
+        let mut t = shipped.clone();
+        t.remove(name);
+        assert_refused(
+            &serialised(&t),
+            &[&format!("no tensor '{name}' for a 'skip' network")],
+        );
+        // And the shipped weights, serialised again, load.
+        let dir = with_weights(&serialised(&shipped));
+        Checkpoint::load(dir.path(), &Device::Cpu).unwrap();
+    }
+}

@@ -308,9 +308,27 @@ impl State {
             path: path.into(),
             why: e.to_string(),
         })?;
-        for (i, (name, _)) in self.vars.iter().enumerate() {
-            self.m[i] = map.get(&format!("m.{name}")).cloned();
-            self.v[i] = map.get(&format!("v.{name}")).cloned();
+        // A moment of another shape than its variable would be zipped with it short (part of
+        // the variable left unchanged) and fail only when written back, as a tensor error.
+        for (i, (name, var)) in self.vars.iter().enumerate() {
+            for (kind, slot) in [("m", &mut self.m[i]), ("v", &mut self.v[i])] {
+                let key = format!("{kind}.{name}");
+                *slot = map.get(&key).cloned();
+                if let Some(t) = slot {
+                    if t.dtype() != var.dtype() || t.dims() != var.dims() {
+                        return Err(Error::Checkpoint {
+                            path: path.into(),
+                            why: format!(
+                                "optimiser moment '{key}' is {:?} {:?}; its variable is {:?} {:?}",
+                                t.dtype(),
+                                t.dims(),
+                                var.dtype(),
+                                var.dims()
+                            ),
+                        });
+                    }
+                }
+            }
         }
         Ok(())
     }
@@ -328,6 +346,27 @@ mod tests {
             .get(n, "x", candle_nn::Init::Const(v), DType::F32, &Device::Cpu)
             .unwrap();
         (vm, x)
+    }
+
+    #[test]
+    fn a_moment_of_another_shape_than_its_variable_is_refused() {
+        let (vm, _) = one_var(5, 0.5);
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("optimiser.safetensors");
+        let m = Tensor::zeros(7, DType::F32, &Device::Cpu).unwrap();
+        candle_core::safetensors::save(&[("m.x".to_string(), m)].into_iter().collect(), &p)
+            .unwrap();
+        let mut s = State::new(Optimiser::thesis(), 0, &vm);
+        match s.load(&p, 3) {
+            Err(Error::Checkpoint { path, why }) => {
+                assert_eq!(path, p);
+                assert!(
+                    why.contains("moment 'm.x' is F32 [7]; its variable is F32 [5]"),
+                    "{why}"
+                );
+            }
+            other => panic!("{:?}", other.err()),
+        }
     }
 
     #[test]

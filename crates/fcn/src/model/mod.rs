@@ -88,33 +88,64 @@ impl Model {
 
     /// Loads weights saved with [`Model::save`]; fails naming the file if any are missing.
     pub fn load(arch: Arch, device: &Device, path: &std::path::Path) -> Result<Self> {
-        let mut m = Self::new(arch, device, 0)?;
-        m.varmap.load(path).map_err(|e| Error::Checkpoint {
-            path: path.into(),
-            why: format!("weights do not fit a '{arch}' network: {e}"),
-        })?;
-        Ok(m)
+        // Read whole rather than mapped: a file cut or replaced while mapped would fault
+        // (SIGBUS), and the buffer is the file's own size, whatever its header claims.
+        let bytes = std::fs::read(path).map_err(Error::io(path))?;
+        Self::from_safetensors(arch, device, &bytes, path)
     }
 
     /// Loads weights held in memory (a safetensors file's bytes); `what` names them in errors.
     pub fn load_bytes(arch: Arch, device: &Device, bytes: &[u8], what: &str) -> Result<Self> {
-        let m = Self::new(arch, device, 0)?;
+        Self::from_safetensors(arch, device, bytes, std::path::Path::new(what))
+    }
+
+    /// `arch` with the weights of the safetensors `bytes` (of `path`). The safetensors parser
+    /// checks every tensor's shape × dtype against its offsets and the offsets against the
+    /// bytes, so a header cannot claim more than the file holds; each tensor's dtype and shape
+    /// is then checked against the network's before anything is copied for it.
+    fn from_safetensors(
+        arch: Arch,
+        device: &Device,
+        bytes: &[u8],
+        path: &std::path::Path,
+    ) -> Result<Self> {
+        use candle_core::safetensors::Load;
+        use safetensors::SafeTensorError as E;
         let bad = |why: String| Error::Checkpoint {
-            path: what.into(),
+            path: path.into(),
             why,
         };
-        let tensors = candle_core::safetensors::load_buffer(bytes, device)
-            .map_err(|e| bad(format!("not a safetensors file: {e}")))?;
+        let file = safetensors::SafeTensors::deserialize(bytes).map_err(|e| {
+            bad(match e {
+                E::HeaderTooSmall | E::InvalidHeaderLength | E::MetadataIncompleteBuffer => {
+                    format!(
+                        "truncated or not a safetensors file ({} bytes; {e})",
+                        bytes.len()
+                    )
+                }
+                E::TensorInvalidInfo | E::InvalidOffset(_) | E::ValidationOverflow => format!(
+                    "its header claims tensors its {} bytes do not hold ({e})",
+                    bytes.len()
+                ),
+                e => format!("not a safetensors file: {e}"),
+            })
+        })?;
+        let m = Self::new(arch, device, 0)?;
         let vars = m.varmap.data().lock().expect("no other user of the varmap");
         for (name, var) in vars.iter() {
-            let t = tensors
-                .get(name)
-                .ok_or_else(|| bad(format!("no tensor '{name}' for a '{arch}' network")))?;
-            var.set(t).map_err(|e| {
-                bad(format!(
-                    "tensor '{name}' does not fit a '{arch}' network: {e}"
-                ))
-            })?;
+            let view = file
+                .tensor(name)
+                .map_err(|_| bad(format!("no tensor '{name}' for a '{arch}' network")))?;
+            let (dtype, shape) = (view.dtype(), view.shape());
+            if dtype != safetensors::Dtype::F32 || shape != var.dims() {
+                return Err(bad(format!(
+                    "tensor '{name}' is {dtype:?} {shape:?}; a '{arch}' network's is F32 {:?}",
+                    var.dims()
+                )));
+            }
+            view.load(device)
+                .and_then(|t| var.set(&t))
+                .map_err(|e| bad(format!("tensor '{name}': {e}")))?;
         }
         drop(vars);
         Ok(m)
