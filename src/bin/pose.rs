@@ -215,21 +215,15 @@ fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.cmd {
         Cmd::Estimate { common, out } => {
             let src = common.source(&out.with_extension("masks"))?;
-            let est = pose::estimate::estimate_source(&src, &common.options()?)?;
-            est.write(&out)?;
-            let poses = &est.poses;
-            let people: Vec<_> = poses.samples.iter().flat_map(|s| &s.people).collect();
-            let missing: usize = people
-                .iter()
-                .map(|p| p.parts.iter().filter(|p| p.missing).count())
-                .sum();
+            let w = pose::estimate::estimate_to_file(&src, &common.options()?, &out)?;
             eprintln!(
-                "{}: {} samples, {} people, {missing} missing parts",
+                "{}: {} samples, {} people, {} missing parts",
                 out.display(),
-                poses.samples.len(),
-                people.len()
+                w.samples,
+                w.people,
+                w.missing_parts
             );
-            depthseg::cli::exit::some_failed(&est.failed, poses.samples.len(), &out)?;
+            depthseg::cli::exit::some_failed(&w.failed, w.samples, &out)?;
         }
         Cmd::Score { common, json } => {
             let Some(data) = &common.data else {

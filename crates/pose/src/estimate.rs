@@ -1,5 +1,6 @@
 //! Whole-file pose estimation: every frame of a source to a skeleton, written as JSON.
 
+use std::io::Write as _;
 use std::path::{Path, PathBuf};
 
 use dataset::frames::FrameFailure;
@@ -137,25 +138,107 @@ pub struct Estimate {
     pub failed: Vec<FrameFailure>,
 }
 
-/// `poses.json`: the [`PoseFile`] with the failed frames beside its samples.
-#[derive(Serialize)]
-struct Written<'a> {
-    #[serde(flatten)]
-    poses: &'a PoseFile,
-    failed: &'a [FrameFailure],
+impl Estimate {
+    /// Writes `poses.json` whole, as [`estimate_to_file`] writes it.
+    pub fn write(&self, path: &Path) -> Result<()> {
+        let mut w = PosesWriter::create(path, &self.poses)?;
+        for s in &self.poses.samples {
+            w.sample(s)?;
+        }
+        w.finish(&self.failed)
+    }
 }
 
-impl Estimate {
-    /// Writes `poses.json` whole, as [`PoseFile::write`], with a `failed` list (path, reason,
-    /// position among the inputs) beside `samples`.
-    pub fn write(&self, path: &Path) -> Result<()> {
-        let w = Written {
-            poses: &self.poses,
-            failed: &self.failed,
+/// `poses.json` written one sample at a time, so that a folder of any length costs the memory
+/// of one frame: the [`PoseFile`]'s fields, its `samples` one to a line, and a `failed` list
+/// (path, reason, position among the inputs) beside them. Written under a temporary name and
+/// renamed over the path when finished ([`dataset::atomic`]): a killed run leaves the old file
+/// or the new one.
+struct PosesWriter {
+    out: std::io::BufWriter<std::fs::File>,
+    staged: dataset::atomic::Staged,
+    samples: usize,
+}
+
+impl PosesWriter {
+    fn create(path: &Path, head: &PoseFile) -> Result<Self> {
+        let staged = dataset::atomic::Staged::new(path);
+        let file = std::fs::File::create(staged.path()).map_err(Error::io(path))?;
+        let mut out = std::io::BufWriter::new(file);
+        let fields = PoseFile {
+            samples: Vec::new(),
+            ..head.clone()
         };
-        let s = serde_json::to_string_pretty(&w).map_err(Error::io(path))?;
-        dataset::atomic::write(path, s.as_bytes()).map_err(Error::io(path))
+        let text = serde_json::to_string_pretty(&fields).map_err(Error::io(path))?;
+        // The fields without the empty samples list and the closing brace.
+        let open = text
+            .strip_suffix("\n}")
+            .and_then(|t| t.strip_suffix(",\n  \"samples\": []"))
+            .expect("a PoseFile's JSON ends with its samples");
+        write!(out, "{open},\n  \"samples\": [").map_err(Error::io(path))?;
+        Ok(Self {
+            out,
+            staged,
+            samples: 0,
+        })
     }
+
+    fn sample(&mut self, s: &SamplePoses) -> Result<()> {
+        let path = self.staged.dest().to_path_buf();
+        let sep = if self.samples == 0 { "" } else { "," };
+        write!(self.out, "{sep}\n    ").map_err(Error::io(&path))?;
+        serde_json::to_writer(&mut self.out, s).map_err(Error::io(&path))?;
+        self.samples += 1;
+        Ok(())
+    }
+
+    fn finish(mut self, failed: &[FrameFailure]) -> Result<()> {
+        let path = self.staged.dest().to_path_buf();
+        let end = if self.samples == 0 { "" } else { "\n  " };
+        write!(self.out, "{end}],\n  \"failed\": ").map_err(Error::io(&path))?;
+        serde_json::to_writer(&mut self.out, failed).map_err(Error::io(&path))?;
+        writeln!(self.out, "\n}}").map_err(Error::io(&path))?;
+        self.out
+            .into_inner()
+            .map_err(|e| Error::io(&path)(e.into_error()))?;
+        self.staged.commit().map_err(Error::io(&path))
+    }
+}
+
+/// What [`estimate_to_file`] wrote.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Written {
+    pub samples: usize,
+    pub people: usize,
+    /// Parts reported missing over every person.
+    pub missing_parts: usize,
+    /// As [`Estimate::failed`].
+    pub failed: Vec<FrameFailure>,
+}
+
+/// As [`estimate_source`], writing each frame's poses to `path` as it is estimated (a
+/// `poses.json` as [`Estimate::write`] writes it), so that no more than one frame's poses are
+/// held.
+pub fn estimate_to_file(src: &Source, opts: &Options, path: &Path) -> Result<Written> {
+    let mut w = PosesWriter::create(path, &head(src, opts))?;
+    let (mut people, mut missing_parts) = (0, 0);
+    let failed = each_frame(src, opts, |s| {
+        people += s.people.len();
+        missing_parts += s
+            .people
+            .iter()
+            .map(|p| p.parts.iter().filter(|p| p.missing).count())
+            .sum::<usize>();
+        w.sample(&s)
+    })?;
+    let samples = w.samples;
+    w.finish(&failed)?;
+    Ok(Written {
+        samples,
+        people,
+        missing_parts,
+        failed,
+    })
 }
 
 /// Calls `f` with every visited frame and the people found in it, in file order.
@@ -183,6 +266,37 @@ pub fn estimate_file(data: &Path, pred: Option<&Path>, opts: &Options) -> Result
 /// could not pair, and the others are estimated; in a samples file any error stops the run.
 pub fn estimate_source(src: &Source, opts: &Options) -> Result<Estimate> {
     let mut samples = Vec::new();
+    let failed = each_frame(src, opts, |s| {
+        samples.push(s);
+        Ok(())
+    })?;
+    let poses = PoseFile {
+        samples,
+        ..head(src, opts)
+    };
+    Ok(Estimate { poses, failed })
+}
+
+/// A [`PoseFile`] of `src` and `opts` with no samples yet.
+fn head(src: &Source, opts: &Options) -> PoseFile {
+    PoseFile {
+        data: shown(src.data_path()),
+        pred: src.pred_path().map(shown),
+        masks: src.masks().into(),
+        frame: "opencv camera: x right, y down, z forward; metres".into(),
+        intrinsics: src.meta().intrinsics.as_array(),
+        options: *opts,
+        samples: Vec::new(),
+    }
+}
+
+/// Calls `f` with every frame's poses in order and returns the frames that failed (as
+/// [`Estimate::failed`]).
+fn each_frame(
+    src: &Source,
+    opts: &Options,
+    mut f: impl FnMut(SamplePoses) -> Result<()>,
+) -> Result<Vec<FrameFailure>> {
     let mut failed = src.failed().to_vec();
     let n = opts.limit.map_or(src.len(), |l| l.min(src.len()));
     for k in 0..n {
@@ -199,21 +313,12 @@ pub fn estimate_source(src: &Source, opts: &Options) -> Result<Estimate> {
             Err(e) => return Err(e),
         };
         let found = people_of(src, &fr, opts)?;
-        samples.push(SamplePoses {
+        f(SamplePoses {
             slot: fr.slot,
             index: fr.index,
             people: found.iter().map(Found::poses).collect(),
-        });
+        })?;
     }
     failed.sort_by_key(|f| f.index);
-    let poses = PoseFile {
-        data: shown(src.data_path()),
-        pred: src.pred_path().map(shown),
-        masks: src.masks().into(),
-        frame: "opencv camera: x right, y down, z forward; metres".into(),
-        intrinsics: src.meta().intrinsics.as_array(),
-        options: *opts,
-        samples,
-    };
-    Ok(Estimate { poses, failed })
+    Ok(failed)
 }
