@@ -464,3 +464,77 @@ fn no_mutated_human_file_makes_the_loader_panic() {
         assert!(e.to_string().contains("mutant.glb"), "{what}: {e}");
     }
 }
+
+/// Found by the fuzz target `gltf` (docs/fuzzing.md): a GLB header whose total length is under
+/// its own 12 bytes made gltf 1.4 subtract past zero (a panic in builds with overflow checks).
+#[test]
+fn a_glb_header_shorter_than_itself_is_an_error_not_a_panic() {
+    let parts = PartTable::game_engine();
+    let (json, bin) = glb_parts();
+    let mut whole = glb(&json, &bin);
+    for length in [0u32, 11] {
+        whole[8..12].copy_from_slice(&length.to_le_bytes());
+        for bytes in [&whole[..12], &whole[..]] {
+            let r = std::panic::catch_unwind(|| HumanModel::from_slice(bytes, "short.glb", &parts))
+                .unwrap_or_else(|_| panic!("the loader panicked on a GLB length of {length}"));
+            let e = r
+                .err()
+                .expect("a GLB claiming fewer bytes than its header loaded");
+            assert!(e.to_string().contains("short.glb"), "{e}");
+        }
+        let msg = load_err("short.glb", Some(&whole[..12]), &parts);
+        assert!(msg.contains("fewer than the header's 12"), "{msg}");
+    }
+}
+
+/// Found by the fuzz target `gltf` (docs/fuzzing.md): an accessor of a component type glTF
+/// does not allow there (JOINTS_0 of floats) made gltf 1.4's reader reach `unreachable!()`.
+#[test]
+fn an_accessor_of_a_disallowed_component_type_is_an_error_not_a_panic() {
+    let parts = PartTable::game_engine();
+    let bytes = include_bytes!("data/fuzz-gltf-unreachable.glb");
+    let r = std::panic::catch_unwind(|| HumanModel::from_slice(bytes, "fuzzed.glb", &parts))
+        .expect("the loader panicked on the fuzzer's file");
+    let e = r.err().expect("the fuzzer's file loaded").to_string();
+    assert!(e.contains("fuzzed.glb") && e.contains("glTF allows"), "{e}");
+    // The same on the shipped asset: its JOINTS_0 made floats.
+    let (mut json, bin) = glb_parts();
+    let j = json["meshes"][0]["primitives"][0]["attributes"]["JOINTS_0"]
+        .as_u64()
+        .unwrap() as usize;
+    json["accessors"][j]["componentType"] = 5126.into();
+    let r = std::panic::catch_unwind(|| {
+        HumanModel::from_slice(&glb(&json, &bin), "f32-joints.glb", &parts)
+    })
+    .expect("the loader panicked on float joints");
+    assert!(r
+        .err()
+        .expect("float joints loaded")
+        .to_string()
+        .contains("JOINTS_0"));
+}
+
+/// Found by the fuzz target `gltf` (docs/fuzzing.md): a POSITION naming an accessor the file
+/// lacks made gltf-json 1.4's validation index past the accessors.
+#[test]
+fn a_position_of_a_missing_accessor_is_an_error_not_a_panic() {
+    let parts = PartTable::game_engine();
+    let bytes = include_bytes!("data/fuzz-gltf-position-index.glb");
+    let r = std::panic::catch_unwind(|| HumanModel::from_slice(bytes, "fuzzed.glb", &parts))
+        .expect("the loader panicked on the fuzzer's file");
+    assert!(r
+        .err()
+        .expect("the fuzzer's file loaded")
+        .to_string()
+        .contains("fuzzed.glb"));
+    let (mut json, bin) = glb_parts();
+    json["meshes"][0]["primitives"][0]["attributes"]["POSITION"] = 100_000.into();
+    let r =
+        std::panic::catch_unwind(|| HumanModel::from_slice(&glb(&json, &bin), "pos.glb", &parts))
+            .expect("the loader panicked on a POSITION past the accessors");
+    let e = r
+        .err()
+        .expect("a POSITION past the accessors loaded")
+        .to_string();
+    assert!(e.contains("names accessor 100000"), "{e}");
+}

@@ -45,6 +45,102 @@ pub struct HumanModel {
     pub triangle_part: Vec<u8>,
 }
 
+/// Refuses a binary glTF whose header claims a total length shorter than the 12-byte header
+/// itself: gltf 1.4's `Glb::from_slice` subtracts the header's size from that length unchecked
+/// (a panic where overflow checks are on, as in debug and test builds; found by the fuzz target
+/// `gltf`, docs/fuzzing.md).
+///
+/// Then, parsed without validation, refuses a primitive whose POSITION names no accessor:
+/// gltf-json 1.4's validation indexes the accessors by it unchecked (a panic in every build;
+/// found by the fuzz target `gltf`).
+fn check_glb_header(bytes: &[u8], source: &str) -> Result<()> {
+    if let Some(head) = bytes.get(..12).filter(|h| h.starts_with(b"glTF")) {
+        let length = u32::from_le_bytes([head[8], head[9], head[10], head[11]]);
+        if length < 12 {
+            return Err(err(
+                source,
+                format!("not a readable glTF file: its GLB header claims {length} bytes in all, fewer than the header's 12"),
+            ));
+        }
+    }
+    if let Ok(g) = gltf::Gltf::from_slice_without_validation(bytes) {
+        let root = g.document.into_json();
+        let n = root.accessors.len();
+        for mesh in &root.meshes {
+            for prim in &mesh.primitives {
+                for (semantic, a) in &prim.attributes {
+                    if a.value() >= n {
+                        return Err(err(
+                            source,
+                            format!("not a readable glTF file: attribute {semantic:?} names accessor {} of {n}", a.value()),
+                        ));
+                    }
+                }
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Refuses accessors of a component type or shape that glTF does not allow where the loader
+/// reads them: gltf 1.4's `read_indices`, `read_joints` and `read_weights` reach
+/// `unreachable!()` on any other component type (found by the fuzz target `gltf`,
+/// docs/fuzzing.md), and the others would reinterpret the bytes.
+fn check_accessors(prim: &gltf::Primitive, skin: &gltf::Skin, source: &str) -> Result<()> {
+    use gltf::accessor::{DataType, DataType::*, Dimensions};
+    use gltf::Semantic;
+    let check =
+        |what: &str, a: Option<gltf::Accessor>, types: &[DataType], dims: Dimensions| match a {
+            Some(a) if !types.contains(&a.data_type()) || a.dimensions() != dims => Err(err(
+                source,
+                format!(
+                    "{what} is {:?} {:?}; glTF allows {types:?} {dims:?}",
+                    a.data_type(),
+                    a.dimensions()
+                ),
+            )),
+            _ => Ok(()),
+        };
+    check(
+        "the indices",
+        prim.indices(),
+        &[U8, U16, U32],
+        Dimensions::Scalar,
+    )?;
+    check(
+        "POSITION",
+        prim.get(&Semantic::Positions),
+        &[F32],
+        Dimensions::Vec3,
+    )?;
+    check(
+        "JOINTS_0",
+        prim.get(&Semantic::Joints(0)),
+        &[U8, U16],
+        Dimensions::Vec4,
+    )?;
+    check(
+        "WEIGHTS_0",
+        prim.get(&Semantic::Weights(0)),
+        &[U8, U16, F32],
+        Dimensions::Vec4,
+    )?;
+    for t in prim.morph_targets() {
+        check(
+            "a morph target's POSITION",
+            t.positions(),
+            &[F32],
+            Dimensions::Vec3,
+        )?;
+    }
+    check(
+        "the inverse bind matrices",
+        skin.inverse_bind_matrices(),
+        &[F32],
+        Dimensions::Mat4,
+    )
+}
+
 fn err(source: &str, why: impl Into<String>) -> Error {
     Error::Human {
         path: PathBuf::from(source),
@@ -86,6 +182,7 @@ impl HumanModel {
         let name = path.display().to_string();
         if path.extension().and_then(|e| e.to_str()) == Some("gltf") {
             // External buffers resolve relative to the file.
+            check_glb_header(&bytes, &name)?;
             let (doc, buffers, _) = gltf::import(path)
                 .map_err(|e| err(&name, format!("not a readable glTF file: {e}")))?;
             return Self::from_document(&doc, &buffers, &name, parts);
@@ -95,6 +192,7 @@ impl HumanModel {
 
     /// Loads a glTF held in memory; `source` names it in errors.
     pub fn from_slice(bytes: &[u8], source: &str, parts: &PartTable) -> Result<Self> {
+        check_glb_header(bytes, source)?;
         let (doc, buffers, _) = gltf::import_slice(bytes)
             .map_err(|e| err(source, format!("not a readable glTF file: {e}")))?;
         Self::from_document(&doc, &buffers, source, parts)
@@ -124,6 +222,7 @@ impl HumanModel {
         if prim.mode() != gltf::mesh::Mode::Triangles {
             return Err(err(source, "the skinned mesh is not made of triangles"));
         }
+        check_accessors(&prim, &skin, source)?;
         let reader = prim.reader(|b| buffers.get(b.index()).map(|d| &d.0[..]));
         let positions: Vec<Vec3> = reader
             .read_positions()
