@@ -479,7 +479,7 @@ fn a_glb_header_shorter_than_itself_is_an_error_not_a_panic() {
                 .unwrap_or_else(|_| panic!("the loader panicked on a GLB length of {length}"));
             let e = r
                 .err()
-                .expect("a GLB claiming fewer bytes than its header loaded");
+                .unwrap_or_else(|| panic!("a GLB claiming fewer bytes than its header loaded"));
             assert!(e.to_string().contains("short.glb"), "{e}");
         }
         let msg = load_err("short.glb", Some(&whole[..12]), &parts);
@@ -495,7 +495,10 @@ fn an_accessor_of_a_disallowed_component_type_is_an_error_not_a_panic() {
     let bytes = include_bytes!("data/fuzz-gltf-unreachable.glb");
     let r = std::panic::catch_unwind(|| HumanModel::from_slice(bytes, "fuzzed.glb", &parts))
         .expect("the loader panicked on the fuzzer's file");
-    let e = r.err().expect("the fuzzer's file loaded").to_string();
+    let e = r
+        .err()
+        .unwrap_or_else(|| panic!("the fuzzer's file loaded"))
+        .to_string();
     assert!(e.contains("fuzzed.glb") && e.contains("glTF allows"), "{e}");
     // The same on the shipped asset: its JOINTS_0 made floats.
     let (mut json, bin) = glb_parts();
@@ -509,7 +512,7 @@ fn an_accessor_of_a_disallowed_component_type_is_an_error_not_a_panic() {
     .expect("the loader panicked on float joints");
     assert!(r
         .err()
-        .expect("float joints loaded")
+        .unwrap_or_else(|| panic!("float joints loaded"))
         .to_string()
         .contains("JOINTS_0"));
 }
@@ -524,7 +527,7 @@ fn a_position_of_a_missing_accessor_is_an_error_not_a_panic() {
         .expect("the loader panicked on the fuzzer's file");
     assert!(r
         .err()
-        .expect("the fuzzer's file loaded")
+        .unwrap_or_else(|| panic!("the fuzzer's file loaded"))
         .to_string()
         .contains("fuzzed.glb"));
     let (mut json, bin) = glb_parts();
@@ -534,7 +537,7 @@ fn a_position_of_a_missing_accessor_is_an_error_not_a_panic() {
             .expect("the loader panicked on a POSITION past the accessors");
     let e = r
         .err()
-        .expect("a POSITION past the accessors loaded")
+        .unwrap_or_else(|| panic!("a POSITION past the accessors loaded"))
         .to_string();
     assert!(e.contains("names accessor 100000"), "{e}");
 }
