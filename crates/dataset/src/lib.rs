@@ -45,6 +45,8 @@ mod error;
 pub mod frames;
 mod merge;
 mod meta;
+#[cfg(test)]
+mod mutation;
 mod pack;
 pub mod ply;
 mod reader;

@@ -276,6 +276,22 @@ impl PcdHeader {
         let fields = entries.fields(path)?;
         let (width, height, points) = entries.grid(path)?;
         check_xyz(path, &fields)?;
+        // Every size derived from the header (a point's bytes and numbers, the data's bytes)
+        // must be addressable: a COUNT of 2^62 would wrap them around.
+        let row = fields
+            .iter()
+            .try_fold(0usize, |a, f| f.size.checked_mul(f.count)?.checked_add(a));
+        let per = fields
+            .iter()
+            .try_fold(0usize, |a, f| a.checked_add(f.count));
+        let bytes = row.and_then(|r| points.checked_mul(r));
+        let numbers = per.and_then(|n| points.checked_mul(n)?.checked_mul(2));
+        if bytes.is_none() || numbers.is_none() {
+            return Err(bad(
+                path,
+                "the fields' SIZE × COUNT for every point is more than this machine can address",
+            ));
+        }
         Ok(Self {
             fields,
             width,
@@ -625,6 +641,36 @@ mod tests {
     use super::super::read_frame;
     use super::super::tests::scene;
     use super::*;
+
+    /// A COUNT whose bytes overflow `usize` (2^62 fields of 4 bytes): `row_bytes` multiplied
+    /// past the end (a panic with overflow checks, wrapped-around offsets without). Found by a
+    /// hand-made case while writing the fuzz targets: 10^6 runs of each PCD target did not
+    /// reach it (docs/fuzzing.md).
+    #[test]
+    fn a_count_beyond_addressable_bytes_is_refused() {
+        let dir = tempfile::tempdir().unwrap();
+        for (fields, counts) in [
+            ("x y z rgb", "1 1 1 4611686018427387905"),
+            ("rgb x y z", "4611686018427387904 1 1 1"),
+        ] {
+            for data in ["binary", "ascii", "binary_compressed"] {
+                let p = dir.path().join("huge.pcd");
+                let mut b = format!(
+                    "FIELDS {fields}\nSIZE 4 4 4 4\nTYPE U F F F\nCOUNT {counts}\nWIDTH 2\nHEIGHT 2\nDATA {data}\n"
+                )
+                .into_bytes();
+                b.extend([0u8; 64]);
+                std::fs::write(&p, b).unwrap();
+                let e = std::panic::catch_unwind(|| read_frame(&p))
+                    .expect("no panic")
+                    .expect_err("refused");
+                assert!(
+                    e.to_string().contains("more than this machine can address"),
+                    "{e}"
+                );
+            }
+        }
+    }
 
     #[test]
     fn pcd_round_trips_in_all_three_layouts_and_gives_back_the_intrinsics() {
