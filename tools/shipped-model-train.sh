@@ -72,25 +72,21 @@ elif [ "$stage" = 9 ]; then
     --negatives 480 --composites 480 --generated 0 --seed 9 \
     --train-with "$d"-room-people.h5 "$d"-room.h5 "$d"-room-tof.h5 "$d"-1.h5 "$d"-2.h5 "$d"-3.h5 "$d"-4.h5 \
     --epochs 4 --lr 1e-4 --keep-epochs --out "$out" --force
-elif [ "$stage" = 10 ]; then
-  e=${4:?stage 10 needs the stage-9 epoch}
+elif [ "$stage" = 10 ] || [ "$stage" = 11 ]; then
+  e=${4:?stage $stage needs the stage-9 epoch}
   rooms=${REAL:-../shared/real}/rooms-dev/png16
-  d="$data/train10"
-  "$fcn" adapt --model "${5:?stage 10 needs the stage-9 output directory}/epoch-$e" \
+  d="$data/train$stage"
+  if [ "$stage" = 10 ]; then
+    mix=(--composites 960) sets=(room-people room 1 2 3 4)
+  else
+    mix=(--composites 480 --cutouts 480) sets=(room-people room room-tof 1 2 3 4)
+  fi
+  train_with=()
+  for s in "${sets[@]}"; do train_with+=("$d-$s.h5"); done
+  "$fcn" adapt --model "${5:?stage $stage needs the stage-9 output directory}/epoch-$e" \
     --input "$rooms"/0001.png "$rooms"/0010.png "$rooms"/0011.png "$rooms"/0012.png \
     --test "$rooms"/0000.png "$rooms"/0002.png --intrinsics 525,525,319.5,239.5 \
-    --negatives 240 --composites 960 --generated 0 --seed 10 \
-    --train-with "$d"-room-people.h5 "$d"-room.h5 "$d"-1.h5 "$d"-2.h5 "$d"-3.h5 "$d"-4.h5 \
-    --epochs 2 --lr 5e-5 --keep-epochs --out "$out" --force
-elif [ "$stage" = 11 ]; then
-  e=${4:?stage 11 needs the stage-9 epoch}
-  rooms=${REAL:-../shared/real}/rooms-dev/png16
-  d="$data/train11"
-  "$fcn" adapt --model "${5:?stage 11 needs the stage-9 output directory}/epoch-$e" \
-    --input "$rooms"/0001.png "$rooms"/0010.png "$rooms"/0011.png "$rooms"/0012.png \
-    --test "$rooms"/0000.png "$rooms"/0002.png --intrinsics 525,525,319.5,239.5 \
-    --negatives 240 --composites 480 --cutouts 480 --generated 0 --seed 11 \
-    --train-with "$d"-room-people.h5 "$d"-room.h5 "$d"-room-tof.h5 "$d"-1.h5 "$d"-2.h5 "$d"-3.h5 "$d"-4.h5 \
+    --negatives 240 "${mix[@]}" --generated 0 --seed "$stage" --train-with "${train_with[@]}" \
     --epochs 2 --lr 5e-5 --keep-epochs --out "$out" --force
 elif [ "$stage" = 6 ]; then
   e=${4:?stage 6 needs the epoch}
