@@ -23,9 +23,8 @@ use std::path::{Path, PathBuf};
 use dataset::{Reader, NUM_PARTS};
 use glam::DVec3;
 
-use super::body_frame::body_frame;
 use super::constants::*;
-use super::surface::shoulders_toward_arm_tops;
+use super::surface::{offset_frame, shoulders_toward_arm_tops, OffsetDirections};
 use super::{centres_from_joints, estimate_joints, Distal, JOINTS};
 use crate::error::Result;
 use crate::estimate::Options;
@@ -191,26 +190,18 @@ pub fn residuals(rows: &[Row], opts: &Options) -> Result<Residuals> {
                 let clouds = fr.person_clouds(&meta, person, &opts.cloud)?;
                 let skel = before_residuals(&clouds, opts);
                 let truth = &fr.truth.people[t];
-                let frame = body_frame(&skel);
-                let (left, down) =
-                    frame.map_or((DVec3::ZERO, DVec3::Y), |[up, left, _]| (left, -up));
-                let shares: [f64; 6] = std::array::from_fn(|k| {
-                    let pair = k & !1;
-                    let n = (skel.parts[pair].points + skel.parts[pair + 1].points).max(1);
-                    skel.parts[k].points as f64 / n as f64
-                });
+                let (left, down, shares) = offset_frame(&skel);
                 for (k, part) in skel.parts.iter().enumerate().take(NUM_PARTS) {
                     let (Some(c), Some(axis)) = (part.centre(), part.axis()) else {
                         continue;
                     };
                     let e = DVec3::from_array(truth.part_centre[k].map(f64::from)) - c;
-                    let ray = c.normalize_or_zero();
-                    let out = if k % 2 == 0 { left } else { -left };
-                    let back = ray
-                        .reject_from_normalized(axis)
-                        .try_normalize()
-                        .unwrap_or(DVec3::ZERO);
-                    let slant = axis.dot(ray).abs();
+                    let OffsetDirections {
+                        ray,
+                        out,
+                        back,
+                        slant,
+                    } = OffsetDirections::of(k, c, axis, left);
                     match k {
                         0 | 1 => {
                             let s = bin(shares[k], 10);

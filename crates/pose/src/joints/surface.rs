@@ -127,6 +127,51 @@ pub fn finish_surface_fit(skel: &mut Skeleton, joints: &mut [Joint]) {
     residual_offsets(skel);
 }
 
+/// The person's left and down (the body frame's; the camera's down where none was found) and
+/// each part's share of its pair's points (heads, torso halves, upper arms): what
+/// [`residual_offsets`] moves by, and what `calibrate` measures along.
+pub(crate) fn offset_frame(skel: &Skeleton) -> (DVec3, DVec3, [f64; 6]) {
+    let frame = body_frame(skel);
+    let (left, down) = frame.map_or((DVec3::ZERO, DVec3::Y), |[up, left, _]| (left, -up));
+    let shares = std::array::from_fn(|k| {
+        let pair = k & !1;
+        let n = (skel.parts[pair].points + skel.parts[pair + 1].points).max(1);
+        skel.parts[k].points as f64 / n as f64
+    });
+    (left, down, shares)
+}
+
+/// The directions a part's centre moves along in [`residual_offsets`].
+pub(crate) struct OffsetDirections {
+    /// The view ray through the centre.
+    pub ray: DVec3,
+    /// Out to the part's own side.
+    pub out: DVec3,
+    /// The view ray's part square to the fitted axis: where a limb's unseen far side lies.
+    pub back: DVec3,
+    /// |cos| of the axis and the view ray.
+    pub slant: f64,
+}
+
+impl OffsetDirections {
+    /// Of part index `k` (class − 1) centred at `c` with axis `axis`, `left` the person's.
+    pub fn of(k: usize, c: DVec3, axis: DVec3, left: DVec3) -> Self {
+        let ray = c.normalize_or_zero();
+        // Even indices (odd classes) are the person's left parts.
+        let out = if k % 2 == 0 { left } else { -left };
+        let back = ray
+            .reject_from_normalized(axis)
+            .try_normalize()
+            .unwrap_or(DVec3::ZERO);
+        Self {
+            ray,
+            out,
+            back,
+            slant: axis.dot(ray).abs(),
+        }
+    }
+}
+
 /// The surface fit's last step: each part's centre moves by the median error that remained
 /// for centres like it on the seven calibration rows (see [`constants`](super::constants)),
 /// where every row agreed on its sign: by the share of its pair's points for head, torso
@@ -139,26 +184,17 @@ pub fn finish_surface_fit(skel: &mut Skeleton, joints: &mut [Joint]) {
 /// whose centroid lies little in front of the half's, and the far half a sliver at the
 /// silhouette's edge, far in front of its own. (Joints are placed with the fixed depth.)
 pub fn residual_offsets(skel: &mut Skeleton) {
-    let frame = body_frame(skel);
-    let (left, down) = frame.map_or((DVec3::ZERO, DVec3::Y), |[up, left, _]| (left, -up));
-    // Each part's share of its pair's points (heads, torso halves, upper arms).
-    let shares: [f64; 6] = std::array::from_fn(|k| {
-        let pair = k & !1;
-        let n = (skel.parts[pair].points + skel.parts[pair + 1].points).max(1);
-        skel.parts[k].points as f64 / n as f64
-    });
+    let (left, down, shares) = offset_frame(skel);
     for (k, part) in skel.parts.iter_mut().enumerate() {
         let (Some(c), Some(axis)) = (part.centre(), part.axis()) else {
             continue;
         };
-        let ray = c.normalize_or_zero();
-        // Even indices (odd classes) are the person's left parts.
-        let out = if k % 2 == 0 { left } else { -left };
-        let back = ray
-            .reject_from_normalized(axis)
-            .try_normalize()
-            .unwrap_or(DVec3::ZERO);
-        let slant = axis.dot(ray).abs();
+        let OffsetDirections {
+            ray,
+            out,
+            back,
+            slant,
+        } = OffsetDirections::of(k, c, axis, left);
         let by = read_bins;
         let delta = match k {
             0 | 1 => {
