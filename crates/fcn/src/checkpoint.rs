@@ -106,14 +106,37 @@ fn parse_config(text: &str, path: &Path) -> Result<ModelConfig> {
     Ok(config)
 }
 
+/// The shipped model's config ([`SHIPPED`]), without loading its weights.
+pub fn shipped_config() -> Result<ModelConfig> {
+    let name = format!("assets/models/{SHIPPED} (embedded)");
+    parse_config(SHIPPED_CONFIG, Path::new(&name))
+}
+
 impl Checkpoint {
     /// The shipped model ([`SHIPPED`]), from the bytes embedded in the binary.
     pub fn shipped(device: &Device) -> Result<Self> {
         let name = format!("assets/models/{SHIPPED} (embedded)");
-        let config = parse_config(SHIPPED_CONFIG, Path::new(&name))?;
+        let config = shipped_config()?;
         let model = Model::load_bytes(config.arch, device, SHIPPED_WEIGHTS, &name)?;
         Ok(Self {
             dir: name.into(),
+            config,
+            model,
+        })
+    }
+
+    /// An untrained `arch` network (weights initialised from `seed`, [`Model::new`]) with the
+    /// shipped model's input preparation: for checking what handles any weights (an export).
+    pub fn untrained(arch: Arch, seed: u64, device: &Device) -> Result<Self> {
+        let mut config = shipped_config()?;
+        config.arch = arch;
+        let model = Model::new(arch, device, seed)?;
+        config.parameters = model.parameters();
+        config.history.clear();
+        config.epochs_done = 0;
+        config.steps_done = 0;
+        Ok(Self {
+            dir: format!("untrained {arch} (seed {seed})").into(),
             config,
             model,
         })

@@ -321,6 +321,20 @@ impl Predictor {
         )
     }
 
+    /// What the network sees of one frame taken through `r`: its normalised input
+    /// (`r.net_width`×`r.net_height`, the input of [`crate::model::Model::forward`] and of the
+    /// ONNX graph, [`crate::export`]) and the resampled depth it was made from.
+    pub fn resampled_input(&self, r: &Resampler, depth: &[f32]) -> (Vec<f32>, Vec<f32>) {
+        // The grid already is the network's: normalise only.
+        let prep = Prep {
+            factor: 1,
+            ..self.checkpoint.config.prep()
+        };
+        let d = r.depth(depth);
+        let x = prep.image(&d, None, r.net_width, r.net_height).0;
+        (x, d)
+    }
+
     /// Segments `n` frames through `r`: each resampled (min of the valid readings) to the
     /// network grid, labels (and probabilities) mapped back to the frame's pixels.
     pub fn predict_resampled(
@@ -332,16 +346,11 @@ impl Predictor {
     ) -> Result<Prediction> {
         let px = r.width * r.height;
         let (w, h) = (r.net_width, r.net_height);
-        // The grid already is the network's: normalise only.
-        let prep = Prep {
-            factor: 1,
-            ..self.checkpoint.config.prep()
-        };
         let mut input = Vec::with_capacity(n * w * h);
         let mut grids = Vec::with_capacity(n);
         for i in 0..n {
-            let d = r.depth(&depth[i * px..(i + 1) * px]);
-            input.extend(prep.image(&d, None, w, h).0);
+            let (x, d) = self.resampled_input(r, &depth[i * px..(i + 1) * px]);
+            input.extend(x);
             grids.push(d);
         }
         let (small, q) = self.run(input, n, w, h, with_prob)?;

@@ -9,6 +9,7 @@
 //! * [`infer`]: masks (and probabilities) into an HDF5 predictions file, PNG previews.
 //! * [`resample`]: frames of other cameras at the model's pixel size, labels mapped back.
 //! * [`checkpoint`]: safetensors weights + JSON config.
+//! * [`export`]: the network as an ONNX graph.
 //! * [`ops`]: the hot CPU operations.
 //! * [`bench`]: training and inference throughput.
 
@@ -20,6 +21,7 @@ pub mod data;
 pub mod device;
 pub mod error;
 pub mod eval;
+pub mod export;
 pub mod infer;
 pub mod metrics;
 pub mod model;

@@ -4,6 +4,7 @@ use std::io::Write as _;
 use std::path::{Path, PathBuf};
 
 use dataset::frames::FrameFailure;
+use dataset::{Intrinsics, Kind, Meta};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
@@ -74,29 +75,84 @@ impl Found {
 
 /// Every person of a loaded frame with their skeleton.
 pub fn people_of(src: &Source, fr: &Loaded, opts: &Options) -> Result<Vec<Found>> {
-    let meta = src.meta();
-    fr.people(
-        meta,
-        src.pred_path().is_none() && !src.is_frames(),
-        &opts.split,
-    )
-    .into_par_iter()
-    .map(|person| {
-        let clouds = fr.person_clouds(meta, &person, &opts.cloud)?;
-        let mut skeleton = fit_parts(&clouds, &opts.fit);
-        let mut joints = estimate_joints(&clouds, &skeleton);
-        if opts.fit.method == Method::Surface {
-            finish_surface_fit(&mut skeleton, &mut joints);
-        }
-        opts.joints.apply(&skeleton, &mut joints);
-        drop_unseen_guesses(&mut joints, &meta.intrinsics, meta.width, meta.height);
-        Ok(Found {
-            joints,
-            skeleton,
-            person,
+    let truth_masks = src.pred_path().is_none() && !src.is_frames();
+    skeletons(fr, src.meta(), truth_masks, opts)
+}
+
+/// Every person of one frame held in memory with their skeleton, as `pose estimate` finds
+/// them in a real frame: `label` (class ids, e.g. a prediction) split into people by depth,
+/// each fitted. `depth` is in metres (0: no reading), row-major `width`×`height`, taken with
+/// intrinsics `k`; depths of `max_depth` and beyond hold no one (the model's normalisation
+/// depth for predicted labels, as in fcn's predictions files).
+#[allow(clippy::too_many_arguments)]
+pub fn people_in_frame(
+    depth: &[f32],
+    label: &[u8],
+    width: usize,
+    height: usize,
+    k: &Intrinsics,
+    max_depth: f32,
+    opts: &Options,
+) -> Result<Vec<Found>> {
+    let px = width * height;
+    if depth.len() != px || label.len() != px {
+        return Err(Error::input(
+            "frame",
+            format!(
+                "depth holds {} and labels {} pixels, but {width}×{height} is {px}",
+                depth.len(),
+                label.len()
+            ),
+        ));
+    }
+    let meta = Meta {
+        kind: Kind::Frames,
+        len: 1,
+        width,
+        height,
+        intrinsics: *k,
+        max_depth,
+        joint_names: Vec::new(),
+        shape_names: Vec::new(),
+        max_people: 0,
+        set_json: "{}".into(),
+        generator: String::new(),
+        global_seed: 0,
+        source: String::new(),
+    };
+    let frame = Loaded {
+        slot: 0,
+        index: 0,
+        depth: depth.to_vec(),
+        label: label.to_vec(),
+        instance: None,
+        truth: Default::default(),
+        context: "frame".into(),
+    };
+    skeletons(&frame, &meta, false, opts)
+}
+
+/// The people of `fr` (by its instance map where `truth_masks`, else split by depth), each
+/// with their skeleton and joints.
+fn skeletons(fr: &Loaded, meta: &Meta, truth_masks: bool, opts: &Options) -> Result<Vec<Found>> {
+    fr.people(meta, truth_masks, &opts.split)
+        .into_par_iter()
+        .map(|person| {
+            let clouds = fr.person_clouds(meta, &person, &opts.cloud)?;
+            let mut skeleton = fit_parts(&clouds, &opts.fit);
+            let mut joints = estimate_joints(&clouds, &skeleton);
+            if opts.fit.method == Method::Surface {
+                finish_surface_fit(&mut skeleton, &mut joints);
+            }
+            opts.joints.apply(&skeleton, &mut joints);
+            drop_unseen_guesses(&mut joints, &meta.intrinsics, meta.width, meta.height);
+            Ok(Found {
+                joints,
+                skeleton,
+                person,
+            })
         })
-    })
-    .collect()
+        .collect()
 }
 
 /// Contents of `poses.json`.

@@ -269,4 +269,16 @@ pub enum Cmd {
         #[command(flatten)]
         device: DeviceArg,
     },
+    /// Export a model's network as an ONNX graph (opset 17), for onnxruntime, TensorRT or
+    /// OpenVINO: input `depth` [N,1,H,W] (normalised depth at the model's scale), output
+    /// `logits` [N,13,H,W]. The graph's metadata says how a depth frame becomes its input
+    /// (docs/deploying.md).
+    Export {
+        /// Checkpoint directory (default: the shipped model).
+        #[arg(long)]
+        model: Option<PathBuf>,
+        /// The ONNX file to write (replaced whole).
+        #[arg(long, value_name = "FILE")]
+        onnx: PathBuf,
+    },
 }

@@ -284,6 +284,21 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                 r.samples.display()
             )?;
         }
+        Cmd::Export { model, onnx } => {
+            let c = fcn::checkpoint::Checkpoint::load_or_shipped(
+                model.as_deref(),
+                &fcn::device(fcn::DeviceKind::Cpu)?,
+            )?;
+            fcn::export::write_onnx(&c, &onnx)?;
+            let what =
+                model.map_or_else(|| "the shipped model".into(), |m| m.display().to_string());
+            depthseg::outln!(
+                "{}: the '{}' network of {what} as ONNX (opset {})",
+                onnx.display(),
+                c.model.arch,
+                fcn::export::OPSET
+            )?;
+        }
         Cmd::Bench {
             arch,
             runs,
