@@ -14,10 +14,11 @@
 #   stage 10: fresh data of the same generator for stage 10's two epochs.
 #   stage 11: fresh data of the same generator for stage 11's epochs, and stage 9's
 #            held-out validation files.
+#   stage 12: fresh data of the same generator for stage 12's epochs, twice stage 11's rooms.
 #   stage 9: furnished rooms (scene/furniture, 30 % of room frames with nobody in them), as of
 #            commit c90ce1e, with held-out validation files of other seeds.
 set -euo pipefail
-out=${1:?usage: tools/shipped-model-data.sh OUT_DIR [1|2|3|5 EPOCH|6 EPOCH|9|10|11]}
+out=${1:?usage: tools/shipped-model-data.sh OUT_DIR [1|2|3|5 EPOCH|6 EPOCH|9|10|11|12]}
 stage=${2:-3}
 gen=${RAYCAST_GEN:-target/release/raycast-gen}
 mkdir -p "$out"
@@ -55,6 +56,9 @@ elif [ "$stage" = 11 ]; then
   run train11 room-people:800:210100 room:800:210200 room-tof:200:210300 1:200:210400 \
     2:200:210500 3:100:210600 4:100:210700
   run val9 room:200:191200 room-people:200:191100 1:200:191400 2:200:191500
+elif [ "$stage" = 12 ]; then
+  run train12 room-people:1600:220100 room:1600:220200 room-tof:300:220300 1:200:220400 \
+    2:200:220500 3:100:220600 4:100:220700
 else
   run train3 room-people:4000:22000 room:3000:21000 room-tof:1000:23000
   run val3 room-people:200:92200 room:200:91200 room-tof:100:93200

@@ -34,8 +34,11 @@
 #            with 480 composites and 480 cutouts (generated people with no background: stage
 #            9 had dropped the shins and feet of real frames whose background was removed)
 #            to 240 negatives, beside the stage-11 data.
+#   stage 12 E DIR11: four epochs through `fcn adapt` from epoch E of stage 11 in DIR11, at
+#            5e-5, with stage 11's real-room mix beside twice its generated rooms (the
+#            stage-12 data): the furnished generated rooms were the weakest held-out rows.
 set -euo pipefail
-usage="usage: tools/shipped-model-train.sh DATA_DIR OUT_DIR [1|2|3|4|5 EPOCH|6 EPOCH|7 EPOCH|8 EPOCH|9|10 EPOCH DIR9|11 EPOCH DIR9]"
+usage="usage: tools/shipped-model-train.sh DATA_DIR OUT_DIR [1|2|3|4|5 EPOCH|6 EPOCH|7 EPOCH|8 EPOCH|9|10 EPOCH DIR9|11 EPOCH DIR9|12 EPOCH DIR11]"
 data=${1:?$usage}
 out=${2:?$usage}
 stage=${3:-3}
@@ -72,8 +75,8 @@ elif [ "$stage" = 9 ]; then
     --negatives 480 --composites 480 --generated 0 --seed 9 \
     --train-with "$d"-room-people.h5 "$d"-room.h5 "$d"-room-tof.h5 "$d"-1.h5 "$d"-2.h5 "$d"-3.h5 "$d"-4.h5 \
     --epochs 4 --lr 1e-4 --keep-epochs --out "$out" --force
-elif [ "$stage" = 10 ] || [ "$stage" = 11 ]; then
-  e=${4:?stage $stage needs the stage-9 epoch}
+elif [ "$stage" = 10 ] || [ "$stage" = 11 ] || [ "$stage" = 12 ]; then
+  e=${4:?stage $stage needs the epoch it continues}
   rooms=${REAL:-../shared/real}/rooms-dev/png16
   d="$data/train$stage"
   if [ "$stage" = 10 ]; then
@@ -81,13 +84,15 @@ elif [ "$stage" = 10 ] || [ "$stage" = 11 ]; then
   else
     mix=(--composites 480 --cutouts 480) sets=(room-people room room-tof 1 2 3 4)
   fi
+  epochs=2
+  [ "$stage" = 12 ] && epochs=4
   train_with=()
   for s in "${sets[@]}"; do train_with+=("$d-$s.h5"); done
-  "$fcn" adapt --model "${5:?stage $stage needs the stage-9 output directory}/epoch-$e" \
+  "$fcn" adapt --model "${5:?stage $stage needs the output directory of the stage it continues}/epoch-$e" \
     --input "$rooms"/0001.png "$rooms"/0010.png "$rooms"/0011.png "$rooms"/0012.png \
     --test "$rooms"/0000.png "$rooms"/0002.png --intrinsics 525,525,319.5,239.5 \
     --negatives 240 "${mix[@]}" --generated 0 --seed "$stage" --train-with "${train_with[@]}" \
-    --epochs 2 --lr 5e-5 --keep-epochs --out "$out" --force
+    --epochs "$epochs" --lr 5e-5 --keep-epochs --out "$out" --force
 elif [ "$stage" = 6 ]; then
   e=${4:?stage 6 needs the epoch}
   lr=2e-4
