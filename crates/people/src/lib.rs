@@ -205,7 +205,7 @@ pub fn by_depth(
     }
     let (mut headed, mut orphans) = (Vec::new(), Vec::new());
     for (r, blobs) in joined.into_iter().zip(&blobs) {
-        let seeds = head_seeds(blobs, ground);
+        let seeds = head_seeds(blobs, ground, |i| back_project(k, i, width, depth[i]));
         match seeds.len() {
             0 => orphans.push(r),
             1 => headed.push((seeds[0], r)),
@@ -288,23 +288,45 @@ fn nearest(seeds: &[DVec2], g: DVec2) -> (usize, f64) {
 
 /// Where across the floor (camera x, z) the head blobs of a region stand: one seed per blob,
 /// or one per head width of a blob of heads side by side.
-fn head_seeds(blobs: &[Vec<usize>], ground: impl Fn(usize) -> DVec2) -> Vec<DVec2> {
-    let mut seeds = Vec::new();
-    for blob in blobs {
-        let ground: Vec<DVec2> = blob.iter().map(|&i| ground(i)).collect();
-        let mean = ground.iter().copied().sum::<DVec2>() / ground.len() as f64;
-        // The blob's long direction across the floor (2×2 PCA).
-        let (mut sxx, mut sxz, mut szz) = (0.0, 0.0, 0.0);
-        for g in &ground {
-            let d = *g - mean;
-            (sxx, sxz, szz) = (sxx + d.x * d.x, sxz + d.x * d.y, szz + d.y * d.y);
+///
+/// A blob's width is measured across the image (camera x) between its 2nd and 98th
+/// percentiles. Heads side by side stand side by side in the image too (a row of two at 60°
+/// to the camera still spans 0.3 m), while a single head is long only in depth: the sensor's
+/// spread and mixed pixels at its rim, a hand before the face that took the head's labels.
+/// Measured along the blob's longest direction across the floor, as before, 17 of the 317
+/// real UTD-MHAD frames (one person each) had one head taken for two and the person cut in
+/// two; across the image, no head there is over 0.28 m wide.
+///
+/// Head blobs of one region whose centres lie within [`HEAD_WIDTH`] of each other across the
+/// image (camera x and y, whatever their depths) are one head: the largest blob's. Two
+/// people's heads side by side are a shoulder width apart; a hand raised to the face or held
+/// before it, labelled as head, is not (8 of the 317 UTD frames had a person cut in two by
+/// one).
+fn head_seeds(
+    blobs: &[Vec<usize>],
+    ground: impl Fn(usize) -> DVec2,
+    point: impl Fn(usize) -> DVec3,
+) -> Vec<DVec2> {
+    let centre = |b: &Vec<usize>| {
+        let c = b.iter().map(|&i| point(i)).sum::<DVec3>() / b.len() as f64;
+        DVec2::new(c.x, c.y)
+    };
+    let mut by_size: Vec<&Vec<usize>> = blobs.iter().collect();
+    by_size.sort_by_key(|b| std::cmp::Reverse(b.len()));
+    let mut heads: Vec<(&Vec<usize>, DVec2)> = Vec::new();
+    for b in by_size {
+        let c = centre(b);
+        if heads.iter().all(|(_, h)| h.distance(c) >= HEAD_WIDTH) {
+            heads.push((b, c));
         }
-        let angle = 0.5 * (2.0 * sxz).atan2(sxx - szz);
-        let u = DVec2::new(angle.cos(), angle.sin());
-        let t: Vec<f64> = ground.iter().map(|g| (*g - mean).dot(u)).collect();
-        let (lo, hi) = t
-            .iter()
-            .fold((f64::MAX, f64::MIN), |(a, b), &x| (a.min(x), b.max(x)));
+    }
+    let mut seeds = Vec::new();
+    for (blob, _) in heads {
+        let ground: Vec<DVec2> = blob.iter().map(|&i| ground(i)).collect();
+        let mut xs: Vec<f64> = ground.iter().map(|g| g.x).collect();
+        xs.sort_by(f64::total_cmp);
+        let at = |q: f64| xs[((xs.len() - 1) as f64 * q).round() as usize];
+        let (lo, hi) = (at(0.02), at(0.98));
         // Up to four heads side by side; anything wider is no row of heads.
         let n = if (HEAD_WIDTH * 4.0 / 3.0..HEAD_WIDTH * 4.0).contains(&(hi - lo)) {
             ((hi - lo) / HEAD_WIDTH).round().max(2.0) as usize
@@ -312,10 +334,8 @@ fn head_seeds(blobs: &[Vec<usize>], ground: impl Fn(usize) -> DVec2) -> Vec<DVec
             1
         };
         let mut sums = vec![(DVec2::ZERO, 0usize); n];
-        for (g, &x) in ground.iter().zip(&t) {
-            let s = (((x - lo) / (hi - lo).max(1e-9)) * n as f64)
-                .floor()
-                .min(n as f64 - 1.0);
+        for g in &ground {
+            let s = (((g.x - lo) / (hi - lo).max(1e-9)) * n as f64).clamp(0.0, n as f64 - 1.0);
             let e = &mut sums[s as usize];
             (e.0, e.1) = (e.0 + *g, e.1 + 1);
         }
@@ -572,5 +592,57 @@ mod tests {
         assert_eq!(people.len(), 1);
         match_truth(&mut people, &inst);
         assert_eq!(people[0].truth, Some(1));
+    }
+
+    /// One upright person at `x0` (image column of the torso's left edge) and depth `z` in a
+    /// 160×120 frame: a head 9 px (0.17 m at 2.5 m) wide over a torso 21 px wide.
+    fn person(label: &mut [u8], depth: &mut [f32], x0: usize, z: f32) {
+        let w = 160;
+        for y in 10..20 {
+            for x in x0 + 6..x0 + 15 {
+                (label[y * w + x], depth[y * w + x]) = (1, z);
+            }
+        }
+        for y in 20..70 {
+            for x in x0..x0 + 21 {
+                (label[y * w + x], depth[y * w + x]) = (3, z);
+            }
+        }
+    }
+
+    #[test]
+    fn one_head_is_one_person_and_heads_a_shoulder_apart_are_two() {
+        let (w, h) = (160, 120);
+        let k = Intrinsics::kinect(w, h);
+        let split = |label: &[u8], depth: &[f32]| {
+            by_depth(label, depth, w, &k, 10.0, &SplitParams::default()).len()
+        };
+        let (mut label, mut depth) = (vec![0u8; w * h], vec![10f32; w * h]);
+        person(&mut label, &mut depth, 60, 2.5);
+        assert_eq!(split(&label, &depth), 1);
+        // A hand before the chest labelled as head: a second head blob 0.17 m beside the
+        // head's centre and 0.13 m below it, 5 cm nearer the camera.
+        let hand = |label: &mut [u8], depth: &mut [f32]| {
+            for y in 20..25 {
+                for x in 77..82 {
+                    (label[y * w + x], depth[y * w + x]) = (2, 2.45);
+                }
+            }
+        };
+        let (mut l2, mut d2) = (label.clone(), depth.clone());
+        hand(&mut l2, &mut d2);
+        assert_eq!(split(&l2, &d2), 1, "a hand at the face is no second head");
+        // The head spreads 0.36 m in depth from its left to its right (a sensor's mixed
+        // pixels, a head turned): still one head.
+        let (l3, mut d3) = (label.clone(), depth.clone());
+        for y in 10..20 {
+            for x in 66..75 {
+                d3[y * w + x] = 2.3 + 0.045 * (x - 66) as f32;
+            }
+        }
+        assert_eq!(split(&l3, &d3), 1, "a head long in depth is one head");
+        // A second person shoulder to shoulder: their heads 0.44 m apart, torsos touching.
+        person(&mut label, &mut depth, 81, 2.5);
+        assert_eq!(split(&label, &depth), 2);
     }
 }
