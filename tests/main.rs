@@ -4,6 +4,7 @@
 
 mod common;
 
+mod damaged_hdf5;
 mod fcn_adapt;
 mod fcn_frames;
 mod fcn_pipeline;

@@ -147,9 +147,13 @@ enum Cmd {
     /// Release-mode latency of one frame through the network and the pose stage (per-stage
     /// medians; a camera delivers a frame every 33 ms).
     Bench {
-        /// A real frame (PCD or HDF5 with intrinsics).
+        /// A real frame: a PCD or HDF5 frame with its intrinsics, or a 16-bit PNG with
+        /// --intrinsics.
         #[arg(long, default_value = "../shared/real/five_people.pcd")]
         input: PathBuf,
+        /// fx,fy,cx,cy of a PNG --input, in pixels.
+        #[arg(long)]
+        intrinsics: Option<String>,
         /// Model directory (default: the shipped model).
         #[arg(long)]
         model: Option<PathBuf>,
@@ -241,16 +245,25 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         }
         Cmd::Bench {
             input,
+            intrinsics,
             model,
             repeat,
             no_mirror,
         } => {
+            let k = match intrinsics
+                .as_deref()
+                .map(fcn::infer::CameraHint::parse_intrinsics)
+            {
+                Some(Ok(fcn::infer::CameraHint::Intrinsics(k))) => Some(k),
+                Some(Err(e)) => return Err(e.into()),
+                _ => None,
+            };
             depthseg::out!(
                 "{}",
                 depthseg::frame_latency::frame_latency(
                     &input,
                     model.as_deref(),
-                    None,
+                    k,
                     repeat,
                     !no_mirror
                 )?
@@ -342,6 +355,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
 }
 
 fn main() -> ExitCode {
+    depthseg::cli::hdf5_probe::install();
     // The network's buffers come and go every frame: keep freed memory instead of faulting
     // fresh pages in again, as `fcn` does.
     fcn::ops::tune_allocator();

@@ -57,9 +57,42 @@ pub struct Writer {
     staged: Option<crate::atomic::Staged>,
 }
 
+/// The metadata cache of files written in one go ([`Writer::create_whole`]): 2 MiB, libhdf5's
+/// initial size.
+const SMALL_METADATA_CACHE: usize = 1 << 21;
+
 impl Writer {
     /// Creates `path` for `meta.len` samples. Refuses an existing file unless `force`.
     pub fn create(path: &Path, meta: &Meta, compression: Compression, force: bool) -> Result<Self> {
+        Self::create_with_cache(path, meta, compression, force, false)
+    }
+
+    /// The HDF5 file at `path`; with `small_cache`, libhdf5's metadata cache (the chunk indexes
+    /// it has touched) is held to [`SMALL_METADATA_CACHE`] instead of growing to its default
+    /// 32 MiB bound.
+    fn create_file(path: &Path, small_cache: bool) -> Result<hdf5::File> {
+        if !small_cache {
+            return hdf5::File::create(path).at(path);
+        }
+        let cache = hdf5::file::MetadataCacheConfig {
+            initial_size: SMALL_METADATA_CACHE,
+            max_size: SMALL_METADATA_CACHE,
+            min_size: SMALL_METADATA_CACHE / 2,
+            ..Default::default()
+        };
+        hdf5::File::with_options()
+            .with_fapl(|p| p.mdc_config(&cache))
+            .create(path)
+            .at(path)
+    }
+
+    fn create_with_cache(
+        path: &Path,
+        meta: &Meta,
+        compression: Compression,
+        force: bool,
+        small_cache: bool,
+    ) -> Result<Self> {
         if path.exists() && !force {
             return Err(Error::Exists {
                 path: path.to_path_buf(),
@@ -71,7 +104,7 @@ impl Writer {
                 why: "a file must hold at least one sample".into(),
             });
         }
-        let file = hdf5::File::create(path).at(path)?;
+        let file = Self::create_file(path, small_cache)?;
         crate::attrs::not_inherited(&file);
         crate::attrs::write_attrs(&file, meta).at(path)?;
         Self::create_datasets(&file, meta, compression).at(path)?;
@@ -108,7 +141,9 @@ impl Writer {
             });
         }
         let staged = crate::atomic::Staged::new(path);
-        let mut w = Self::create(staged.path(), meta, compression, true)?;
+        // Files made in one go are written front to back: their metadata's working set is the
+        // last chunks', and a prediction run over 10,000 frames must not grow with its file.
+        let mut w = Self::create_with_cache(staged.path(), meta, compression, true, true)?;
         w.staged = Some(staged);
         Ok(w)
     }

@@ -63,16 +63,22 @@ pub type Result<T, E = Error> = std::result::Result<T, E>;
 
 /// One input: its failure as it is; several: each, on one line.
 fn no_frames(failed: &[dataset::frames::FrameFailure]) -> String {
+    /// Failures named in the message; a folder of thousands would make a line of pages.
+    const NAMED: usize = 10;
     match failed {
         [one] => one.to_string(),
-        all => format!(
-            "none of the {} input frames could be predicted: {}",
-            all.len(),
-            all.iter()
-                .map(|f| f.to_string())
-                .collect::<Vec<_>>()
-                .join("; ")
-        ),
+        all => {
+            let named: Vec<String> = all.iter().take(NAMED).map(|f| f.to_string()).collect();
+            let more = match all.len().saturating_sub(NAMED) {
+                0 => String::new(),
+                n => format!("; and {n} more"),
+            };
+            format!(
+                "none of the {} input frames could be predicted: {}{more}",
+                all.len(),
+                named.join("; ")
+            )
+        }
     }
 }
 

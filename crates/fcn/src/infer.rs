@@ -600,8 +600,10 @@ pub struct FramesReport {
     /// The files, or frames of them, that could not be predicted, in input order. The others
     /// were; the caller decides what the run's outcome is.
     pub failed: Vec<FrameFailure>,
-    /// Per frame: the labels, class-id and overlay PNGs and the labelled cloud (PLY).
-    pub files: Vec<PathBuf>,
+    /// Files written beside the predictions file: per frame the labels, class-id and overlay
+    /// PNGs and the labelled cloud (PLY), named after the frame's file. (A count, not a list:
+    /// a run over a long folder holds nothing per frame it does not need.)
+    pub per_frame_files: usize,
     /// Wall-clock of the whole run (reading, predicting, writing).
     pub seconds: f64,
     /// Per frame: resampling, network and mapping back only.
@@ -728,11 +730,15 @@ fn stems(files: &[&FrameFile]) -> Vec<String> {
             .unwrap_or_else(|| "frame".into())
     };
     let all: Vec<String> = files.iter().map(stem).collect();
+    let mut count: std::collections::HashMap<&str, usize> = std::collections::HashMap::new();
+    for s in &all {
+        *count.entry(s.as_str()).or_default() += 1;
+    }
     files
         .iter()
         .zip(&all)
         .map(|(f, s)| {
-            if all.iter().filter(|t| *t == s).count() > 1 {
+            if count[s.as_str()] > 1 {
                 f.path()
                     .file_name()
                     .map(|n| n.to_string_lossy().into_owned())
@@ -824,7 +830,7 @@ pub fn predict_frames(cfg: &FramesConfig, device: &Device) -> Result<FramesRepor
     let mut skipped = 0;
     // The input position of the frame in each slot written.
     let mut indices: Vec<u64> = Vec::with_capacity(total);
-    let mut written = Vec::new();
+    let mut per_frame_files = 0;
     let mut predict_seconds = Vec::with_capacity(total);
     for ((k0, file), stem) in files.iter().zip(&names) {
         for i in 0..file.len() {
@@ -902,7 +908,7 @@ pub fn predict_frames(cfg: &FramesConfig, device: &Device) -> Result<FramesRepor
             save_png(&overlay_png, &overlay(&frame.depth, &p.labels, w, h))?;
             let cloud = cfg.out.join(format!("{name}.cloud.ply"));
             write_cloud(&cloud, &frame.depth, &p.labels, w, &k)?;
-            written.extend([labels_png, classes_png, overlay_png, cloud]);
+            per_frame_files += 4;
         }
     }
     failed.sort_by_key(|f| f.index);
@@ -929,7 +935,7 @@ pub fn predict_frames(cfg: &FramesConfig, device: &Device) -> Result<FramesRepor
         predictions,
         frames: indices.len(),
         failed,
-        files: written,
+        per_frame_files,
         seconds: start.elapsed().as_secs_f64(),
         predict_seconds,
         notes,

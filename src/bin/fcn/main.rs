@@ -171,7 +171,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
                     1e3 * median,
                     1e3 * r.seconds / r.frames.max(1) as f64,
                     r.predictions.display(),
-                    r.files.len(),
+                    r.per_frame_files,
                     cfg.out.display()
                 )?;
                 return depthseg::cli::exit::some_failed(&r.failed, r.frames, &cfg.out);
@@ -368,6 +368,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
 }
 
 fn main() -> ExitCode {
+    depthseg::cli::hdf5_probe::install();
     fcn::ops::tune_allocator();
     let cli = Cli::parse();
     depthseg::cli::exit::finish_with::<fcn::Error>(run(cli), hint)

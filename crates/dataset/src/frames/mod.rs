@@ -191,11 +191,28 @@ pub struct FrameFile {
     source: Source,
 }
 
-/// What each format keeps from opening a file to read its frames.
+/// What each format keeps from opening a file to read its frames. A folder of frames keeps
+/// one per file until the run ends: the PCD header and the open HDF5 reader are boxed, so that
+/// a PNG's (the common case, 24 bytes) does not take their size.
 enum Source {
     Png(png::Png16),
-    Pcd(pcd::PcdHeader),
-    Hdf5(hdf5::Hdf5Frames),
+    Pcd(Box<pcd::PcdHeader>),
+    Hdf5(Box<hdf5::Hdf5Frames>),
+}
+
+/// How a frame file of HDF5 is checked before this process opens it: libhdf5 1.10 segfaults
+/// or loops forever on some damaged files (docs/fuzzing.md), which no Rust code can catch, so
+/// an application that must outlive any input opens them in a child process first
+/// ([`set_hdf5_probe`]). `Err` says why the file is refused.
+pub type Hdf5Probe = fn(&Path) -> std::result::Result<(), String>;
+
+static HDF5_PROBE: std::sync::OnceLock<Hdf5Probe> = std::sync::OnceLock::new();
+
+/// Makes every [`FrameFile::open_with`] of an HDF5 file call `probe` first, for the rest of
+/// the process (the first call wins). A library has no child process to spawn; the binaries
+/// set one (`depthseg::cli::hdf5_probe`).
+pub fn set_hdf5_probe(probe: Hdf5Probe) {
+    let _ = HDF5_PROBE.set(probe);
 }
 
 impl FrameFile {
@@ -213,8 +230,13 @@ impl FrameFile {
             .ok_or_else(|| err(path, format!("not a depth frame; expected {KINDS}")))?;
         let source = match format {
             FrameFormat::Png16 => Source::Png(png::Png16::open(path, png_units_per_metre)?),
-            FrameFormat::Pcd => Source::Pcd(pcd::PcdHeader::read(path)?),
-            FrameFormat::Hdf5 => Source::Hdf5(hdf5::Hdf5Frames::open(path)?),
+            FrameFormat::Pcd => Source::Pcd(Box::new(pcd::PcdHeader::read(path)?)),
+            FrameFormat::Hdf5 => {
+                if let Some(probe) = HDF5_PROBE.get() {
+                    probe(path).map_err(|why| err(path, why))?;
+                }
+                Source::Hdf5(Box::new(hdf5::Hdf5Frames::open(path)?))
+            }
         };
         let (width, height, len) = match &source {
             Source::Png(png) => (png.width, png.height, 1),
