@@ -21,7 +21,7 @@ pub fn install() {
         // The reader's own errors are the parent's to report, with its message: only a crash
         // or a hang is the child's news.
         if let Ok(f) = dataset::frames::FrameFile::open(Path::new(&path)) {
-            if f.len() > 0 {
+            if !f.is_empty() {
                 let _ = f.read(0);
             }
         }
