@@ -78,19 +78,19 @@ pub const TORSO_HALF_FROM_JOINTS: [f64; 4] = [0.43, 0.4, 0.1, 0.07];
 /// Share of a torso half's centre taken from that place: best of 0–1 (steps 0.125–0.25) for the seven rows' median centre error.
 pub const TORSO_CENTRE_WEIGHT: f64 = 0.75;
 /// Head half's depth behind its surface by its share of the head's points (bins at 0.05…0.95), metres: fixed depth plus the median error along the view ray on the seven rows, pooled per bin (`calibrate::residuals`).
-pub const HEAD_DEPTH_BY_SHARE: [f64; 10] = [0.062, 0.071, 0.072, 0.07, 0.065, 0.054, 0.046, 0.038, 0.031, 0.021];
+pub const HEAD_DEPTH_BY_SHARE: [f64; 10] = [0.063, 0.071, 0.073, 0.071, 0.065, 0.053, 0.046, 0.038, 0.031, 0.021];
 /// Head half's move out to its side by share, metres: median error along the body frame's out on the seven rows, pooled per bin.
-pub const HEAD_OUT_BY_SHARE: [f64; 10] = [-0.025, -0.02, -0.01, -0.004, 0.002, 0.005, 0.01, 0.013, 0.016, 0.024];
+pub const HEAD_OUT_BY_SHARE: [f64; 10] = [-0.026, -0.02, -0.011, -0.004, 0.002, 0.005, 0.009, 0.013, 0.016, 0.024];
 /// Torso half's move along the view ray by share, metres: median error on the seven rows, pooled per bin.
-pub const TORSO_DEPTH_BY_SHARE: [f64; 10] = [0.009, 0.003, 0.018, 0.017, 0.013, 0.009, 0.005, 0.0, -0.011, -0.019];
+pub const TORSO_DEPTH_BY_SHARE: [f64; 10] = [0.004, 0.001, 0.019, 0.017, 0.013, 0.009, 0.004, 0.0, -0.011, -0.019];
 /// Upper arm's move along the view ray by share, after [`UPPER_ARM_BACK`], metres: median error on the seven rows, pooled per bin.
-pub const UPPER_ARM_DEPTH_BY_SHARE: [f64; 10] = [0.033, 0.006, 0.005, -0.002, -0.003, -0.005, -0.006, -0.005, -0.007, -0.015];
+pub const UPPER_ARM_DEPTH_BY_SHARE: [f64; 10] = [0.028, 0.007, 0.004, -0.002, -0.003, -0.005, -0.006, -0.007, -0.007, -0.013];
 /// Torso half's move out to its side by share, metres: median error on the seven rows, pooled per bin.
-pub const TORSO_OUT_BY_SHARE: [f64; 10] = [0.008, 0.007, 0.001, -0.004, 0.001, 0.009, 0.015, 0.018, 0.016, 0.019];
+pub const TORSO_OUT_BY_SHARE: [f64; 10] = [0.002, 0.006, 0.0, -0.004, 0.001, 0.01, 0.014, 0.017, 0.018, 0.02];
 /// Forearm's move along the view ray by slant (|cos| of axis and ray, bins at 0.0625…0.9375), metres: median error on the seven rows, pooled per bin.
-pub const FOREARM_DEPTH_BY_SLANT: [f64; 8] = [0.0, 0.0, 0.0, 0.002, 0.005, 0.006, 0.012, 0.015];
+pub const FOREARM_DEPTH_BY_SLANT: [f64; 8] = [0.0, 0.0, 0.0, 0.002, 0.004, 0.006, 0.012, 0.014];
 /// Thigh's move along the view ray by slant, metres: median error on the seven rows, pooled per bin.
-pub const THIGH_DEPTH_BY_SLANT: [f64; 8] = [-0.011, -0.01, -0.009, -0.006, -0.003, 0.003, 0.014, 0.037];
+pub const THIGH_DEPTH_BY_SLANT: [f64; 8] = [-0.011, -0.01, -0.009, -0.006, -0.003, 0.003, 0.013, 0.035];
 /// Upper arm's move back, square to its axis, metres: pooled median error on the seven rows (every row the same sign).
 pub const UPPER_ARM_BACK: f64 = 0.01;
 /// Lower leg's move back, square to its axis, metres: pooled median error on the seven rows (every row the same sign).
