@@ -15,10 +15,11 @@
 #   stage 11: fresh data of the same generator for stage 11's epochs, and stage 9's
 #            held-out validation files.
 #   stage 12: fresh data of the same generator for stage 12's epochs, twice stage 11's rooms.
+#   stage 13: the same amount again, of new seeds, for stage 13's epochs.
 #   stage 9: furnished rooms (scene/furniture, 30 % of room frames with nobody in them), as of
 #            commit c90ce1e, with held-out validation files of other seeds.
 set -euo pipefail
-out=${1:?usage: tools/shipped-model-data.sh OUT_DIR [1|2|3|5 EPOCH|6 EPOCH|9|10|11|12]}
+out=${1:?usage: tools/shipped-model-data.sh OUT_DIR [1|2|3|5 EPOCH|6 EPOCH|9|10|11|12|13]}
 stage=${2:-3}
 gen=${RAYCAST_GEN:-target/release/raycast-gen}
 mkdir -p "$out"
@@ -59,6 +60,9 @@ elif [ "$stage" = 11 ]; then
 elif [ "$stage" = 12 ]; then
   run train12 room-people:1600:220100 room:1600:220200 room-tof:300:220300 1:200:220400 \
     2:200:220500 3:100:220600 4:100:220700
+elif [ "$stage" = 13 ]; then
+  run train13 room-people:1600:240100 room:1600:240200 room-tof:300:240300 1:200:240400 \
+    2:200:240500 3:100:240600 4:100:240700
 else
   run train3 room-people:4000:22000 room:3000:21000 room-tof:1000:23000
   run val3 room-people:200:92200 room:200:91200 room-tof:100:93200

@@ -37,8 +37,10 @@
 #   stage 12 E DIR11: four epochs through `fcn adapt` from epoch E of stage 11 in DIR11, at
 #            5e-5, with stage 11's real-room mix beside twice its generated rooms (the
 #            stage-12 data): the furnished generated rooms were the weakest held-out rows.
+#   stage 13 E DIR12: three more epochs the same way from epoch E of stage 12 in DIR12, on
+#            the fresh stage-13 data.
 set -euo pipefail
-usage="usage: tools/shipped-model-train.sh DATA_DIR OUT_DIR [1|2|3|4|5 EPOCH|6 EPOCH|7 EPOCH|8 EPOCH|9|10 EPOCH DIR9|11 EPOCH DIR9|12 EPOCH DIR11]"
+usage="usage: tools/shipped-model-train.sh DATA_DIR OUT_DIR [1|2|3|4|5 EPOCH|6 EPOCH|7 EPOCH|8 EPOCH|9|10 EPOCH DIR9|11 EPOCH DIR9|12 EPOCH DIR11|13 EPOCH DIR12]"
 data=${1:?$usage}
 out=${2:?$usage}
 stage=${3:-3}
@@ -75,7 +77,7 @@ elif [ "$stage" = 9 ]; then
     --negatives 480 --composites 480 --generated 0 --seed 9 \
     --train-with "$d"-room-people.h5 "$d"-room.h5 "$d"-room-tof.h5 "$d"-1.h5 "$d"-2.h5 "$d"-3.h5 "$d"-4.h5 \
     --epochs 4 --lr 1e-4 --keep-epochs --out "$out" --force
-elif [ "$stage" = 10 ] || [ "$stage" = 11 ] || [ "$stage" = 12 ]; then
+elif [ "$stage" = 10 ] || [ "$stage" = 11 ] || [ "$stage" = 12 ] || [ "$stage" = 13 ]; then
   e=${4:?stage $stage needs the epoch it continues}
   rooms=${REAL:-../shared/real}/rooms-dev/png16
   d="$data/train$stage"
@@ -86,6 +88,7 @@ elif [ "$stage" = 10 ] || [ "$stage" = 11 ] || [ "$stage" = 12 ]; then
   fi
   epochs=2
   [ "$stage" = 12 ] && epochs=4
+  [ "$stage" = 13 ] && epochs=3
   train_with=()
   for s in "${sets[@]}"; do train_with+=("$d-$s.h5"); done
   "$fcn" adapt --model "${5:?stage $stage needs the output directory of the stage it continues}/epoch-$e" \
