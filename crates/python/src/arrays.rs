@@ -30,50 +30,17 @@ pub fn depth(obj: &Bound<'_, PyAny>, units_per_metre: f32) -> PyResult<Depth> {
             "units_per_metre must be a positive number (1000 for millimetres), not {units_per_metre}"
         )));
     }
-    let shape = |s: &[usize]| -> PyResult<(usize, usize)> {
-        match s {
-            [h, w] if *h > 0 && *w > 0 => Ok((*w, *h)),
-            s => Err(errors::value(format!(
-                "depth must be a 2-D array (height, width), not of shape {s:?}"
-            ))),
-        }
-    };
     let float = |d: f32| if d.is_finite() && d > 0.0 { d } else { 0.0 };
     if let Ok(a) = obj.extract::<PyReadonlyArray2<'_, u16>>() {
-        let (width, height) = shape(a.as_array().shape())?;
         // As the 16-bit PNG reader: the same product, bit for bit.
         let m = 1.0 / units_per_metre;
-        let metres = match a.as_slice() {
-            Ok(s) => s.iter().map(|&v| v as f32 * m).collect(),
-            Err(_) => a.as_array().iter().map(|&v| v as f32 * m).collect(),
-        };
-        return Ok(Depth {
-            metres,
-            width,
-            height,
-        });
+        return metres(&a, |v| v as f32 * m);
     }
     if let Ok(a) = obj.extract::<PyReadonlyArray2<'_, f32>>() {
-        let (width, height) = shape(a.as_array().shape())?;
-        // A C-ordered array as one slice: several times faster than the strided walk.
-        let metres = match a.as_slice() {
-            Ok(s) => s.iter().map(|&v| float(v)).collect(),
-            Err(_) => a.as_array().iter().map(|&v| float(v)).collect(),
-        };
-        return Ok(Depth {
-            metres,
-            width,
-            height,
-        });
+        return metres(&a, float);
     }
     if let Ok(a) = obj.extract::<PyReadonlyArray2<'_, f64>>() {
-        let (width, height) = shape(a.as_array().shape())?;
-        let metres = a.as_array().iter().map(|&v| float(v as f32)).collect();
-        return Ok(Depth {
-            metres,
-            width,
-            height,
-        });
+        return metres(&a, |v| float(v as f32));
     }
     let what = match obj
         .getattr("dtype")
@@ -97,6 +64,43 @@ pub fn depth(obj: &Bound<'_, PyAny>, units_per_metre: f32) -> PyResult<Depth> {
     Err(errors::value(format!(
         "depth must be a 2-D numpy array of uint16 (millimetres, or units_per_metre) or float32 (metres), not {what}"
     )))
+}
+
+/// `a` in metres through `to_metres`, row-major.
+fn metres<T: numpy::Element + Copy>(
+    a: &PyReadonlyArray2<'_, T>,
+    to_metres: impl Fn(T) -> f32,
+) -> PyResult<Depth> {
+    let (width, height) = match a.as_array().shape() {
+        [h, w] if *h > 0 && *w > 0 => (*w, *h),
+        s => {
+            return Err(errors::value(format!(
+                "depth must be a 2-D array (height, width), not of shape {s:?}"
+            )))
+        }
+    };
+    // A C-ordered array as one slice: several times faster than the strided walk.
+    let metres = match a.as_slice() {
+        Ok(s) => s.iter().map(|&v| to_metres(v)).collect(),
+        Err(_) => a.as_array().iter().map(|&v| to_metres(v)).collect(),
+    };
+    Ok(Depth {
+        metres,
+        width,
+        height,
+    })
+}
+
+/// A depth array ([`depth`]) and its camera ([`intrinsics`]), as every call takes them.
+pub fn frame(
+    depth_array: &Bound<'_, PyAny>,
+    units_per_metre: f32,
+    intrinsics_given: Option<(f64, f64, f64, f64)>,
+    camera: Option<&str>,
+) -> PyResult<(Depth, Intrinsics)> {
+    let d = depth(depth_array, units_per_metre)?;
+    let k = intrinsics(intrinsics_given, camera, d.width, d.height)?;
+    Ok((d, k))
 }
 
 /// The intrinsics of a `width`×`height` frame: `intrinsics` (fx, fy, cx, cy in pixels) or a

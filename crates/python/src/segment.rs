@@ -58,8 +58,7 @@ impl Segmenter {
         units_per_metre: f32,
         prob: bool,
     ) -> PyResult<(Bound<'py, PyAny>, Option<Bound<'py, PyAny>>)> {
-        let d = arrays::depth(depth, units_per_metre)?;
-        let k = arrays::intrinsics(intrinsics, camera, d.width, d.height)?;
+        let (d, k) = arrays::frame(depth, units_per_metre, intrinsics, camera)?;
         let p = py.detach(|| self.run(&d, &k, prob))?;
         let (w, h) = (d.width, d.height);
         let labels = PyArray1::from_vec(py, p.labels).reshape([h, w])?.into_any();
@@ -85,8 +84,7 @@ impl Segmenter {
         camera: Option<&str>,
         units_per_metre: f32,
     ) -> PyResult<Bound<'py, PyAny>> {
-        let d = arrays::depth(depth, units_per_metre)?;
-        let k = arrays::intrinsics(intrinsics, camera, d.width, d.height)?;
+        let (d, k) = arrays::frame(depth, units_per_metre, intrinsics, camera)?;
         let r = self.resampler(&d, &k)?;
         let (x, _) = py.detach(|| self.predictor.resampled_input(&r, &d.metres));
         Ok(PyArray1::from_vec(py, x)
@@ -152,8 +150,7 @@ impl Segmenter {
         camera: Option<&str>,
         units_per_metre: f32,
     ) -> PyResult<Vec<f64>> {
-        let d = arrays::depth(depth, units_per_metre)?;
-        let k = arrays::intrinsics(intrinsics, camera, d.width, d.height)?;
+        let (d, k) = arrays::frame(depth, units_per_metre, intrinsics, camera)?;
         py.detach(|| {
             (0..runs)
                 .map(|_| {

@@ -25,7 +25,7 @@ pub fn pose<'py>(
     max_depth: Option<f32>,
     joints: &str,
 ) -> PyResult<Bound<'py, PyAny>> {
-    let d = arrays::depth(depth, units_per_metre)?;
+    let (d, k) = arrays::frame(depth, units_per_metre, intrinsics, camera)?;
     let labels: PyReadonlyArray2<'py, u8> = labels.extract().map_err(|_| {
         errors::value("labels must be a 2-D numpy array of uint8 class ids (0..=12)")
     })?;
@@ -43,7 +43,6 @@ pub fn pose<'py>(
             "labels hold class id {bad}; the classes are 0..=12"
         )));
     }
-    let k = arrays::intrinsics(intrinsics, camera, d.width, d.height)?;
     let max_depth = match max_depth {
         Some(m) if m.is_finite() && m > 0.0 => m,
         Some(m) => {
