@@ -18,7 +18,10 @@ const MAX_DELTA: f32 = 1e-3;
 /// At least this share of labels (argmax) must agree.
 const MIN_EQUAL: f64 = 0.999;
 
-fn inputs(p: &fcn::infer::Predictor) -> anyhow::Result<(Vec<f32>, (usize, usize, usize, usize))> {
+/// A batch's values and its [n, 1, h, w] shape.
+type Batch = (Vec<f32>, (usize, usize, usize, usize));
+
+fn inputs(p: &fcn::infer::Predictor) -> anyhow::Result<Batch> {
     let human = raycast_gen::human::HumanModel::default_human()?;
     let set = raycast_gen::scene::sets::SetDef::preset_named("room-people")?;
     let g = raycast_gen::generate::Generator::new(&human, set, 7)?;
