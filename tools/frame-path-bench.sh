@@ -16,7 +16,8 @@ frames=("$real/rooms-dev/png16/0004.png --intrinsics 525,525,319.5,239.5" "$real
 for f in "${frames[@]}"; do
   for t in 1 2; do
     for m in "--no-mirror" ""; do
-      echo "== ${f%% *}, RAYON_NUM_THREADS=$t, mirror ${m:+off}${m:-on}"
+      if [ -n "$m" ]; then mirror=off; else mirror=on; fi
+      echo "== ${f%% *}, RAYON_NUM_THREADS=$t, mirror $mirror"
       # shellcheck disable=SC2086
       RAYON_NUM_THREADS=$t "$bin/pose" bench --input $f --repeat "$repeat" $m
     done
