@@ -201,3 +201,9 @@ def test_the_readme_examples_run(bins, tmp_path, monkeypatch):
     assert len(deploy.strip().splitlines()) <= 5
     r = subprocess.run([sys.executable, "-c", deploy], capture_output=True, text=True, timeout=300)
     assert r.returncode == 0 and "(1, 13, 120, 160)" in r.stdout, r.stderr
+
+
+def test_a_file_that_crashes_libhdf5_raises_instead_of_killing_python():
+    # A mutant of a frames file on which libhdf5 segfaults (tests/fixtures, docs/fuzzing.md).
+    with pytest.raises(OSError, match="libhdf5 crashed opening it"):
+        depthseg.SamplesFile(str(ROOT / "tests" / "fixtures" / "libhdf5-segfault.h5"))

@@ -39,6 +39,7 @@
 pub mod atomic;
 mod attrs;
 mod camera;
+pub mod child_check;
 pub mod classes;
 mod digest;
 mod error;

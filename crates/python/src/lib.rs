@@ -27,6 +27,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(skeleton::pose, m)?)?;
     m.add_function(wrap_pyfunction!(arrays::camera, m)?)?;
     m.add_class::<samples::SamplesFile>()?;
+    m.add_function(wrap_pyfunction!(samples::_open_samples_file, m)?)?;
     m.add_class::<samples::Generator>()?;
     Ok(())
 }

@@ -64,6 +64,22 @@ fn meta_dict<'py>(py: Python<'py>, m: &Meta) -> PyResult<Bound<'py, PyDict>> {
     Ok(d)
 }
 
+/// The child interpreter's part in opening a samples file: open it as `SamplesFile` does and
+/// read its first sample; an error is the parent's to raise, only a crash is news.
+const CHILD: &str = "import sys\ntry:\n    from depthseg import _native\n    _native._open_samples_file(sys.argv[1])\nexcept Exception:\n    pass\n";
+
+/// Opens a samples file and reads its first sample (the child of `SamplesFile`'s check).
+#[pyfunction]
+pub fn _open_samples_file(path: PathBuf) -> PyResult<()> {
+    let r = Reader::open_samples(&path).map_err(errors::dataset)?;
+    if !r.is_empty() {
+        r.depth(0)
+            .and_then(|_| r.truth(0))
+            .map_err(errors::dataset)?;
+    }
+    Ok(())
+}
+
 /// A samples file of the data contract, read sample by sample (`len()`, `f[i]`).
 #[pyclass(module = "depthseg._native", frozen)]
 pub struct SamplesFile {
@@ -72,8 +88,19 @@ pub struct SamplesFile {
 
 #[pymethods]
 impl SamplesFile {
+    /// Opens `path` after a child interpreter has (libhdf5 crashes on a few damaged files,
+    /// which would take this interpreter down: such a file raises `OSError` instead).
     #[new]
     fn new(py: Python<'_>, path: PathBuf) -> PyResult<Self> {
+        if path.exists() {
+            let python: PathBuf = py.import("sys")?.getattr("executable")?.extract()?;
+            let mut child = std::process::Command::new(python);
+            child.args(["-c", CHILD]).arg(&path);
+            py.detach(|| dataset::child_check::survives(child))
+                .map_err(|why| {
+                    pyo3::exceptions::PyOSError::new_err(format!("{}: {why}", path.display()))
+                })?;
+        }
         let reader = py
             .detach(|| Reader::open_samples(&path))
             .map_err(errors::dataset)?;
