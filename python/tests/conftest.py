@@ -15,7 +15,7 @@ ROOT = Path(__file__).resolve().parents[2]
 REAL = ROOT.parent / "shared" / "real"
 
 
-@pytest.fixture(scope="session")
+@pytest.fixture(scope="module")
 def bins() -> Path:
     """The folder of the release binaries (DEPTHSEG_BIN, else target/release)."""
     d = Path(os.environ.get("DEPTHSEG_BIN", ROOT / "target" / "release"))
@@ -35,7 +35,7 @@ def run(*args, **kw):
     return r
 
 
-@pytest.fixture(scope="session")
+@pytest.fixture(scope="module")
 def samples(bins, tmp_path_factory) -> Path:
     """Three `room-people` samples of seed 11, written by raycast-gen."""
     out = tmp_path_factory.mktemp("samples") / "room-people.h5"
@@ -43,7 +43,7 @@ def samples(bins, tmp_path_factory) -> Path:
     return out
 
 
-@pytest.fixture(scope="session")
+@pytest.fixture(scope="module")
 def frame(samples, tmp_path_factory):
     """A sample with people as a 16-bit PNG in millimetres: (path, uint16 array, intrinsics)."""
     from PIL import Image

@@ -321,6 +321,21 @@ impl Predictor {
         )
     }
 
+    /// One frame of `r`'s camera (intrinsics `k`) as `fcn predict --input` labels it: through
+    /// `r` to the network and back ([`Predictor::predict_resampled`]), then with
+    /// [`Predictor::people_only`] the people alone kept.
+    pub fn predict_frame(
+        &self,
+        r: &Resampler,
+        depth: &[f32],
+        k: &Intrinsics,
+        with_prob: bool,
+    ) -> Result<Prediction> {
+        let mut p = self.predict_resampled(r, depth, 1, with_prob)?;
+        self.keep_people(&mut p, depth, 1, r.width, k);
+        Ok(p)
+    }
+
     /// What the network sees of one frame taken through `r`: its normalised input
     /// (`r.net_width`×`r.net_height`, the input of [`crate::model::Model::forward`] and of the
     /// ONNX graph, [`crate::export`]) and the resampled depth it was made from.
@@ -890,8 +905,7 @@ pub fn predict_frames(cfg: &FramesConfig, device: &Device) -> Result<FramesRepor
             }
             let wr = writer.as_mut().expect("created above");
             let t = Instant::now();
-            let mut p = predictor.predict_resampled(&r, &frame.depth, 1, false)?;
-            predictor.keep_people(&mut p, &frame.depth, 1, w, &k);
+            let p = predictor.predict_frame(&r, &frame.depth, &k, false)?;
             predict_seconds.push(t.elapsed().as_secs_f64());
             wr.write_prediction(indices.len(), index, &p.labels, None)?;
             indices.push(index);

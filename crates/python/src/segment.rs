@@ -111,15 +111,11 @@ impl Segmenter {
         let v: Vec<f32> = x.as_array().iter().copied().collect();
         let model = &self.predictor.checkpoint.model;
         let out = py
-            .detach(|| -> candle_core::Result<Vec<f32>> {
+            .detach(|| -> fcn::Result<Vec<f32>> {
                 let t = Tensor::from_vec(v, (n, 1, h, w), model.device())?;
-                model
-                    .forward(&t)
-                    .map_err(|e| candle_core::Error::Msg(e.to_string()))?
-                    .flatten_all()?
-                    .to_vec1::<f32>()
+                Ok(model.forward(&t)?.flatten_all()?.to_vec1::<f32>()?)
             })
-            .map_err(|e| pyo3::exceptions::PyRuntimeError::new_err(e.to_string()))?;
+            .map_err(errors::fcn)?;
         Ok(PyArray1::from_vec(py, out)
             .reshape([n, dataset::NUM_CLASSES, h, w])?
             .into_any())
@@ -184,15 +180,11 @@ impl Segmenter {
             })
     }
 
-    /// As `fcn predict --input` does each frame: resampled to the model's pixel size, the
-    /// network, labels mapped back, then the people alone kept.
+    /// As `fcn predict --input` does each frame ([`Predictor::predict_frame`]).
     fn run(&self, d: &Depth, k: &dataset::Intrinsics, prob: bool) -> PyResult<Prediction> {
         let r = self.resampler(d, k)?;
-        let mut p = self
-            .predictor
-            .predict_resampled(&r, &d.metres, 1, prob)
-            .map_err(errors::fcn)?;
-        self.predictor.keep_people(&mut p, &d.metres, 1, d.width, k);
-        Ok(p)
+        self.predictor
+            .predict_frame(&r, &d.metres, k, prob)
+            .map_err(errors::fcn)
     }
 }
